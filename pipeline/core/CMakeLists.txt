@@ -1,0 +1,20 @@
+cpsim_add_library(cpsim_core
+  SOURCES
+    annotation.cc
+    camera.cc
+    cuboid.cc
+    dataset_index.cc
+    error.cc
+    exr_io.cc
+    frames.cc
+    fs_util.cc
+    json_io.cc
+    prediction.cc
+    random.cc
+    rigid3.cc
+  PUBLIC_DEPS
+    Eigen3::Eigen
+    nlohmann_json::nlohmann_json
+  PRIVATE_DEPS
+    OpenEXR::OpenEXR
+)

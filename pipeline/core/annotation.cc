@@ -1,0 +1,245 @@
+#include "pipeline/core/annotation.h"
+
+#include <cmath>
+
+#include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
+
+namespace cpsim {
+
+std::string Symmetry::TypeName() const {
+  switch (type) {
+    case Type::kNone: return "none";
+    case Type::kContinuousY: return "continuous_y";
+    case Type::kDiscreteY: return "discrete_y";
+  }
+  return "none";
+}
+
+Symmetry::Type Symmetry::ParseType(const std::string& name, const JsonPath& at) {
+  if (name == "none") return Type::kNone;
+  if (name == "continuous_y") return Type::kContinuousY;
+  if (name == "discrete_y") return Type::kDiscreteY;
+  at.Fail("one of none, continuous_y, discrete_y, got '" + name + "'");
+}
+
+std::vector<const ObjectAnnotation*> FrameAnnotation::Targets() const {
+  std::vector<const ObjectAnnotation*> out;
+  for (const auto& o : objects) {
+    if (o.is_target) out.push_back(&o);
+  }
+  return out;
+}
+
+namespace {
+
+OrderedJson BoxToJson(const Box2& b) { return OrderedJson::array({b.x_min, b.y_min, b.x_max, b.y_max}); }
+
+Box2 BoxFromJson(const Json& v, const JsonPath& at) {
+  const auto x = GetNumbers(v, at, 4);
+  Box2 b{x[0], x[1], x[2], x[3]};
+  if (b.x_max < b.x_min || b.y_max < b.y_min) at.Fail("a box [x_min, y_min, x_max, y_max] with min <= max");
+  return b;
+}
+
+OrderedJson PlaneToJson(const Plane& p) {
+  OrderedJson j;
+  j["point"] = ToJson(p.point);
+  j["normal"] = ToJson(p.normal);
+  return j;
+}
+
+Plane PlaneFromJson(const Json& v, const JsonPath& at) {
+  CheckKeys(v, {"point", "normal"}, at);
+  Plane p;
+  p.point = GetVec3(Member(v, "point", at), at / "point");
+  p.normal = GetVec3(Member(v, "normal", at), at / "normal");
+  if (std::abs(p.normal.norm() - 1.0) > 1e-6) (at / "normal").Fail("a unit normal");
+  return p;
+}
+
+OrderedJson FlagsToJson(const std::array<KeypointFlags, kNumKeypoints>& flags) {
+  OrderedJson j;
+  OrderedJson in_image = OrderedJson::array(), occluded = OrderedJson::array(),
+              self_occluded = OrderedJson::array(), supported = OrderedJson::array();
+  for (const auto& f : flags) {
+    in_image.push_back(f.in_image);
+    occluded.push_back(f.occluded);
+    self_occluded.push_back(f.self_occluded);
+    supported.push_back(f.supported);
+  }
+  j["in_image"] = in_image;
+  j["occluded"] = occluded;
+  j["self_occluded"] = self_occluded;
+  j["supported"] = supported;
+  return j;
+}
+
+std::array<KeypointFlags, kNumKeypoints> FlagsFromJson(const Json& v, const JsonPath& at) {
+  CheckKeys(v, {"in_image", "occluded", "self_occluded", "supported"}, at);
+  std::array<KeypointFlags, kNumKeypoints> flags{};
+  auto read = [&](const char* key, bool KeypointFlags::*field) {
+    const Json& a = Member(v, key, at);
+    const JsonPath p = at / key;
+    if (!a.is_array() || a.size() != kNumKeypoints) p.Fail("a list of 9 booleans");
+    for (int i = 0; i < kNumKeypoints; ++i) flags[i].*field = GetBool(a[i], p[i]);
+  };
+  read("in_image", &KeypointFlags::in_image);
+  read("occluded", &KeypointFlags::occluded);
+  read("self_occluded", &KeypointFlags::self_occluded);
+  read("supported", &KeypointFlags::supported);
+  return flags;
+}
+
+OrderedJson ObjectToJson(const ObjectAnnotation& o) {
+  OrderedJson j;
+  j["category"] = o.category;
+  j["instance_id"] = o.instance_id;
+  j["is_target"] = o.is_target;
+  j["symmetry"] = {{"type", o.symmetry.TypeName()},
+                   {"order", o.symmetry.order},
+                   {"training_rotations", o.symmetry.training_rotations}};
+  j["cam_from_object"] = ToJson(o.cam_from_object);
+  j["dims"] = ToJson(o.dims);
+  j["relative_dims"] = ToJson(o.relative_dims);
+  j["keypoints_3d"] = ToJson(o.keypoints_3d);
+  j["keypoints_2d"] = ToJson(o.keypoints_2d);
+  j["keypoint_flags"] = FlagsToJson(o.keypoint_flags);
+  j["visible_fraction"] = o.visible_fraction;
+  j["truncation_fraction"] = o.truncation_fraction;
+  j["visible_pixels"] = o.visible_pixels;
+  j["bbox_modal"] = BoxToJson(o.bbox_modal);
+  j["bbox_amodal"] = BoxToJson(o.bbox_amodal);
+  j["bbox_centerpose"] = BoxToJson(o.bbox_centerpose);
+  j["supporting_plane"] = PlaneToJson(o.supporting_plane);
+  j["attributes"] = o.attributes;
+  return j;
+}
+
+ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at) {
+  CheckKeys(v,
+            {"category", "instance_id", "is_target", "symmetry", "cam_from_object", "dims", "relative_dims",
+             "keypoints_3d", "keypoints_2d", "keypoint_flags", "visible_fraction", "truncation_fraction",
+             "visible_pixels", "bbox_modal", "bbox_amodal", "bbox_centerpose", "supporting_plane", "attributes"},
+            at);
+  ObjectAnnotation o;
+  o.category = GetString(Member(v, "category", at), at / "category");
+  if (o.category.empty()) (at / "category").Fail("a non-empty category name");
+  o.instance_id = static_cast<int>(GetInt(Member(v, "instance_id", at), at / "instance_id", 1, 1 << 24));
+  o.is_target = GetBool(Member(v, "is_target", at), at / "is_target");
+  {
+    const Json& s = Member(v, "symmetry", at);
+    const JsonPath sp = at / "symmetry";
+    CheckKeys(s, {"type", "order", "training_rotations"}, sp);
+    o.symmetry.type = Symmetry::ParseType(GetString(Member(s, "type", sp), sp / "type"), sp / "type");
+    o.symmetry.order = static_cast<int>(GetInt(Member(s, "order", sp), sp / "order", 1, 100000));
+    o.symmetry.training_rotations =
+        static_cast<int>(GetInt(Member(s, "training_rotations", sp), sp / "training_rotations", 1, 1000));
+  }
+  o.cam_from_object = GetRigid3(Member(v, "cam_from_object", at), at / "cam_from_object");
+  o.dims = GetVec3(Member(v, "dims", at), at / "dims");
+  if (!(o.dims.minCoeff() > 0.0)) (at / "dims").Fail("positive dims (x, y, z) in metres");
+  o.relative_dims = GetVec3(Member(v, "relative_dims", at), at / "relative_dims");
+  if (!(o.relative_dims.minCoeff() > 0.0)) (at / "relative_dims").Fail("positive relative dims");
+  o.keypoints_3d = GetKeypoints3(Member(v, "keypoints_3d", at), at / "keypoints_3d");
+  o.keypoints_2d = GetKeypoints2(Member(v, "keypoints_2d", at), at / "keypoints_2d");
+  o.keypoint_flags = FlagsFromJson(Member(v, "keypoint_flags", at), at / "keypoint_flags");
+  o.visible_fraction = GetNumber(Member(v, "visible_fraction", at), at / "visible_fraction", 0.0, 1.0);
+  o.truncation_fraction = GetNumber(Member(v, "truncation_fraction", at), at / "truncation_fraction", 0.0, 1.0);
+  o.visible_pixels = GetInt(Member(v, "visible_pixels", at), at / "visible_pixels", 0, 1LL << 40);
+  o.bbox_modal = BoxFromJson(Member(v, "bbox_modal", at), at / "bbox_modal");
+  o.bbox_amodal = BoxFromJson(Member(v, "bbox_amodal", at), at / "bbox_amodal");
+  o.bbox_centerpose = BoxFromJson(Member(v, "bbox_centerpose", at), at / "bbox_centerpose");
+  o.supporting_plane = PlaneFromJson(Member(v, "supporting_plane", at), at / "supporting_plane");
+  {
+    const Json& a = Member(v, "attributes", at);
+    if (!a.is_object()) (at / "attributes").Fail("an object");
+    o.attributes = OrderedJson::parse(a.dump());
+  }
+  return o;
+}
+
+}  // namespace
+
+OrderedJson ToJson(const FrameAnnotation& f) {
+  OrderedJson j;
+  j["format"] = "cpsim-frame";
+  j["version"] = f.version;
+  j["scene"] = f.scene;
+  j["category"] = f.category;
+  j["seed"] = f.seed;
+  j["frame_index"] = f.frame_index;
+  j["sequence_index"] = f.sequence_index;
+  j["image"] = {{"width", f.intrinsics.width},
+                {"height", f.intrinsics.height},
+                {"rgb", f.rgb_file},
+                {"depth", f.depth_file},
+                {"instance", f.instance_file},
+                {"normals", f.normals_file}};
+  j["intrinsics"] = {{"fx", f.intrinsics.fx}, {"fy", f.intrinsics.fy}, {"cx", f.intrinsics.cx}, {"cy", f.intrinsics.cy}};
+  j["cam_from_world"] = ToJson(f.cam_from_world);
+  j["ground_plane"] = PlaneToJson(f.ground_plane);
+  OrderedJson objects = OrderedJson::array();
+  for (const auto& o : f.objects) objects.push_back(ObjectToJson(o));
+  j["objects"] = objects;
+  return j;
+}
+
+FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at) {
+  CheckKeys(j,
+            {"format", "version", "scene", "category", "seed", "frame_index", "sequence_index", "image",
+             "intrinsics", "cam_from_world", "ground_plane", "objects"},
+            at);
+  if (GetString(Member(j, "format", at), at / "format") != "cpsim-frame") (at / "format").Fail("\"cpsim-frame\"");
+  FrameAnnotation f;
+  f.version = static_cast<int>(GetInt(Member(j, "version", at), at / "version", 1, 1000));
+  if (f.version != kAnnotationVersion) {
+    (at / "version").Fail("annotation version " + std::to_string(kAnnotationVersion) + ", got " + std::to_string(f.version));
+  }
+  f.scene = GetString(Member(j, "scene", at), at / "scene");
+  f.category = GetString(Member(j, "category", at), at / "category");
+  {
+    const Json& s = Member(j, "seed", at);
+    if (!s.is_number_unsigned() && !(s.is_number_integer() && s.get<long long>() >= 0)) (at / "seed").Fail("a non-negative integer seed");
+    f.seed = s.get<unsigned long long>();
+  }
+  f.frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", 0, 1LL << 40);
+  f.sequence_index = GetInt(Member(j, "sequence_index", at), at / "sequence_index", -1, 1LL << 40);
+  {
+    const Json& im = Member(j, "image", at);
+    const JsonPath ip = at / "image";
+    CheckKeys(im, {"width", "height", "rgb", "depth", "instance", "normals"}, ip);
+    f.intrinsics.width = static_cast<int>(GetInt(Member(im, "width", ip), ip / "width", 1, kMaxImageSide));
+    f.intrinsics.height = static_cast<int>(GetInt(Member(im, "height", ip), ip / "height", 1, kMaxImageSide));
+    f.rgb_file = GetString(Member(im, "rgb", ip), ip / "rgb");
+    f.depth_file = GetString(Member(im, "depth", ip), ip / "depth");
+    f.instance_file = GetString(Member(im, "instance", ip), ip / "instance");
+    f.normals_file = GetString(Member(im, "normals", ip), ip / "normals");
+  }
+  {
+    const Json& k = Member(j, "intrinsics", at);
+    const JsonPath kp = at / "intrinsics";
+    CheckKeys(k, {"fx", "fy", "cx", "cy"}, kp);
+    f.intrinsics.fx = GetNumber(Member(k, "fx", kp), kp / "fx");
+    f.intrinsics.fy = GetNumber(Member(k, "fy", kp), kp / "fy");
+    f.intrinsics.cx = GetNumber(Member(k, "cx", kp), kp / "cx");
+    f.intrinsics.cy = GetNumber(Member(k, "cy", kp), kp / "cy");
+    f.intrinsics.Check(at.file(), "intrinsics");
+  }
+  f.cam_from_world = GetRigid3(Member(j, "cam_from_world", at), at / "cam_from_world");
+  f.ground_plane = PlaneFromJson(Member(j, "ground_plane", at), at / "ground_plane");
+  const Json& objects = Member(j, "objects", at);
+  if (!objects.is_array()) (at / "objects").Fail("a list of objects");
+  for (size_t i = 0; i < objects.size(); ++i) f.objects.push_back(ObjectFromJson(objects[i], (at / "objects")[i]));
+  return f;
+}
+
+FrameAnnotation ReadFrameAnnotation(const std::filesystem::path& file) {
+  return FrameAnnotationFromJson(ReadJsonFile(file), JsonPath(file.string()));
+}
+
+void WriteFrameAnnotation(const std::filesystem::path& file, const FrameAnnotation& frame) {
+  WriteFileAtomic(file, DumpJson(ToJson(frame)));
+}
+
+}  // namespace cpsim

@@ -1,0 +1,105 @@
+#include "pipeline/core/exr_io.h"
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <ImfOutputFile.h>
+#include <ImfCompression.h>
+
+#include "pipeline/core/camera.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
+
+namespace cpsim {
+
+const ExrChannel* ExrImage::Find(const std::string& name) const {
+  for (const auto& c : channels) {
+    if (c.name == name) return &c;
+  }
+  return nullptr;
+}
+
+void WriteExr(const std::filesystem::path& file, const ExrImage& image) {
+  CPSIM_CHECK(image.width > 0 && image.height > 0, "WriteExr: empty image");
+  const size_t n = static_cast<size_t>(image.width) * image.height;
+  WriteAtomicWith(file, [&](const std::filesystem::path& tmp) {
+    try {
+      Imf::Header header(image.width, image.height);
+      header.compression() = Imf::ZIP_COMPRESSION;
+      Imf::FrameBuffer fb;
+      for (const auto& c : image.channels) {
+        const bool is_float = c.type == ExrChannel::Type::kFloat;
+        CPSIM_CHECK((is_float ? c.f.size() : c.u.size()) == n, "WriteExr: channel size mismatch: " + c.name);
+        header.channels().insert(c.name, Imf::Channel(is_float ? Imf::FLOAT : Imf::UINT));
+        char* base = is_float ? reinterpret_cast<char*>(const_cast<float*>(c.f.data()))
+                              : reinterpret_cast<char*>(const_cast<std::uint32_t*>(c.u.data()));
+        const size_t elem = is_float ? sizeof(float) : sizeof(std::uint32_t);
+        fb.insert(c.name, Imf::Slice(is_float ? Imf::FLOAT : Imf::UINT, base, elem, elem * image.width));
+      }
+      Imf::OutputFile out(tmp.c_str(), header, 1);
+      out.setFrameBuffer(fb);
+      out.writePixels(image.height);
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw InputError(tmp.string(), "", std::string("a writable EXR file (") + e.what() + ")");
+    }
+  });
+}
+
+ExrImage ReadExr(const std::filesystem::path& file) {
+  if (!std::filesystem::exists(file)) throw InputError(file.string(), "", "an existing OpenEXR file");
+  try {
+    Imf::InputFile in(file.c_str(), 1);
+    const Imath::Box2i dw = in.header().dataWindow();
+    const long long w = static_cast<long long>(dw.max.x) - dw.min.x + 1;
+    const long long h = static_cast<long long>(dw.max.y) - dw.min.y + 1;
+    if (w < 1 || h < 1 || w > kMaxImageSide || h > kMaxImageSide || w * h > kMaxImagePixels) {
+      throw InputError(file.string(), "dataWindow", "an image of at most " + std::to_string(kMaxImagePixels) + " pixels");
+    }
+    ExrImage image;
+    image.width = static_cast<int>(w);
+    image.height = static_cast<int>(h);
+    const size_t n = static_cast<size_t>(w * h);
+    Imf::FrameBuffer fb;
+    for (auto it = in.header().channels().begin(); it != in.header().channels().end(); ++it) {
+      ExrChannel c;
+      c.name = it.name();
+      const bool is_uint = it.channel().type == Imf::UINT;
+      c.type = is_uint ? ExrChannel::Type::kUint : ExrChannel::Type::kFloat;
+      if (is_uint) c.u.assign(n, 0); else c.f.assign(n, 0.0f);
+      image.channels.push_back(std::move(c));
+    }
+    for (auto& c : image.channels) {
+      const bool is_uint = c.type == ExrChannel::Type::kUint;
+      const size_t elem = is_uint ? sizeof(std::uint32_t) : sizeof(float);
+      char* base = is_uint ? reinterpret_cast<char*>(c.u.data()) : reinterpret_cast<char*>(c.f.data());
+      // Shift so that the data window's origin maps to element 0.
+      base -= (static_cast<long long>(dw.min.x) + static_cast<long long>(dw.min.y) * w) * static_cast<long long>(elem);
+      fb.insert(c.name, Imf::Slice(is_uint ? Imf::UINT : Imf::FLOAT, base, elem, elem * static_cast<size_t>(w)));
+    }
+    in.setFrameBuffer(fb);
+    in.readPixels(dw.min.y, dw.max.y);
+    return image;
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(file.string(), "", std::string("a valid OpenEXR file (") + e.what() + ")");
+  }
+}
+
+std::vector<float> ReadExrFloatChannel(const std::filesystem::path& file, const std::string& name, int* width,
+                                       int* height) {
+  ExrImage image = ReadExr(file);
+  for (auto& c : image.channels) {
+    if (c.name == name && c.type == ExrChannel::Type::kFloat) {
+      if (width) *width = image.width;
+      if (height) *height = image.height;
+      return std::move(c.f);
+    }
+  }
+  throw InputError(file.string(), "channel '" + name + "'", "a float channel named " + name);
+}
+
+}  // namespace cpsim

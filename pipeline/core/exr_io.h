@@ -1,0 +1,40 @@
+// Float and integer images as OpenEXR (scanline, ZIP compression, no
+// premultiplication). Used for depth (channel "Z", float32 metres along the
+// optical axis), instance ids (channel "id", uint32) and normals ("N.X", "N.Y",
+// "N.Z", float32, camera frame). docs/formats.md.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace cpsim {
+
+struct ExrChannel {
+  std::string name;
+  enum class Type { kFloat, kUint } type = Type::kFloat;
+  std::vector<float> f;          // row-major width*height (kFloat)
+  std::vector<std::uint32_t> u;  // row-major width*height (kUint)
+};
+
+struct ExrImage {
+  int width = 0;
+  int height = 0;
+  std::vector<ExrChannel> channels;
+
+  // nullptr if absent.
+  const ExrChannel* Find(const std::string& name) const;
+};
+
+// Atomic write (temporary name, then rename). Throws InputError on I/O failure.
+void WriteExr(const std::filesystem::path& file, const ExrImage& image);
+// Reads every channel (FLOAT and HALF are returned as kFloat, UINT as kUint).
+// Throws InputError naming the file for a missing/corrupt file or a size above
+// kMaxImagePixels.
+ExrImage ReadExr(const std::filesystem::path& file);
+// Reads one float channel; throws InputError if it is missing.
+std::vector<float> ReadExrFloatChannel(const std::filesystem::path& file, const std::string& name,
+                                       int* width, int* height);
+
+}  // namespace cpsim

@@ -1,0 +1,237 @@
+#include "pipeline/core/json_io.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "pipeline/core/error.h"
+
+namespace cpsim {
+
+JsonPath JsonPath::operator/(const std::string& key) const {
+  return JsonPath(file_, path_.empty() ? key : path_ + "." + key);
+}
+
+JsonPath JsonPath::operator[](size_t index) const {
+  return JsonPath(file_, path_ + "[" + std::to_string(index) + "]");
+}
+
+void JsonPath::Fail(const std::string& expectation) const {
+  throw InputError(file_, path_.empty() ? std::string() : "key '" + path_ + "'", "expected " + expectation);
+}
+
+namespace {
+std::string TypeName(const Json& v) {
+  if (v.is_number() || v.is_boolean() || v.is_string()) {
+    std::string s = v.dump();
+    if (s.size() > 40) s = s.substr(0, 37) + "...";
+    return std::string(v.type_name()) + " " + s;
+  }
+  return v.type_name();
+}
+
+// 1-based line of a byte offset in text.
+long LineOfOffset(const std::string& text, size_t offset) {
+  offset = std::min(offset, text.size());
+  return 1 + static_cast<long>(std::count(text.begin(), text.begin() + static_cast<long>(offset), '\n'));
+}
+}  // namespace
+
+Json ReadJsonFile(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file.string(), "", "a readable JSON file (cannot open it)");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) {
+    throw InputError(file.string(), "", "a JSON document, got an empty file");
+  }
+  try {
+    return Json::parse(text);
+  } catch (const Json::parse_error& e) {
+    const long line = LineOfOffset(text, e.byte == 0 ? 0 : e.byte - 1);
+    std::string what = e.what();
+    const auto pos = what.find("syntax error");
+    throw InputError(file.string(), std::to_string(line),
+                     "valid JSON (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
+  }
+}
+
+Json ParseJsonLine(const std::string& text, const std::string& file, long line_number) {
+  try {
+    return Json::parse(text);
+  } catch (const Json::parse_error& e) {
+    std::string what = e.what();
+    const auto pos = what.find("syntax error");
+    throw InputError(file, std::to_string(line_number),
+                     "one valid JSON value per line (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
+  }
+}
+
+const Json& Member(const Json& object, const std::string& key, const JsonPath& at) {
+  if (!object.is_object()) at.Fail("an object, got " + TypeName(object));
+  const auto it = object.find(key);
+  if (it == object.end()) (at / key).Fail("this key to be present");
+  return *it;
+}
+
+bool HasMember(const Json& object, const std::string& key) {
+  return object.is_object() && object.contains(key);
+}
+
+void CheckKeys(const Json& object, const std::vector<std::string>& allowed, const JsonPath& at) {
+  if (!object.is_object()) at.Fail("an object, got " + TypeName(object));
+  for (const auto& [key, value] : object.items()) {
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      (at / key).Fail("one of the known keys (" + list + "); unknown key");
+    }
+  }
+}
+
+double GetNumber(const Json& v, const JsonPath& at) {
+  if (!v.is_number()) at.Fail("a number, got " + TypeName(v));
+  const double x = v.get<double>();
+  if (!std::isfinite(x)) at.Fail("a finite number");
+  return x;
+}
+
+double GetNumber(const Json& v, const JsonPath& at, double min, double max) {
+  const double x = GetNumber(v, at);
+  if (x < min || x > max) {
+    std::ostringstream os;
+    os.precision(9);
+    os << "a number in [" << min << ", " << max << "], got " << x;
+    at.Fail(os.str());
+  }
+  return x;
+}
+
+long long GetInt(const Json& v, const JsonPath& at, long long min, long long max) {
+  if (!v.is_number_integer()) {
+    if (v.is_number_float()) {
+      const double d = v.get<double>();
+      if (!(std::isfinite(d) && d == std::floor(d) && std::abs(d) < 9e15)) at.Fail("an integer, got " + TypeName(v));
+      const auto x = static_cast<long long>(d);
+      if (x < min || x > max) at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + std::to_string(x));
+      return x;
+    }
+    at.Fail("an integer, got " + TypeName(v));
+  }
+  long long x = 0;
+  if (v.is_number_unsigned()) {
+    const auto u = v.get<unsigned long long>();
+    if (u > static_cast<unsigned long long>(max)) at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + std::to_string(u));
+    x = static_cast<long long>(u);
+  } else {
+    x = v.get<long long>();
+  }
+  if (x < min || x > max) at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + std::to_string(x));
+  return x;
+}
+
+bool GetBool(const Json& v, const JsonPath& at) {
+  if (!v.is_boolean()) at.Fail("true or false, got " + TypeName(v));
+  return v.get<bool>();
+}
+
+std::string GetString(const Json& v, const JsonPath& at) {
+  if (!v.is_string()) at.Fail("a string, got " + TypeName(v));
+  return v.get<std::string>();
+}
+
+std::vector<double> GetNumbers(const Json& v, const JsonPath& at, size_t n) {
+  if (!v.is_array() || v.size() != n) {
+    at.Fail("a list of " + std::to_string(n) + " numbers, got " +
+            (v.is_array() ? "a list of " + std::to_string(v.size()) : TypeName(v)));
+  }
+  std::vector<double> out(n);
+  for (size_t i = 0; i < n; ++i) out[i] = GetNumber(v[i], at[i]);
+  return out;
+}
+
+Vec2 GetVec2(const Json& v, const JsonPath& at) {
+  const auto x = GetNumbers(v, at, 2);
+  return {x[0], x[1]};
+}
+
+Vec3 GetVec3(const Json& v, const JsonPath& at) {
+  const auto x = GetNumbers(v, at, 3);
+  return {x[0], x[1], x[2]};
+}
+
+Keypoints3 GetKeypoints3(const Json& v, const JsonPath& at) {
+  if (!v.is_array() || v.size() != kNumKeypoints) {
+    at.Fail("9 keypoints as a 9x3 list, got " + (v.is_array() ? std::to_string(v.size()) + " rows" : TypeName(v)));
+  }
+  Keypoints3 out;
+  for (int i = 0; i < kNumKeypoints; ++i) out[i] = GetVec3(v[i], at[i]);
+  return out;
+}
+
+Keypoints2 GetKeypoints2(const Json& v, const JsonPath& at) {
+  if (!v.is_array() || v.size() != kNumKeypoints) {
+    at.Fail("9 keypoints as a 9x2 list, got " + (v.is_array() ? std::to_string(v.size()) + " rows" : TypeName(v)));
+  }
+  Keypoints2 out;
+  for (int i = 0; i < kNumKeypoints; ++i) out[i] = GetVec2(v[i], at[i]);
+  return out;
+}
+
+Mat4 GetMat4(const Json& v, const JsonPath& at) {
+  if (!v.is_array() || v.size() != 4) at.Fail("a 4x4 matrix as a list of 4 rows");
+  Mat4 m;
+  for (int r = 0; r < 4; ++r) {
+    const auto row = GetNumbers(v[r], at[r], 4);
+    for (int c = 0; c < 4; ++c) m(r, c) = row[c];
+  }
+  return m;
+}
+
+Rigid3 GetRigid3(const Json& v, const JsonPath& at) {
+  CheckKeys(v, {"quaternion_xyzw", "translation"}, at);
+  const auto q = GetNumbers(Member(v, "quaternion_xyzw", at), at / "quaternion_xyzw", 4);
+  const Eigen::Quaterniond quat(q[3], q[0], q[1], q[2]);
+  if (std::abs(quat.norm() - 1.0) > 1e-3) (at / "quaternion_xyzw").Fail("a unit quaternion [x, y, z, w]");
+  const Vec3 t = GetVec3(Member(v, "translation", at), at / "translation");
+  return Rigid3(quat.normalized(), t);
+}
+
+OrderedJson ToJson(const Vec2& v) { return OrderedJson::array({v.x(), v.y()}); }
+OrderedJson ToJson(const Vec3& v) { return OrderedJson::array({v.x(), v.y(), v.z()}); }
+
+OrderedJson ToJson(const Keypoints3& kps) {
+  OrderedJson a = OrderedJson::array();
+  for (const auto& p : kps) a.push_back(ToJson(p));
+  return a;
+}
+
+OrderedJson ToJson(const Keypoints2& kps) {
+  OrderedJson a = OrderedJson::array();
+  for (const auto& p : kps) a.push_back(ToJson(p));
+  return a;
+}
+
+OrderedJson ToJson(const Mat4& m) {
+  OrderedJson a = OrderedJson::array();
+  for (int r = 0; r < 4; ++r) a.push_back(OrderedJson::array({m(r, 0), m(r, 1), m(r, 2), m(r, 3)}));
+  return a;
+}
+
+OrderedJson ToJson(const Rigid3& t) {
+  Eigen::Quaterniond q = t.rotation.normalized();
+  if (q.w() < 0) q.coeffs() *= -1.0;  // canonical sign: w >= 0
+  OrderedJson j;
+  j["quaternion_xyzw"] = OrderedJson::array({q.x(), q.y(), q.z(), q.w()});
+  j["translation"] = ToJson(t.translation);
+  return j;
+}
+
+std::string DumpJson(const OrderedJson& j, int indent) {
+  // NaN/Inf would be written as null; writers must never produce them.
+  return j.dump(indent) + "\n";
+}
+
+}  // namespace cpsim

@@ -1,0 +1,1 @@
+# pipeline/decode: filled in by its module work.

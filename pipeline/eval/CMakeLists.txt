@@ -1,0 +1,1 @@
+# pipeline/eval: filled in by its module work.

@@ -1,0 +1,1 @@
+# pipeline/heads: filled in by its module work.

@@ -1,0 +1,1 @@
+# pipeline/pose: filled in by its module work.

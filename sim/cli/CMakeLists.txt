@@ -1,0 +1,1 @@
+# sim/cli: filled in by its module work.

@@ -1,0 +1,1 @@
+# sim/dataset: filled in by its module work.

@@ -1,0 +1,1 @@
+# sim/render: filled in by its module work.

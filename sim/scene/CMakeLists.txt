@@ -1,0 +1,1 @@
+# sim/scene: filled in by its module work.

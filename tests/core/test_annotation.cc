@@ -1,0 +1,139 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "pipeline/core/annotation.h"
+#include "pipeline/core/cuboid.h"
+#include "pipeline/core/dataset_index.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
+#include "tests/testing/matchers.h"
+
+namespace cpsim {
+namespace {
+
+FrameAnnotation MakeFrame() {
+  FrameAnnotation f;
+  f.scene = "mug";
+  f.category = "mug";
+  f.seed = 42;
+  f.frame_index = 3;
+  f.intrinsics = Intrinsics::ObjectronPortrait();
+  f.cam_from_world = Rigid3(AxisAngle(Vec3(1, 0, 0), 0.4), Vec3(0, 0.1, 1.2));
+  f.ground_plane = Plane{Vec3(0, 0.3, 1.0), Vec3(0, -1, 0)};
+  f.rgb_file = "000003.png";
+  ObjectAnnotation o;
+  o.category = "mug";
+  o.instance_id = 1;
+  o.symmetry.type = Symmetry::Type::kContinuousY;
+  o.symmetry.training_rotations = 12;
+  o.cam_from_object = Rigid3(AxisAngle(Vec3(0, 1, 0), 0.7), Vec3(0.01, 0.02, 0.9));
+  o.dims = Vec3(0.12, 0.1, 0.09);
+  o.relative_dims = RelativeDims(o.dims);
+  o.keypoints_3d = TransformKeypoints(o.cam_from_object, CuboidKeypoints(o.dims));
+  o.keypoints_2d = ProjectKeypoints(f.intrinsics, o.keypoints_3d);
+  o.keypoint_flags[3].occluded = true;
+  o.keypoint_flags[5].supported = true;
+  o.visible_fraction = 0.75;
+  o.bbox_modal = Box2{1, 2, 3, 4};
+  o.attributes["mug"] = true;
+  f.objects.push_back(o);
+  return f;
+}
+
+TEST(Annotation, RoundTripIsExact) {
+  const auto dir = testing::TestTempDir();
+  const FrameAnnotation f = MakeFrame();
+  WriteFrameAnnotation(dir / "a.json", f);
+  const FrameAnnotation g = ReadFrameAnnotation(dir / "a.json");
+  ASSERT_EQ(g.objects.size(), 1u);
+  EXPECT_EQ(g.frame_index, 3);
+  EXPECT_EQ(g.seed, 42u);
+  EXPECT_EQ(g.intrinsics.fx, f.intrinsics.fx);
+  EXPECT_TRUE(testing::PosesNear(g.cam_from_world, f.cam_from_world, 1e-15, 0.0));
+  const auto& o = g.objects[0];
+  EXPECT_EQ(o.symmetry.type, Symmetry::Type::kContinuousY);
+  EXPECT_EQ(o.symmetry.training_rotations, 12);
+  for (int i = 0; i < 9; ++i) {
+    EXPECT_EQ(o.keypoints_3d[i], f.objects[0].keypoints_3d[i]);
+    EXPECT_EQ(o.keypoints_2d[i], f.objects[0].keypoints_2d[i]);
+  }
+  EXPECT_TRUE(o.keypoint_flags[3].occluded);
+  EXPECT_FALSE(o.keypoint_flags[4].occluded);
+  EXPECT_TRUE(o.keypoint_flags[5].supported);
+  EXPECT_EQ(o.attributes["mug"], true);
+  // Writing what was read gives the same bytes.
+  WriteFrameAnnotation(dir / "b.json", g);
+  EXPECT_EQ(ReadFileBytes(dir / "a.json"), ReadFileBytes(dir / "b.json"));
+}
+
+TEST(Annotation, MalformedFieldsAreNamed) {
+  const auto dir = testing::TestTempDir();
+  OrderedJson j = ToJson(MakeFrame());
+  struct Case {
+    std::function<void(OrderedJson&)> corrupt;
+    std::string expect;
+  };
+  const std::vector<Case> cases = {
+      {[](OrderedJson& x) { x["objects"][0]["keypoints_2d"].erase(8); }, "objects[0].keypoints_2d"},
+      {[](OrderedJson& x) { x["objects"][0]["dims"][1] = -0.1; }, "objects[0].dims"},
+      {[](OrderedJson& x) { x["intrinsics"]["fx"] = 0.0; }, "intrinsics.fx"},
+      {[](OrderedJson& x) { x["objects"][0]["visible_fraction"] = 1.5; }, "objects[0].visible_fraction"},
+      {[](OrderedJson& x) { x["version"] = 99; }, "version"},
+      {[](OrderedJson& x) { x["unexpected"] = 1; }, "unexpected"},
+      {[](OrderedJson& x) { x["objects"][0]["symmetry"]["type"] = "spherical"; }, "symmetry.type"},
+      {[](OrderedJson& x) { x["image"]["width"] = 100000; }, "image.width"},
+  };
+  for (size_t i = 0; i < cases.size(); ++i) {
+    OrderedJson bad = j;
+    cases[i].corrupt(bad);
+    const auto file = dir / ("bad" + std::to_string(i) + ".json");
+    WriteFileAtomic(file, bad.dump());
+    try {
+      ReadFrameAnnotation(file);
+      ADD_FAILURE() << "case " << i << " was accepted";
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(file.string()), std::string::npos) << what;
+      EXPECT_NE(what.find(cases[i].expect), std::string::npos) << what;
+      EXPECT_EQ(what.find('\n'), std::string::npos);
+    }
+  }
+}
+
+TEST(DatasetIndex, OpensCompleteAndRejectsIncomplete) {
+  const auto dir = testing::TestTempDir();
+  DatasetManifest m;
+  m.scene = "mug";
+  m.category = "mug";
+  m.frame_count = 2;
+  WriteFileAtomic(dir / "manifest.json", DumpJson(ToJson(m)));
+  FrameAnnotation f = MakeFrame();
+  f.frame_index = 0;
+  WriteFrameAnnotation(dir / "frames" / (FrameStem(0) + ".json"), f);
+  EXPECT_THROW(OpenDataset(dir), InputError);
+  const DatasetIndex partial = OpenDataset(dir, /*require_complete=*/false);
+  EXPECT_EQ(partial.frames, std::vector<long long>{0});
+  f.frame_index = 1;
+  WriteFrameAnnotation(dir / "frames" / (FrameStem(1) + ".json"), f);
+  const DatasetIndex full = OpenDataset(dir);
+  EXPECT_EQ(full.frames.size(), 2u);
+  EXPECT_EQ(full.ReadFrame(1).frame_index, 1);
+  EXPECT_EQ(FrameStem(42), "000042");
+}
+
+TEST(FsUtil, OutputDirNeedsForce) {
+  const auto dir = testing::TestTempDir() / "out";
+  PrepareOutputDir(dir, false, false);
+  WriteFileAtomic(dir / "x.txt", "hello");
+  EXPECT_THROW(PrepareOutputDir(dir, false, false), InputError);
+  WriteFileAtomic(dir / "stale.png.tmp-123", "partial");
+  PrepareOutputDir(dir, false, true);  // resume keeps content, drops temporaries
+  EXPECT_TRUE(std::filesystem::exists(dir / "x.txt"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "stale.png.tmp-123"));
+  PrepareOutputDir(dir, true, false);
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.txt"));
+}
+
+}  // namespace
+}  // namespace cpsim
