@@ -99,11 +99,20 @@ struct ObjectInstance {
   OrderedJson attributes = OrderedJson::object();  // category-specific (hinge angle, mug, ...)
 };
 
+// Light units (linear RGB, arbitrary but consistent; the pixel value before
+// exposure is outgoing radiance, so a Lambert surface of albedo a receiving
+// irradiance E shows a * E / pi):
+//   kDirectional: `radiance` is the irradiance E on a surface facing the light;
+//   kPoint:       `radiance` is the intensity I, E = I cos(theta) / d^2;
+//   kArea:        `radiance` is the emitted radiance L, E = integral of L cos dw;
+//   Environment:  `color` is radiance L; an unoccluded upward Lambert surface under
+//                 a uniform environment shows a * L.
+// With these, E ~ 3 for the key light and L ~ 0.3 for the environment gives a
+// well-exposed image at exposure 1.
 struct Light {
   enum class Type { kDirectional, kPoint, kArea };
   Type type = Type::kDirectional;
-  Vec3 radiance = Vec3(3.0, 3.0, 3.0);  // linear RGB; irradiance (directional),
-                                        // intensity W/sr-like (point), radiance (area)
+  Vec3 radiance = Vec3(3.0, 3.0, 3.0);  // E (directional), I (point), L (area): see above
   Vec3 direction = Vec3(0.3, -1.0, 0.2).normalized();  // kDirectional: direction light travels
   double angular_radius = 0.0;  // kDirectional: > 0 gives soft shadows (sun disc), radians
   Vec3 position = Vec3(0, 2, 0);  // kPoint: position; kArea: one corner
