@@ -13,6 +13,6 @@ endfunction()
 
 cpsim_add_benchmark(bench_render DEPS cpsim_render cpsim_scene embree)
 cpsim_add_benchmark(bench_decode DEPS cpsim_decode cpsim_heads)
-cpsim_add_benchmark(bench_pose DEPS cpsim_pose)
+cpsim_add_benchmark(bench_pose DEPS cpsim_pose opencv_calib3d opencv_core)
 cpsim_add_benchmark(bench_eval DEPS cpsim_eval)
 cpsim_add_benchmark(bench_dataset DEPS cpsim_dataset cpsim_render cpsim_scene)
