@@ -9,7 +9,7 @@ project(cpsim VERSION 0.1.0 LANGUAGES CXX)
 #   pipeline/heads   cpsim_heads    core, OpenCV (dnn, imgproc, imgcodecs)
 #   pipeline/decode  cpsim_decode   heads
 #   pipeline/pose    cpsim_pose     core, OpenCV (calib3d)
-#   pipeline/eval    cpsim_eval     core, pose (metrics only), Qhull
+#   pipeline/eval    cpsim_eval     core, Qhull
 #   sim/scene        cpsim_scene    core, yaml-cpp, assimp
 #   sim/render       cpsim_render   scene, Embree 3, OpenEXR
 #   sim/dataset      cpsim_dataset  render, core, OpenCV (imgcodecs)

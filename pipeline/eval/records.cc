@@ -1,0 +1,249 @@
+#include "pipeline/eval/records.h"
+
+#include <fstream>
+
+#include "pipeline/core/error.h"
+
+namespace fs = std::filesystem;
+
+namespace cpsim {
+
+std::string PredictionOutcomeName(PredictionOutcome o) {
+  switch (o) {
+    case PredictionOutcome::kMatched:
+      return "matched";
+    case PredictionOutcome::kUnmatched:
+      return "unmatched";
+    case PredictionOutcome::kDuplicate:
+      return "duplicate";
+    case PredictionOutcome::kPoseFailed:
+      return "pose_failed";
+    case PredictionOutcome::kInvalid:
+      return "invalid";
+  }
+  return "unmatched";
+}
+
+PredictionOutcome ParsePredictionOutcome(const std::string& name, const JsonPath& at) {
+  for (PredictionOutcome o :
+       {PredictionOutcome::kMatched, PredictionOutcome::kUnmatched, PredictionOutcome::kDuplicate,
+        PredictionOutcome::kPoseFailed, PredictionOutcome::kInvalid}) {
+    if (PredictionOutcomeName(o) == name) return o;
+  }
+  at.Fail("an outcome (matched, unmatched, duplicate, pose_failed, invalid), got '" + name + "'");
+}
+
+int RecordSet::CategoryIndex(const std::string& name) {
+  const auto it = category_index_.find(name);
+  if (it != category_index_.end()) return it->second;
+  const int idx = static_cast<int>(categories.size());
+  categories.push_back(name);
+  counts.emplace_back();
+  category_index_[name] = idx;
+  return idx;
+}
+
+int RecordSet::DatasetIndex(const std::string& name) {
+  const auto it = dataset_index_.find(name);
+  if (it != dataset_index_.end()) return it->second;
+  const int idx = static_cast<int>(datasets.size());
+  datasets.push_back(name);
+  dataset_index_[name] = idx;
+  return idx;
+}
+
+void RecordSet::Append(const RecordSet& other, const std::string& source) {
+  if (options.ToJson() != other.options.ToJson()) {
+    throw InputError(source, "options",
+                     "records made with the same evaluation options (got " + other.options.ToJson().dump() +
+                         ", expected " + options.ToJson().dump() + ")");
+  }
+  std::vector<int> cat_map(other.categories.size()), ds_map(other.datasets.size());
+  for (size_t i = 0; i < other.categories.size(); ++i) {
+    cat_map[i] = CategoryIndex(other.categories[i]);
+    FrameCounts& c = counts[cat_map[i]];
+    const FrameCounts& o = other.counts[i];
+    c.frames += o.frames;
+    c.frames_counted += o.frames_counted;
+    c.gt_objects += o.gt_objects;
+    c.gt_kept += o.gt_kept;
+    c.predictions += o.predictions;
+    c.predictions_skipped += o.predictions_skipped;
+  }
+  for (size_t i = 0; i < other.datasets.size(); ++i) ds_map[i] = DatasetIndex(other.datasets[i]);
+  predictions.reserve(predictions.size() + other.predictions.size());
+  for (PredictionRecord r : other.predictions) {
+    r.category_idx = cat_map[r.category_idx];
+    r.dataset_idx = ds_map[r.dataset_idx];
+    r.frame_seq += frames;
+    predictions.push_back(r);
+  }
+  frames += other.frames;
+}
+
+OrderedJson RecordsHeaderJson(const EvalOptions& options) {
+  OrderedJson h;
+  h["format"] = "cpsim-eval-records";
+  h["version"] = kRecordsVersion;
+  h["options"] = options.ToJson();
+  return h;
+}
+
+void WriteJsonLine(std::ostream& out, const OrderedJson& j) { out << j.dump() << '\n'; }
+
+namespace {
+
+void ReadOne(const fs::path& file, RecordSet* part) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string(), "", "a readable records file (cpsim-eval-records)");
+  std::string line;
+  long line_number = 0;
+  bool header = false;
+  long long frame_seq = -1;
+  std::string frame_dataset;
+  long long frame_index = 0;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const Json j = ParseJsonLine(line, file.string(), line_number);
+    const JsonPath at(file.string() + ":" + std::to_string(line_number));
+    if (!header) {
+      if (!j.is_object() || !j.contains("format") || j["format"] != "cpsim-eval-records") {
+        at.Fail("the header {\"format\": \"cpsim-eval-records\", ...} on the first line");
+      }
+      CheckKeys(j, {"format", "version", "options"}, at);
+      const long long version = GetInt(Member(j, "version", at), at / "version", 1, 1000000);
+      if (version != kRecordsVersion) (at / "version").Fail("version " + std::to_string(kRecordsVersion));
+      part->options = EvalOptions::FromJson(Member(j, "options", at), at / "options");
+      header = true;
+      continue;
+    }
+    const std::string type = GetString(Member(j, "type", at), at / "type");
+    if (type == "frame") {
+      CheckKeys(j, {"type", "frame_seq", "dataset", "frame_index", "categories"}, at);
+      const long long seq = GetInt(Member(j, "frame_seq", at), at / "frame_seq", 0, 1LL << 50);
+      if (seq != frame_seq + 1) (at / "frame_seq").Fail("frame_seq " + std::to_string(frame_seq + 1));
+      frame_seq = seq;
+      frame_dataset = GetString(Member(j, "dataset", at), at / "dataset");
+      frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", -(1LL << 50), 1LL << 50);
+      const Json& cats = Member(j, "categories", at);
+      if (!cats.is_array()) (at / "categories").Fail("a list");
+      for (size_t i = 0; i < cats.size(); ++i) {
+        const JsonPath cp = (at / "categories")[i];
+        CheckKeys(cats[i], {"category", "counted", "gt_objects", "gt_kept", "predictions"}, cp);
+        const int c = part->CategoryIndex(GetString(Member(cats[i], "category", cp), cp / "category"));
+        FrameCounts& fc = part->counts[c];
+        const bool counted = GetBool(Member(cats[i], "counted", cp), cp / "counted");
+        const long long gt = GetInt(Member(cats[i], "gt_objects", cp), cp / "gt_objects", 0, 1 << 30);
+        const long long kept = GetInt(Member(cats[i], "gt_kept", cp), cp / "gt_kept", 0, gt);
+        const long long np = GetInt(Member(cats[i], "predictions", cp), cp / "predictions", 0, 1 << 30);
+        fc.frames += 1;
+        fc.predictions += np;
+        if (counted) {
+          fc.frames_counted += 1;
+          fc.gt_objects += gt;
+          fc.gt_kept += kept;
+        } else {
+          fc.predictions_skipped += np;
+        }
+      }
+      part->frames += 1;
+      continue;
+    }
+    if (type != "prediction") (at / "type").Fail("\"frame\" or \"prediction\", got '" + type + "'");
+    if (frame_seq < 0) at.Fail("a frame line before the first prediction line");
+    CheckKeys(j,
+              {"type",
+               "frame_seq",
+               "dataset",
+               "frame_index",
+               "category",
+               "prediction_index",
+               "outcome",
+               "gt_instance_id",
+               "match_distance",
+               "confidence",
+               "score",
+               "pose_status",
+               "scale_ok",
+               "symmetry_rotations",
+               "best_rotation_deg",
+               "iou",
+               "error_2d",
+               "azimuth_error_deg",
+               "elevation_error_deg",
+               "rel_dims_error",
+               "metric_scale_error",
+               "add",
+               "adds",
+               "measured",
+               "pred_keypoints_3d",
+               "gt_keypoints_3d"},
+              at);
+    PredictionRecord r;
+    const long long seq = GetInt(Member(j, "frame_seq", at), at / "frame_seq", 0, 1LL << 50);
+    if (seq != frame_seq)
+      (at / "frame_seq").Fail("frame_seq " + std::to_string(frame_seq) + " (of the last frame line)");
+    r.frame_seq = seq;
+    const std::string dataset = GetString(Member(j, "dataset", at), at / "dataset");
+    r.frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", -(1LL << 50), 1LL << 50);
+    if (dataset != frame_dataset || r.frame_index != frame_index)
+      at.Fail("the dataset and frame_index of the last frame line");
+    r.dataset_idx = part->DatasetIndex(dataset);
+    r.category_idx = part->CategoryIndex(GetString(Member(j, "category", at), at / "category"));
+    r.prediction_index =
+        static_cast<int>(GetInt(Member(j, "prediction_index", at), at / "prediction_index", 0, 1 << 30));
+    r.outcome = ParsePredictionOutcome(GetString(Member(j, "outcome", at), at / "outcome"), at / "outcome");
+    r.pose_status =
+        ParsePoseStatus(GetString(Member(j, "pose_status", at), at / "pose_status"), at / "pose_status");
+    r.scale_ok = GetBool(Member(j, "scale_ok", at), at / "scale_ok");
+    r.confidence = GetNumber(Member(j, "confidence", at), at / "confidence");
+    for (int m = 0; m < kNumMetrics; ++m) {
+      const char* name = MetricName(static_cast<Metric>(m));
+      r.values[m] = GetNumber(Member(j, name, at), at / name);
+    }
+    const Json& measured = Member(j, "measured", at);
+    if (!measured.is_array()) (at / "measured").Fail("a list of metric names");
+    for (size_t i = 0; i < measured.size(); ++i) {
+      const std::string name = GetString(measured[i], (at / "measured")[i]);
+      bool found = false;
+      for (int m = 0; m < kNumMetrics; ++m) {
+        if (name == MetricName(static_cast<Metric>(m))) {
+          r.measured |= 1u << m;
+          found = true;
+        }
+      }
+      if (!found) (at / "measured")[i].Fail("a metric name, got '" + name + "'");
+    }
+    part->predictions.push_back(r);
+  }
+  if (!header) throw InputError(file.string(), "", "a records file with a header line (it is empty)");
+}
+
+}  // namespace
+
+void ReadRecordsFile(const fs::path& file, RecordSet* set) {
+  RecordSet part;
+  ReadOne(file, &part);
+  if (set->frames == 0 && set->categories.empty() && set->predictions.empty()) {
+    *set = part;
+  } else {
+    set->Append(part, file.string());
+  }
+}
+
+RecordSet ReadRecordsFiles(const std::vector<fs::path>& files) {
+  RecordSet set;
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (i == 0) {
+      ReadOne(files[0], &set);
+    } else {
+      RecordSet part;
+      ReadOne(files[i], &part);
+      set.Append(part, files[i].string());
+    }
+  }
+  return set;
+}
+
+}  // namespace cpsim

@@ -1,0 +1,233 @@
+#include "pipeline/eval/report_io.h"
+
+#include <cstdio>
+#include <sstream>
+
+#include "pipeline/core/fs_util.h"
+
+namespace cpsim {
+namespace {
+
+OrderedJson OptJson(const std::optional<double>& v) { return v ? OrderedJson(*v) : OrderedJson(nullptr); }
+
+OrderedJson CategoryJson(const CategoryReport& c) {
+  OrderedJson j;
+  j["category"] = c.category;
+  j["frames"] = {
+      {"frames", c.frames.frames},           {"frames_counted", c.frames.frames_counted},
+      {"gt_objects", c.frames.gt_objects},   {"gt_kept", c.frames.gt_kept},
+      {"predictions", c.frames.predictions}, {"predictions_skipped", c.frames.predictions_skipped}};
+  OrderedJson failures = OrderedJson::object();
+  for (const auto& [k, v] : c.predictions.pose_failures) failures[k] = v;
+  j["predictions"] = {{"evaluated", c.predictions.evaluated},       {"matched", c.predictions.matched},
+                      {"unmatched", c.predictions.unmatched},       {"duplicates", c.predictions.duplicates},
+                      {"pose_failed", c.predictions.pose_failed},   {"invalid", c.predictions.invalid},
+                      {"scale_failed", c.predictions.scale_failed}, {"pose_failures", failures}};
+  j["gt_denominator"] = c.gt_denominator;
+  j["headline"] = {{"ap_iou_50", OptJson(c.ApIou50())},
+                   {"mean_error_2d", OptJson(c.MeanError2d())},
+                   {"ap_azimuth_15", OptJson(c.ApAzimuth15())},
+                   {"ap_elevation_10", OptJson(c.ApElevation10())}};
+  j["mean_error_2d_all"] = OptJson(c.mean_error_2d_all);
+  OrderedJson metrics;
+  for (int m = 0; m < kNumMetrics; ++m) {
+    const MetricResult& r = c.metrics[m];
+    OrderedJson e;
+    e["thresholds"] = r.thresholds;
+    e["ap"] = r.ap ? OrderedJson(*r.ap) : OrderedJson(nullptr);
+    e["mean"] = OptJson(r.mean);
+    e["mean_count"] = r.mean_count;
+    metrics[MetricName(static_cast<Metric>(m))] = e;
+  }
+  j["metrics"] = metrics;
+  return j;
+}
+
+std::string Fixed(const std::optional<double>& v, int digits = 4) {
+  if (!v) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, *v);
+  return buf;
+}
+
+std::string Full(const std::optional<double>& v) {
+  if (!v) return "";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.17g", *v);
+  return buf;
+}
+
+// RFC 4180 quoting for a text field.
+std::string CsvField(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char ch : s) {
+    if (ch == '"') out += '"';
+    out += ch;
+  }
+  return out + "\"";
+}
+
+std::string ProtocolDescription(Protocol p) {
+  switch (p) {
+    case Protocol::kCenterPose:
+      return "CenterPose's evaluation of the Objectron metrics: nearest-GT matching (duplicates all count), "
+             "unmatched predictions at worst values with confidence 0, AP over all predictions ranked by "
+             "confidence";
+    case Protocol::kObjectron:
+      return "Objectron's eval.py: nearest-GT matching, AP accumulated in frame order (order-dependent), "
+             "recall over every GT of a counted frame, 2D thresholds 0..20, no symmetry handling";
+    case Protocol::kStrict:
+      return "one-to-one matching greedy by confidence (each GT at most once, duplicates are false "
+             "positives), AP over all predictions ranked by confidence";
+  }
+  return "";
+}
+
+}  // namespace
+
+OrderedJson ReportToJson(const EvalReport& report) {
+  OrderedJson j;
+  j["format"] = "cpsim-eval-report";
+  j["version"] = kReportVersion;
+  j["protocol"] = ProtocolName(report.options.protocol);
+  j["options"] = report.options.ToJson();
+  j["frames"] = report.frames;
+  OrderedJson cats = OrderedJson::array();
+  for (const auto& c : report.categories) cats.push_back(CategoryJson(c));
+  j["categories"] = cats;
+  j["mean"] = CategoryJson(report.mean);
+  return j;
+}
+
+std::string ReportToMarkdown(const EvalReport& report) {
+  std::ostringstream os;
+  const EvalOptions& o = report.options;
+  os << "# cpsim evaluation report\n\n";
+  os << "Protocol: **" << ProtocolName(o.protocol) << "** (" << ProtocolDescription(o.protocol)
+     << "). Frames: " << report.frames
+     << ". Options: see report.json; definitions in docs/evaluation.md.\n\n";
+  std::vector<const CategoryReport*> rows;
+  for (const auto& c : report.categories) rows.push_back(&c);
+  rows.push_back(&report.mean);
+
+  os << "## Table I layout\n\n";
+  os << "| category | AP@0.5 3D IoU | mean 2D error | AP@15° azimuth | AP@10° elevation |\n";
+  os << "|---|---|---|---|---|\n";
+  for (const CategoryReport* c : rows) {
+    os << "| " << c->category << " | " << Fixed(c->ApIou50()) << " | " << Fixed(c->MeanError2d()) << " | "
+       << Fixed(c->ApAzimuth15()) << " | " << Fixed(c->ApElevation10()) << " |\n";
+  }
+  os << "\nMean 2D error over matched predictions (the reference's); over all evaluated predictions, "
+        "worst values included:";
+  for (const CategoryReport* c : rows) os << " " << c->category << " " << Fixed(c->mean_error_2d_all) << ";";
+  os << "\n\n";
+
+  // AP above 1 happens only when several predictions match one GT and all count.
+  bool above_one = false;
+  for (const CategoryReport* c : rows) {
+    for (const auto& mr : c->metrics) {
+      if (mr.ap) {
+        for (double v : *mr.ap) above_one = above_one || v > 1.0;
+      }
+    }
+  }
+  if (above_one) {
+    os << "**Note:** some AP values exceed 1: several predictions matched the same GT and this protocol "
+          "counts "
+          "them all (recall above 1), as the reference code does. The strict protocol counts duplicates as "
+          "false positives.\n\n";
+  }
+  os << "## Further metrics (means over matched predictions with a measured value)\n\n";
+  os << "| category | mean 3D IoU | mean azimuth err (°) | mean elevation err (°) | mean rel. dims error | "
+        "AP@0.2 rel. dims | mean metric-scale error | AP@0.1 metric scale | mean ADD (m) | AP@0.1 m ADD | "
+        "mean ADD-S (m) | AP@0.1 m ADD-S |\n";
+  os << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  // Bins: rel dims 0.2 = bin 4 of 0..1; metric scale and ADD 0.1 = bin 2 of 0..1
+  // (with the default ranges; the thresholds are in report.json).
+  for (const CategoryReport* c : rows) {
+    os << "| " << c->category << " | " << Fixed(c->metrics[kMetricIou].mean) << " | "
+       << Fixed(c->metrics[kMetricAzimuth].mean, 2) << " | " << Fixed(c->metrics[kMetricElevation].mean, 2)
+       << " | " << Fixed(c->metrics[kMetricRelDims].mean) << " | " << Fixed(c->ApAt(kMetricRelDims, 4))
+       << " | " << Fixed(c->metrics[kMetricScale].mean) << " | " << Fixed(c->ApAt(kMetricScale, 2)) << " | "
+       << Fixed(c->metrics[kMetricAdd].mean) << " | " << Fixed(c->ApAt(kMetricAdd, 2)) << " | "
+       << Fixed(c->metrics[kMetricAddS].mean) << " | " << Fixed(c->ApAt(kMetricAddS, 2)) << " |\n";
+  }
+  os << "\n## Counts\n\n";
+  os << "| category | frames | counted | GT | GT kept | recall denominator | predictions | skipped | "
+        "evaluated | "
+        "matched | unmatched | duplicates | pose failed | invalid | scale failed |\n";
+  os << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const CategoryReport* c : rows) {
+    const FrameCounts& f = c->frames;
+    const PredictionCounts& p = c->predictions;
+    os << "| " << c->category << " | " << f.frames << " | " << f.frames_counted << " | " << f.gt_objects
+       << " | " << f.gt_kept << " | " << c->gt_denominator << " | " << f.predictions << " | "
+       << f.predictions_skipped << " | " << p.evaluated << " | " << p.matched << " | " << p.unmatched << " | "
+       << p.duplicates << " | " << p.pose_failed << " | " << p.invalid << " | " << p.scale_failed << " |\n";
+  }
+  os << "\nPose failures by status (all categories):";
+  if (report.mean.predictions.pose_failures.empty()) os << " none";
+  for (const auto& [k, v] : report.mean.predictions.pose_failures) os << " " << k << " " << v << ";";
+  os << "\n\n## AP curves (mean row; 21 thresholds linspace(0, max, 21))\n\n";
+  os << "| metric | max | AP at thresholds 0, max/20, ..., max |\n|---|---|---|\n";
+  for (int m = 0; m < kNumMetrics; ++m) {
+    const MetricResult& r = report.mean.metrics[m];
+    os << "| " << MetricName(static_cast<Metric>(m)) << " | " << r.thresholds.back() << " | ";
+    if (!r.ap) {
+      os << "n/a";
+    } else {
+      for (int t = 0; t < kNumThresholds; ++t) os << (t ? " " : "") << Fixed((*r.ap)[t], 3);
+    }
+    os << " |\n";
+  }
+  return os.str();
+}
+
+std::string ReportToCsv(const EvalReport& report) {
+  std::ostringstream os;
+  os << "category,protocol,frames,frames_counted,gt_objects,gt_kept,gt_denominator,predictions,"
+        "predictions_skipped,evaluated,matched,unmatched,duplicates,pose_failed,invalid,scale_failed,"
+        "ap_iou_50,mean_error_2d,ap_azimuth_15,ap_elevation_10,mean_error_2d_all";
+  for (int m = 0; m < kNumMetrics; ++m) {
+    if (m != kMetricError2d)
+      os << ",mean_" << MetricName(static_cast<Metric>(m));  // error_2d: in the headline
+  }
+  for (int m = 0; m < kNumMetrics; ++m) {
+    for (int t = 0; t < kNumThresholds; ++t) {
+      char buf[16];
+      std::snprintf(buf, sizeof(buf), "_%02d", t);
+      os << ",ap_" << MetricName(static_cast<Metric>(m)) << buf;
+    }
+  }
+  os << "\n";
+  std::vector<const CategoryReport*> rows;
+  for (const auto& c : report.categories) rows.push_back(&c);
+  rows.push_back(&report.mean);
+  for (const CategoryReport* c : rows) {
+    const FrameCounts& f = c->frames;
+    const PredictionCounts& p = c->predictions;
+    os << CsvField(c->category) << "," << ProtocolName(report.options.protocol) << "," << f.frames << ","
+       << f.frames_counted << "," << f.gt_objects << "," << f.gt_kept << "," << c->gt_denominator << ","
+       << f.predictions << "," << f.predictions_skipped << "," << p.evaluated << "," << p.matched << ","
+       << p.unmatched << "," << p.duplicates << "," << p.pose_failed << "," << p.invalid << ","
+       << p.scale_failed << "," << Full(c->ApIou50()) << "," << Full(c->MeanError2d()) << ","
+       << Full(c->ApAzimuth15()) << "," << Full(c->ApElevation10()) << "," << Full(c->mean_error_2d_all);
+    for (int m = 0; m < kNumMetrics; ++m) {
+      if (m != kMetricError2d) os << "," << Full(c->metrics[m].mean);
+    }
+    for (int m = 0; m < kNumMetrics; ++m) {
+      for (int t = 0; t < kNumThresholds; ++t) os << "," << Full(c->ApAt(static_cast<Metric>(m), t));
+    }
+    os << "\n";
+  }
+  return os.str();
+}
+
+void WriteReportFiles(const std::filesystem::path& dir, const EvalReport& report, const std::string& stem) {
+  WriteFileAtomic(dir / (stem + ".md"), ReportToMarkdown(report));
+  WriteFileAtomic(dir / (stem + ".json"), DumpJson(ReportToJson(report)));
+  WriteFileAtomic(dir / (stem + ".csv"), ReportToCsv(report));
+}
+
+}  // namespace cpsim
