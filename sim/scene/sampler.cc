@@ -1,0 +1,870 @@
+#include "sim/scene/sampler.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "pipeline/core/cuboid.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/random.h"
+#include "sim/scene/assets.h"
+#include "sim/scene/geometry.h"
+
+namespace cpsim::sim {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kDeg = kPi / 180.0;
+// Sequences longer than this check collisions and occlusion on this many evenly
+// spaced frames, with the clearance grown by the largest step between them.
+constexpr int kMaxCheckedCameras = 256;
+
+using Q = Eigen::Quaterniond;
+
+// Every stream of a frame: SeedFor(seed, purpose, {category hash, ids...}), so
+// that scenes of different categories with the same seed are not correlated.
+struct Streams {
+  std::uint64_t seed;
+  std::uint64_t category;
+  Rng operator()(std::string_view purpose, std::uint64_t a) const {
+    return Rng(SeedFor(seed, purpose, {category, a}));
+  }
+  Rng operator()(std::string_view purpose, std::uint64_t a, std::uint64_t b) const {
+    return Rng(SeedFor(seed, purpose, {category, a, b}));
+  }
+  Rng operator()(std::string_view purpose, std::uint64_t a, std::uint64_t b, std::uint64_t c) const {
+    return Rng(SeedFor(seed, purpose, {category, a, b, c}));
+  }
+};
+
+long long UniformCount(Rng& rng, const IntRange& r) {
+  return r.lo + static_cast<long long>(rng.UniformInt(static_cast<std::uint32_t>(r.hi - r.lo + 1)));
+}
+
+double HorizontalRadius(const Vec3& dims) { return 0.5 * std::hypot(dims.x(), dims.z()); }
+
+// Upright pose: yaw about world y, cuboid bottom on the ground at (x, z).
+Rigid3 Upright(double yaw, double x, double z, const Vec3& dims) {
+  return Rigid3(Q(Eigen::AngleAxisd(yaw, Vec3::UnitY())), Vec3(x, 0.5 * dims.y(), z));
+}
+
+// Linear RGB albedo from HSV (hue in [0, 1), values as display sRGB).
+Vec3 HsvToLinear(double h, double s, double v) {
+  const double c = v * s, hp = 6.0 * (h - std::floor(h));
+  const double x = c * (1.0 - std::abs(std::fmod(hp, 2.0) - 1.0));
+  Vec3 rgb;
+  if (hp < 1)
+    rgb = Vec3(c, x, 0);
+  else if (hp < 2)
+    rgb = Vec3(x, c, 0);
+  else if (hp < 3)
+    rgb = Vec3(0, c, x);
+  else if (hp < 4)
+    rgb = Vec3(0, x, c);
+  else if (hp < 5)
+    rgb = Vec3(x, 0, c);
+  else
+    rgb = Vec3(c, 0, x);
+  rgb += Vec3::Constant(v - c);
+  return Vec3(SrgbDecode(rgb.x()), SrgbDecode(rgb.y()), SrgbDecode(rgb.z()));
+}
+
+std::string PickWeighted(Rng& rng, const Weights& w) {
+  double total = 0.0;
+  for (const auto& [name, weight] : w) total += weight;
+  const double u = rng.Uniform() * total;
+  double acc = 0.0;
+  std::string last;
+  for (const auto& [name, weight] : w) {
+    if (weight <= 0.0) continue;
+    acc += weight;
+    last = name;
+    if (u < acc) return name;
+  }
+  return last;
+}
+
+template <typename T>
+const T& PickUniform(Rng& rng, const std::vector<T>& v) {
+  return v[rng.UniformInt(static_cast<std::uint32_t>(v.size()))];
+}
+
+Vec3 RandomColor(Rng& rng, const MaterialOptions& m) {
+  const double h = rng.Uniform();
+  const double s = m.saturation.Sample(rng);
+  const double v = m.value.Sample(rng);
+  return HsvToLinear(h, s, v);
+}
+
+std::shared_ptr<const ImageRgb> ImageOf(const SceneSpec& spec, const std::string& ref) {
+  const auto it = spec.assets.images.find(ref);
+  CPSIM_CHECK(it != spec.assets.images.end(), "image asset '" + ref + "' not loaded (Check() guards this)");
+  return it->second;
+}
+
+// A material of the scene's random kind (MaterialOptions).
+Material RandomMaterial(Rng& rng, const SceneSpec& spec, const MaterialOptions& m) {
+  Material mat;
+  mat.albedo = RandomColor(rng, m);
+  mat.specular = m.specular.Sample(rng);
+  mat.shininess = m.shininess.Sample(rng);
+  const std::string kind = PickWeighted(rng, m.textures);
+  Texture& t = mat.texture;
+  t.color_a = mat.albedo;
+  t.color_b = RandomColor(rng, m);
+  t.scale = m.texture_scale.Sample(rng);
+  t.noise_seed = rng.NextU32();
+  const int axis = static_cast<int>(rng.UniformInt(3));
+  t.axis = Vec3::Unit(axis);
+  if (kind == "checker") {
+    t.type = Texture::Type::kChecker;
+  } else if (kind == "stripes") {
+    t.type = Texture::Type::kStripes;
+  } else if (kind == "noise") {
+    t.type = Texture::Type::kNoise;
+  } else if (kind == "label_bands") {
+    t.type = Texture::Type::kLabelBands;
+    t.axis = Vec3::UnitY();
+    t.band_low = rng.Uniform(0.15, 0.4);
+    t.band_high = rng.Uniform(0.6, 0.85);
+  } else if (kind == "image" && !m.images.empty()) {
+    t.type = Texture::Type::kImage;
+    t.image = ImageOf(spec, PickUniform(rng, m.images));
+    t.color_a = Vec3::Ones();
+  }
+  return mat;
+}
+
+Material StyledMaterial(Rng& rng, const SceneSpec& spec, MaterialStyle style) {
+  const ObjectMaterialOptions& o = spec.materials;
+  Material mat;
+  switch (style) {
+    case MaterialStyle::kRandom:
+      return RandomMaterial(rng, spec, o.base);
+    case MaterialStyle::kLabel: {
+      mat = RandomMaterial(rng, spec, o.base);
+      const bool image = !o.label_images.empty() && rng.Bernoulli(0.5);
+      Texture& t = mat.texture;
+      if (image) {
+        t.type = Texture::Type::kImage;
+        t.image = ImageOf(spec, PickUniform(rng, o.label_images));
+      } else {
+        t.type = Texture::Type::kLabelBands;
+        t.axis = Vec3::UnitY();
+        t.color_b = RandomColor(rng, o.base);
+        t.band_low = rng.Uniform(0.15, 0.4);
+        t.band_high = rng.Uniform(0.6, 0.85);
+      }
+      return mat;
+    }
+    case MaterialStyle::kFabric: {
+      mat = RandomMaterial(rng, spec, o.base);
+      mat.specular = rng.Uniform(0.0, 0.05);
+      Texture& t = mat.texture;
+      if (!o.fabric_images.empty() && rng.Bernoulli(0.6)) {
+        t.type = Texture::Type::kImage;
+        t.image = ImageOf(spec, PickUniform(rng, o.fabric_images));
+      } else {
+        t.type = Texture::Type::kNoise;
+        t.color_b = mat.albedo * rng.Uniform(0.5, 0.8);
+        t.scale = rng.Uniform(0.002, 0.01);
+      }
+      return mat;
+    }
+    case MaterialStyle::kDark: {
+      const double g = rng.Uniform(0.015, 0.06);
+      mat.albedo = Vec3::Constant(g);
+      mat.specular = rng.Uniform(0.3, 0.6);
+      mat.shininess = rng.Uniform(32.0, 256.0);
+      return mat;
+    }
+    case MaterialStyle::kMetal: {
+      const double g = rng.Uniform(0.35, 0.75);
+      mat.albedo = Vec3(g * rng.Uniform(0.95, 1.05), g, g * rng.Uniform(0.95, 1.08));
+      mat.specular = rng.Uniform(0.4, 0.8);
+      mat.shininess = rng.Uniform(64.0, 512.0);
+      return mat;
+    }
+    case MaterialStyle::kPaper: {
+      const double g = rng.Uniform(0.7, 0.88);
+      mat.albedo = Vec3(g, g * rng.Uniform(0.96, 1.0), g * rng.Uniform(0.85, 0.97));
+      mat.specular = 0.02;
+      mat.shininess = 8.0;
+      return mat;
+    }
+    case MaterialStyle::kRubber: {
+      const double g = rng.Uniform(0.02, 0.35);
+      mat.albedo = Vec3::Constant(g);
+      mat.specular = rng.Uniform(0.0, 0.1);
+      mat.shininess = rng.Uniform(8.0, 32.0);
+      return mat;
+    }
+    case MaterialStyle::kInside: {
+      const double g = rng.Uniform(0.02, 0.1);
+      mat.albedo = Vec3(g, g * rng.Uniform(0.7, 1.0), g * rng.Uniform(0.5, 1.0));
+      mat.specular = 0.05;
+      mat.shininess = 16.0;
+      return mat;
+    }
+  }
+  return mat;
+}
+
+// ---------------------------------------------------------------- cameras
+
+struct CameraPlacement {
+  Rigid3 cam_from_world;
+  Vec3 center = Vec3::Zero();  // world
+  double fraction = 0.0;       // achieved
+  bool exact = true;
+};
+
+// The camera on the ray from the target's cuboid centre at (azimuth, elevation)
+// in the target's frame, rotated so that the centre projects to the image centre
+// plus `jitter_px`, at the distance giving `fraction` (see sampler.h).
+CameraPlacement PlaceCamera(const Intrinsics& k, const Rigid3& world_from_target, const Vec3& dims,
+                            double az_deg, double el_deg, double fraction, const Vec2& jitter_px,
+                            double clearance) {
+  const Vec3 ct = world_from_target.translation;
+  const double az = az_deg * kDeg, el = el_deg * kDeg;
+  const Vec3 u = world_from_target.rotation *
+                 Vec3(std::cos(el) * std::cos(az), std::sin(el), std::cos(el) * std::sin(az));
+  const Mat3 look = LookRotation(-u, Vec3::UnitY());
+  const Vec2 target_px(0.5 * (k.width - 1) + jitter_px.x(), 0.5 * (k.height - 1) + jitter_px.y());
+  const Vec3 d = k.Unproject(target_px).normalized();
+  const Mat3 world_from_cam = look * Q::FromTwoVectors(Vec3::UnitZ(), d).inverse().toRotationMatrix();
+  auto pose_at = [&](double s) { return Rigid3(world_from_cam, ct + s * u).Inverse(); };
+  auto frac = [&](double s) { return ProjectedHeightFraction(k, pose_at(s), world_from_target, dims); };
+  CameraPlacement out;
+  double lo = 0.5 * dims.norm() + clearance;
+  double s = lo;
+  if (frac(lo) < fraction) {
+    out.exact = false;
+  } else {
+    double hi = 2.0 * lo;
+    for (int i = 0; i < 200 && frac(hi) > fraction; ++i) {
+      lo = hi;
+      hi *= 2.0;
+    }
+    for (int i = 0; i < 200 && hi - lo > 1e-12 * hi; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (frac(mid) > fraction ? lo : hi) = mid;
+    }
+    s = 0.5 * (lo + hi);
+  }
+  out.cam_from_world = pose_at(s);
+  out.center = ct + s * u;
+  out.fraction = frac(s);
+  return out;
+}
+
+struct Viewpoint {
+  double az_deg, el_deg, fraction;
+  Vec2 jitter;  // pixels
+};
+
+// Smooth trajectory of one sequence (sampler.h): t in [0, 1].
+struct Trajectory {
+  double az0, span, dir, el_c, el_amp, el_phase, f_c, f_amp, f_phase;
+  double jx0, jy0, jx_amp, jy_amp, jx_phase, jy_phase;
+
+  Viewpoint At(double t, const Intrinsics& k) const {
+    Viewpoint v;
+    v.az_deg = az0 + dir * span * (t - 0.5);
+    v.el_deg = el_c + el_amp * std::sin(2.0 * kPi * t + el_phase);
+    v.fraction = f_c + f_amp * std::sin(2.0 * kPi * t + f_phase);
+    v.jitter = Vec2((jx0 + jx_amp * std::sin(kPi * t + jx_phase)) * k.width,
+                    (jy0 + jy_amp * std::sin(kPi * t + jy_phase)) * k.height);
+    return v;
+  }
+};
+
+// Centre and amplitude of a sinusoid that stays inside `range`.
+void CenteredSwing(Rng& rng, const Range& range, const Range& amplitude, double* center, double* amp) {
+  const double half = 0.5 * (range.hi - range.lo);
+  *amp = std::min(amplitude.Sample(rng), half);
+  *center = rng.Uniform(range.lo + *amp, range.hi - *amp);
+}
+
+Trajectory SampleTrajectory(Rng& rng, const CameraOptions& c) {
+  Trajectory t{};
+  t.az0 = c.azimuth_deg.Sample(rng);
+  t.span = c.sequence.azimuth_span_deg.Sample(rng);
+  t.dir = rng.Bernoulli(0.5) ? 1.0 : -1.0;
+  CenteredSwing(rng, c.elevation_deg, c.sequence.elevation_amplitude_deg, &t.el_c, &t.el_amp);
+  t.el_phase = rng.Uniform(0.0, 2.0 * kPi);
+  CenteredSwing(rng, c.height_fraction, c.sequence.height_fraction_amplitude, &t.f_c, &t.f_amp);
+  t.f_phase = rng.Uniform(0.0, 2.0 * kPi);
+  const double j = c.center_jitter;
+  t.jx0 = rng.Uniform(-0.5 * j, 0.5 * j);
+  t.jy0 = rng.Uniform(-0.5 * j, 0.5 * j);
+  t.jx_amp = rng.Uniform(0.0, 0.5 * j);
+  t.jy_amp = rng.Uniform(0.0, 0.5 * j);
+  t.jx_phase = rng.Uniform(0.0, 2.0 * kPi);
+  t.jy_phase = rng.Uniform(0.0, 2.0 * kPi);
+  return t;
+}
+
+// ---------------------------------------------------------------- objects
+
+// Fraction of the target's projected box covered by the occluder's projected
+// box (0 if the occluder lies entirely behind the target); +inf if a corner of
+// the occluder is within `near` of the camera plane.
+double OcclusionFraction(const Intrinsics& k, const Rigid3& cam_from_world, const Rigid3& world_from_target,
+                         const Vec3& target_dims, const Rigid3& world_from_occluder,
+                         const Vec3& occluder_dims, double near) {
+  auto project = [&](const Rigid3& world_from_box, const Vec3& dims, Box2* box, double* zmin, double* zmax) {
+    const Keypoints3 kps = CuboidKeypoints(dims);
+    *box = Box2{1e300, 1e300, -1e300, -1e300};
+    *zmin = 1e300;
+    *zmax = -1e300;
+    for (int i = 1; i < kNumKeypoints; ++i) {
+      const Vec3 p = cam_from_world * (world_from_box * kps[static_cast<size_t>(i)]);
+      *zmin = std::min(*zmin, p.z());
+      *zmax = std::max(*zmax, p.z());
+      if (p.z() < near) return false;
+      const Vec2 px = k.Project(p);
+      box->x_min = std::min(box->x_min, px.x());
+      box->x_max = std::max(box->x_max, px.x());
+      box->y_min = std::min(box->y_min, px.y());
+      box->y_max = std::max(box->y_max, px.y());
+    }
+    return true;
+  };
+  Box2 tb, ob;
+  double tz0, tz1, oz0, oz1;
+  if (!project(world_from_occluder, occluder_dims, &ob, &oz0, &oz1))
+    return std::numeric_limits<double>::infinity();
+  if (!project(world_from_target, target_dims, &tb, &tz0, &tz1)) return 0.0;
+  if (oz0 >= tz1) return 0.0;
+  const double w = std::min(tb.x_max, ob.x_max) - std::max(tb.x_min, ob.x_min);
+  const double h = std::min(tb.y_max, ob.y_max) - std::max(tb.y_min, ob.y_min);
+  if (w <= 0.0 || h <= 0.0) return 0.0;
+  return (w * h) / std::max(tb.Width() * tb.Height(), 1e-12);
+}
+
+ObjectInstance PrimitiveDistractor(Rng& rng, const std::string& kind, double height) {
+  ObjectInstance o;
+  o.category = "distractor";
+  o.attributes = OrderedJson::object();
+  o.attributes["primitive"] = kind;
+  Primitive p;
+  p.material_index = 0;
+  if (kind == "box") {
+    p.type = Primitive::Type::kBox;
+    p.half_extents = 0.5 * Vec3(height * rng.Uniform(0.4, 1.5), height, height * rng.Uniform(0.4, 1.5));
+  } else if (kind == "cylinder") {
+    p.type = Primitive::Type::kCylinder;
+    p.radius = height * rng.Uniform(0.15, 0.6);
+    p.half_height = 0.5 * height;
+  } else if (kind == "sphere") {
+    p.type = Primitive::Type::kSphere;
+    p.radius = 0.5 * height;
+  } else if (kind == "capsule") {
+    p.type = Primitive::Type::kCapsule;
+    p.radius = height * rng.Uniform(0.1, 0.3);
+    p.half_height = 0.5 * height - p.radius;
+  } else if (kind == "torus") {
+    p.type = Primitive::Type::kTorus;  // lying flat on the ground
+    p.minor_radius = 0.5 * height;
+    p.radius = p.minor_radius * rng.Uniform(1.5, 4.0);
+  } else {  // frustum (a cone when the top radius is 0)
+    p.type = Primitive::Type::kFrustum;
+    p.radius = height * rng.Uniform(0.2, 0.6);
+    p.radius_top = rng.Bernoulli(0.3) ? 0.0 : p.radius * rng.Uniform(0.2, 1.0);
+    p.half_height = 0.5 * height;
+  }
+  o.parts.push_back(p);
+  CenterOnCuboid(&o);
+  return o;
+}
+
+struct Placed {
+  ObjectInstance object;
+  std::vector<MaterialSlot> slots;
+  std::uint64_t material_id = 0;  // stable id for the "materials" stream
+};
+
+bool ClearOfCameras(const Rigid3& pose, const Vec3& dims, const std::vector<Vec3>& cameras,
+                    double clearance) {
+  for (const Vec3& c : cameras) {
+    if (PointInBox(pose, dims, c, clearance)) return false;
+  }
+  return true;
+}
+
+bool ClearOfObjects(const Rigid3& pose, const Vec3& dims, const std::vector<Placed>& placed) {
+  for (const Placed& p : placed) {
+    if (OrientedBoxesOverlap(pose, dims, p.object.world_from_object, p.object.dims, 0.002)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+double ProjectedHeightFraction(const Intrinsics& k, const Rigid3& cam_from_world,
+                               const Rigid3& world_from_box, const Vec3& dims) {
+  const Keypoints3 kps = CuboidKeypoints(dims);
+  double vmin = 1e300, vmax = -1e300;
+  for (int i = 1; i < kNumKeypoints; ++i) {
+    const Vec3 p = cam_from_world * (world_from_box * kps[static_cast<size_t>(i)]);
+    if (!(p.z() > 1e-3)) return std::numeric_limits<double>::infinity();
+    const double v = k.fy * p.y() / p.z() + k.cy;
+    vmin = std::min(vmin, v);
+    vmax = std::max(vmax, v);
+  }
+  return (vmax - vmin) / k.height;
+}
+
+Vec2 ViewpointDegrees(const Rigid3& cam_from_world, const Rigid3& world_from_box) {
+  const Vec3 c = world_from_box.Inverse() * cam_from_world.Inverse().translation;
+  return Vec2(std::atan2(c.z(), c.x()) / kDeg, std::atan2(c.y(), std::hypot(c.x(), c.z())) / kDeg);
+}
+
+namespace {
+OrderedJson ToJsonTexture(const Texture& t) {
+  OrderedJson j;
+  j["type"] = static_cast<int>(t.type);
+  j["color_a"] = ToJson(t.color_a);
+  j["color_b"] = ToJson(t.color_b);
+  j["scale"] = t.scale;
+  j["axis"] = ToJson(t.axis);
+  j["band"] = {t.band_low, t.band_high};
+  j["noise_seed"] = t.noise_seed;
+  j["image"] = t.image ? OrderedJson{t.image->width, t.image->height} : OrderedJson();
+  return j;
+}
+OrderedJson ToJsonPrimitive(const Primitive& p) {
+  OrderedJson j;
+  j["type"] = static_cast<int>(p.type);
+  j["pose"] = ToJson(p.object_from_primitive);
+  j["half_extents"] = ToJson(p.half_extents);
+  j["radius"] = p.radius;
+  j["radius_top"] = p.radius_top;
+  j["minor_radius"] = p.minor_radius;
+  j["half_height"] = p.half_height;
+  j["mesh_triangles"] = p.mesh ? p.mesh->triangles.size() : 0;
+  j["mesh_scale"] = ToJson(p.mesh_scale);
+  j["material_index"] = p.material_index;
+  return j;
+}
+}  // namespace
+
+OrderedJson SceneInstanceToJson(const SceneInstance& s) {
+  OrderedJson j;
+  j["scene_name"] = s.scene_name;
+  j["category"] = s.category;
+  j["seed"] = s.seed;
+  j["frame_index"] = s.frame_index;
+  j["sequence_index"] = s.sequence_index;
+  j["intrinsics"] = {s.intrinsics.fx, s.intrinsics.fy,    s.intrinsics.cx,
+                     s.intrinsics.cy, s.intrinsics.width, s.intrinsics.height};
+  j["cam_from_world"] = ToJson(s.cam_from_world);
+  OrderedJson mats = OrderedJson::array();
+  for (const Material& m : s.materials) {
+    mats.push_back({{"albedo", ToJson(m.albedo)},
+                    {"texture", ToJsonTexture(m.texture)},
+                    {"specular", m.specular},
+                    {"shininess", m.shininess}});
+  }
+  j["materials"] = mats;
+  OrderedJson objs = OrderedJson::array();
+  for (const ObjectInstance& o : s.objects) {
+    OrderedJson oj;
+    oj["category"] = o.category;
+    oj["instance_id"] = o.instance_id;
+    oj["is_target"] = o.is_target;
+    oj["symmetry"] = {o.symmetry.TypeName(), o.symmetry.order, o.symmetry.training_rotations};
+    oj["world_from_object"] = ToJson(o.world_from_object);
+    oj["dims"] = ToJson(o.dims);
+    oj["supporting_plane"] = {ToJson(o.supporting_plane.point), ToJson(o.supporting_plane.normal)};
+    oj["attributes"] = o.attributes;
+    OrderedJson parts = OrderedJson::array();
+    for (const Primitive& p : o.parts) parts.push_back(ToJsonPrimitive(p));
+    oj["parts"] = parts;
+    objs.push_back(oj);
+  }
+  j["objects"] = objs;
+  OrderedJson bg = OrderedJson::array();
+  for (const Primitive& p : s.background) bg.push_back(ToJsonPrimitive(p));
+  j["background"] = bg;
+  j["ground_plane"] = {ToJson(s.ground_plane.point), ToJson(s.ground_plane.normal)};
+  OrderedJson lights = OrderedJson::array();
+  for (const Light& l : s.lights) {
+    lights.push_back({{"type", static_cast<int>(l.type)},
+                      {"radiance", ToJson(l.radiance)},
+                      {"direction", ToJson(l.direction)},
+                      {"angular_radius", l.angular_radius},
+                      {"position", ToJson(l.position)},
+                      {"radius", l.radius},
+                      {"edge_u", ToJson(l.edge_u)},
+                      {"edge_v", ToJson(l.edge_v)}});
+  }
+  j["lights"] = lights;
+  j["environment"] = {
+      {"type", static_cast<int>(s.environment.type)},
+      {"color", ToJson(s.environment.color)},
+      {"map",
+       s.environment.map ? OrderedJson{s.environment.map->width, s.environment.map->height} : OrderedJson()},
+      {"rotation_y", s.environment.rotation_y},
+      {"visible", s.environment.visible}};
+  const RenderSettings& r = s.settings;
+  j["settings"] = {{"samples_per_pixel", r.samples_per_pixel},
+                   {"shadows", r.shadows},
+                   {"light_samples", r.light_samples},
+                   {"ambient_occlusion", r.ambient_occlusion},
+                   {"exposure", r.exposure},
+                   {"noise_sigma", r.noise_sigma},
+                   {"blur_sigma", r.blur_sigma},
+                   {"write_normals", r.write_normals}};
+  return j;
+}
+
+SceneInstance SampleFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index) {
+  return SampleFrameWithReport(spec, seed, frame_index).scene;
+}
+
+SampledFrame SampleFrameWithReport(const SceneSpec& spec, std::uint64_t seed, long long frame_index) {
+  if (frame_index < 0) {
+    throw InputError(spec.source, "frame " + std::to_string(frame_index), "expected a frame index >= 0");
+  }
+  spec.Check();
+  SampledFrame result;
+  SampleReport& report = result.report;
+  SceneInstance& scene = result.scene;
+  const Intrinsics k = spec.image.ToIntrinsics();
+  const bool sequence = spec.camera.mode == CameraOptions::Mode::kSequence;
+  const long long n_frames = spec.camera.sequence.frames;
+  const auto key = static_cast<std::uint64_t>(sequence ? frame_index / n_frames : frame_index);
+  const long long frame_in_sequence = sequence ? frame_index % n_frames : 0;
+  const CategoryInfo& info = GetCategory(spec.category);
+  const Streams stream{seed, HashString(spec.category)};
+
+  scene.scene_name = spec.name;
+  scene.category = spec.category;
+  scene.seed = seed;
+  scene.frame_index = frame_index;
+  scene.sequence_index = sequence ? static_cast<long long>(key) : -1;
+  scene.intrinsics = k;
+  scene.ground_plane = Plane{Vec3::Zero(), Vec3::UnitY()};
+
+  // ---- Targets: count, yaws, gaps, depth offsets; shapes.
+  Rng layout = stream("target_layout", key);
+  const long long n_targets = UniformCount(layout, spec.targets.count);
+  std::vector<double> yaws, gaps, depths;
+  for (long long i = 0; i < n_targets; ++i) {
+    yaws.push_back(spec.targets.yaw_deg.Sample(layout) * kDeg);
+    gaps.push_back(spec.targets.gap.Sample(layout));
+    depths.push_back(spec.targets.depth_offset.Sample(layout));
+  }
+  report.targets_requested = static_cast<int>(n_targets);
+  std::vector<ObjectInstance> targets;
+  for (long long i = 0; i < n_targets; ++i) {
+    Rng rng = stream("target_shape", key, static_cast<std::uint64_t>(i));
+    const ShapeValues values = SampleShape(info, spec.shape, rng);
+    BuildResult built = BuildCategoryObject(spec.category, values, spec.assets.mesh);
+    CPSIM_CHECK(built.ok, "category model failed on checked parameters: " + built.why_not);
+    targets.push_back(std::move(built.object));
+  }
+  const Rigid3 world_from_primary = Upright(yaws[0], 0.0, 0.0, targets[0].dims);
+  targets[0].world_from_object = world_from_primary;
+  const Vec3 primary_dims = targets[0].dims;
+  const Vec3 ct = world_from_primary.translation;
+
+  // ---- Cameras: this frame's, a reference one (layout), the ones to keep clear.
+  Rng cam_rng = stream("camera", key);
+  CameraPlacement camera, reference;
+  std::vector<Vec3> keep_clear;
+  double clearance = spec.camera.clearance;
+  std::vector<CameraPlacement> checked;  // cameras for the occlusion test
+  if (!sequence) {
+    Viewpoint v{};
+    for (int attempt = 0; attempt < 16; ++attempt) {
+      v.az_deg = spec.camera.azimuth_deg.Sample(cam_rng);
+      v.el_deg = spec.camera.elevation_deg.Sample(cam_rng);
+      v.fraction = spec.camera.height_fraction.Sample(cam_rng);
+      v.jitter = Vec2(cam_rng.Uniform(-1.0, 1.0) * spec.camera.center_jitter * k.width,
+                      cam_rng.Uniform(-1.0, 1.0) * spec.camera.center_jitter * k.height);
+      camera = PlaceCamera(k, world_from_primary, primary_dims, v.az_deg, v.el_deg, v.fraction, v.jitter,
+                           clearance);
+      if (camera.exact) break;
+    }
+    report.requested_height_fraction = v.fraction;
+    reference = camera;
+    keep_clear.push_back(camera.center);
+    checked.push_back(camera);
+  } else {
+    const Trajectory traj = SampleTrajectory(cam_rng, spec.camera);
+    auto at = [&](double t) {
+      const Viewpoint v = traj.At(t, k);
+      return PlaceCamera(k, world_from_primary, primary_dims, v.az_deg, v.el_deg, v.fraction, v.jitter,
+                         clearance);
+    };
+    const double t_frame = static_cast<double>(frame_in_sequence) / static_cast<double>(n_frames - 1);
+    camera = at(t_frame);
+    report.requested_height_fraction = traj.At(t_frame, k).fraction;
+    reference = at(0.5);
+    const int n_check = static_cast<int>(std::min<long long>(n_frames, kMaxCheckedCameras));
+    for (int i = 0; i < n_check; ++i) checked.push_back(at(static_cast<double>(i) / (n_check - 1)));
+    double step = 0.0;
+    if (n_check < n_frames) {
+      for (int i = 1; i < n_check; ++i)
+        step = std::max(step, (checked[i].center - checked[i - 1].center).norm());
+    }
+    clearance += step;
+    for (const CameraPlacement& c : checked) keep_clear.push_back(c.center);
+    keep_clear.push_back(camera.center);
+  }
+  scene.cam_from_world = camera.cam_from_world;
+  report.camera_exact = camera.exact;
+  report.height_fraction = camera.fraction;
+  const Vec2 viewpoint = ViewpointDegrees(camera.cam_from_world, world_from_primary);
+  report.azimuth_deg = viewpoint.x();
+  report.elevation_deg = viewpoint.y();
+
+  // Horizontal view direction (target -> reference camera) and the lateral axis.
+  Vec3 h = reference.center - ct;
+  h.y() = 0.0;
+  h = h.norm() > 1e-9 ? Vec3(h.normalized()) : Vec3(Vec3::UnitZ());
+  const Vec3 lateral(h.z(), 0.0, -h.x());
+
+  // ---- Place the secondary targets beside the primary one.
+  std::vector<Placed> placed;
+  placed.push_back({targets[0], info.material_slots, 0});
+  double extent[2] = {HorizontalRadius(primary_dims), HorizontalRadius(primary_dims)};
+  for (long long i = 1; i < n_targets; ++i) {
+    ObjectInstance& o = targets[static_cast<size_t>(i)];
+    const int side = i % 2 == 1 ? 0 : 1;
+    const double r = HorizontalRadius(o.dims);
+    const double offset = extent[side] + gaps[static_cast<size_t>(i)] + r;
+    const Vec3 p = (side == 0 ? 1.0 : -1.0) * offset * lateral + depths[static_cast<size_t>(i)] * h;
+    const Rigid3 pose = Upright(yaws[static_cast<size_t>(i)], p.x(), p.z(), o.dims);
+    if (!ClearOfCameras(pose, o.dims, keep_clear, clearance) || !ClearOfObjects(pose, o.dims, placed))
+      continue;
+    extent[side] = offset + r;
+    o.world_from_object = pose;
+    placed.push_back({o, info.material_slots, static_cast<std::uint64_t>(i)});
+  }
+  report.targets_placed = static_cast<int>(placed.size());
+
+  // ---- Distractors.
+  const DistractorOptions& dopt = spec.distractors;
+  Rng count_rng = stream("distractor_count", key);
+  const long long n_distractors = UniformCount(count_rng, dopt.count);
+  report.distractors_requested = static_cast<int>(n_distractors);
+  const Vec3 ref_h(reference.center.x(), 0.0, reference.center.z());
+  const double r_target = HorizontalRadius(primary_dims);
+  for (long long j = 0; j < n_distractors; ++j) {
+    Rng shape_rng = stream("distractor_shape", key, static_cast<std::uint64_t>(j));
+    const double height = dopt.height_fraction.Sample(shape_rng) * primary_dims.y();
+    const bool as_category = !dopt.categories.empty() && shape_rng.Uniform() < dopt.category_probability;
+    Placed d;
+    d.material_id = 1000 + static_cast<std::uint64_t>(j);
+    if (as_category) {
+      const std::string& cat = PickUniform(shape_rng, dopt.categories);
+      const CategoryInfo& dinfo = GetCategory(cat);
+      const ShapeValues values = SampleShape(dinfo, {}, shape_rng);
+      const auto mesh_it = spec.assets.distractor_meshes.find(cat);
+      BuildResult built = BuildCategoryObject(
+          cat, values, mesh_it == spec.assets.distractor_meshes.end() ? nullptr : mesh_it->second);
+      CPSIM_CHECK(built.ok, "distractor model failed: " + built.why_not);
+      d.object = std::move(built.object);
+      const double scale = height / d.object.dims.y();
+      ScaleParts(scale, &d.object.parts);
+      CenterOnCuboid(&d.object);
+      d.object.attributes["scale"] = scale;
+      d.slots = dinfo.material_slots;
+    } else {
+      d.object = PrimitiveDistractor(shape_rng, PickUniform(shape_rng, dopt.primitives), height);
+      d.slots = {MaterialSlot{"surface", MaterialStyle::kRandom}};
+    }
+    d.object.is_target = false;
+    const Vec3 dims = d.object.dims;
+    const double r_d = HorizontalRadius(dims);
+    Rng place_rng = stream("distractor_layout", key, static_cast<std::uint64_t>(j));
+    bool ok = false;
+    for (int attempt = 0; attempt < dopt.attempts && !ok; ++attempt) {
+      const bool occluder = place_rng.Uniform() < dopt.occluder_probability;
+      const double yaw = place_rng.Uniform(0.0, 2.0 * kPi);
+      Vec3 p;
+      if (occluder) {
+        const double alpha = place_rng.Uniform(0.3, 0.7);
+        const double side = place_rng.Uniform(-1.0, 1.0) * (r_target + r_d);
+        p = Vec3(ct.x(), 0.0, ct.z()) + alpha * (ref_h - Vec3(ct.x(), 0.0, ct.z())) + side * lateral;
+      } else {
+        const double dist = r_target + r_d + dopt.around_distance.Sample(place_rng);
+        const double ang = place_rng.Uniform(0.0, 2.0 * kPi);
+        p = Vec3(ct.x() + dist * std::cos(ang), 0.0, ct.z() + dist * std::sin(ang));
+      }
+      const Rigid3 pose = Upright(yaw, p.x(), p.z(), dims);
+      if (!ClearOfObjects(pose, dims, placed) || !ClearOfCameras(pose, dims, keep_clear, clearance)) continue;
+      bool visible_enough = true;
+      for (const CameraPlacement& c : checked) {
+        if (OcclusionFraction(k, c.cam_from_world, world_from_primary, primary_dims, pose, dims, clearance) >
+            dopt.max_occlusion) {
+          visible_enough = false;
+          break;
+        }
+      }
+      if (!visible_enough) continue;
+      d.object.world_from_object = pose;
+      ok = true;
+    }
+    if (ok) placed.push_back(std::move(d));
+  }
+  report.distractors_placed = static_cast<int>(placed.size()) - report.targets_placed;
+
+  // ---- Materials and instance ids.
+  for (std::size_t i = 0; i < placed.size(); ++i) {
+    Placed& p = placed[i];
+    const int offset = static_cast<int>(scene.materials.size());
+    for (std::size_t s = 0; s < p.slots.size(); ++s) {
+      Rng rng = stream("materials", key, p.material_id, static_cast<std::uint64_t>(s));
+      scene.materials.push_back(StyledMaterial(rng, spec, p.slots[s].style));
+    }
+    for (Primitive& part : p.object.parts) {
+      CPSIM_CHECK(part.material_index >= 0 && part.material_index < static_cast<int>(p.slots.size()),
+                  "part material slot out of range");
+      part.material_index += offset;
+    }
+    p.object.instance_id = static_cast<int>(i) + 1;
+    p.object.supporting_plane = scene.ground_plane;
+    scene.objects.push_back(std::move(p.object));
+  }
+
+  // ---- Background: ground quad and backdrop.
+  if (spec.ground.enabled) {
+    Rng rng = stream("background", key, 0);
+    Primitive g;
+    g.type = Primitive::Type::kQuad;
+    g.object_from_primitive = Rigid3(Q::Identity(), Vec3(ct.x(), 0.0, ct.z()));
+    g.half_extents = Vec3(spec.ground.half_size, 0.0, spec.ground.half_size);
+    g.material_index = static_cast<int>(scene.materials.size());
+    scene.materials.push_back(RandomMaterial(rng, spec, spec.ground.material));
+    scene.background.push_back(g);
+  }
+  if (spec.backdrop.enabled) {
+    Rng rng = stream("background", key, 1);
+    double behind = 0.0;  // farthest object extent behind the target (along -h)
+    for (const ObjectInstance& o : scene.objects) {
+      behind = std::max(behind, -(o.world_from_object.translation - ct).dot(h) + HorizontalRadius(o.dims));
+    }
+    double dist = behind + spec.backdrop.distance.Sample(rng);
+    for (const Vec3& c : keep_clear) dist = std::max(dist, -(c - ct).dot(h) + clearance + 0.05);
+    Mat3 r;
+    r.col(0) = lateral;
+    r.col(1) = h;  // the quad's normal faces the camera side
+    r.col(2) = lateral.cross(h);
+    Primitive b;
+    b.type = Primitive::Type::kQuad;
+    b.object_from_primitive = Rigid3(r, Vec3(ct.x(), 0.5 * spec.backdrop.height, ct.z()) - dist * h);
+    b.half_extents = Vec3(spec.backdrop.half_width, 0.0, 0.5 * spec.backdrop.height);
+    b.material_index = static_cast<int>(scene.materials.size());
+    scene.materials.push_back(RandomMaterial(rng, spec, spec.backdrop.material));
+    scene.background.push_back(b);
+  }
+
+  // ---- Lights (azimuths relative to the camera side of the target).
+  {
+    const LightOptions& lo = spec.lights;
+    Rng rng = stream("lights", key);
+    const long long n_lights = UniformCount(rng, lo.count);
+    const double total = lo.irradiance.Sample(rng);
+    std::vector<double> weights;
+    double wsum = 0.0;
+    for (long long i = 0; i < n_lights; ++i) {
+      weights.push_back(i == 0 ? 1.0 : rng.Uniform(0.25, 0.6));
+      wsum += weights.back();
+    }
+    const double view_az = std::atan2(h.z(), h.x());
+    auto inside_object = [&](const Vec3& p) {
+      for (const ObjectInstance& o : scene.objects) {
+        if (PointInBox(o.world_from_object, o.dims, p, 0.01)) return true;
+      }
+      return false;
+    };
+    for (long long i = 0; i < n_lights; ++i) {
+      Light l;
+      const std::string type = PickWeighted(rng, lo.types);
+      const double el = lo.elevation_deg.Sample(rng) * kDeg;
+      const double az = view_az + lo.azimuth_deg.Sample(rng) * kDeg;
+      const Vec3 to_light(std::cos(el) * std::cos(az), std::sin(el), std::cos(el) * std::sin(az));
+      Vec3 tint(1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter),
+                1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter),
+                1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter));
+      tint /= tint.mean();
+      const double e = total * weights[static_cast<size_t>(i)] / wsum;
+      double dist = lo.distance.Sample(rng);
+      const double angular = lo.angular_radius_deg.Sample(rng) * kDeg;
+      const double point_radius = lo.point_radius.Sample(rng);
+      const double side = lo.area_size.Sample(rng);
+      for (int push = 0; push < 8 && inside_object(ct + dist * to_light); ++push) dist *= 1.5;
+      if (type == "directional") {
+        l.type = Light::Type::kDirectional;
+        l.direction = -to_light;
+        l.radiance = e * tint;
+        l.angular_radius = angular;
+      } else if (type == "point") {
+        l.type = Light::Type::kPoint;
+        l.position = ct + dist * to_light;
+        l.radius = point_radius;
+        l.radiance = e * dist * dist * tint;  // I = E d^2 at the target
+      } else {
+        l.type = Light::Type::kArea;
+        const Vec3 n = -to_light;  // emitting toward the target
+        const Vec3 cross_y = n.cross(Vec3::UnitY());
+        const Vec3 a = cross_y.norm() > 1e-6 ? Vec3(cross_y.normalized()) : Vec3(Vec3::UnitX());
+        const Vec3 b = a.cross(n);
+        // Emission side is edge_u x edge_v: choose the order that points along n.
+        l.edge_u = side * a;
+        l.edge_v = side * b;
+        if (l.edge_u.cross(l.edge_v).dot(n) < 0.0) std::swap(l.edge_u, l.edge_v);
+        l.position = ct + dist * to_light - 0.5 * (l.edge_u + l.edge_v);
+        l.radiance = e * dist * dist / (side * side) * tint;  // E ~ L A / d^2 for a small source
+      }
+      scene.lights.push_back(l);
+    }
+  }
+
+  // ---- Environment.
+  {
+    const EnvironmentOptions& eo = spec.environment;
+    Rng rng = stream("environment", key);
+    const bool map = !eo.maps.empty() && rng.Uniform() < eo.map_probability;
+    Environment& env = scene.environment;
+    env.visible = eo.visible;
+    if (map) {
+      env.type = Environment::Type::kMap;
+      const std::string& ref = PickUniform(rng, eo.maps);
+      env.map = spec.assets.environments.at(ref);
+      env.rotation_y = rng.Uniform(0.0, 2.0 * kPi);
+      env.color = Vec3::Constant(eo.map_intensity.Sample(rng));
+    } else {
+      env.type = Environment::Type::kUniform;
+      const double v = eo.color_value.Sample(rng);
+      Vec3 tint(1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter),
+                1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter),
+                1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter));
+      env.color = v * tint / tint.mean();
+    }
+  }
+
+  // ---- Render settings (noise and blur per frame).
+  {
+    const SceneRenderOptions& ro = spec.render;
+    Rng rng = stream("render", static_cast<std::uint64_t>(frame_index));
+    RenderSettings& s = scene.settings;
+    s.samples_per_pixel = ro.samples_per_pixel;
+    s.shadows = ro.shadows;
+    s.light_samples = ro.light_samples;
+    s.ambient_occlusion = ro.ambient_occlusion;
+    s.exposure = ro.exposure;
+    s.noise_sigma = ro.noise_sigma.Sample(rng);
+    s.blur_sigma = ro.blur_sigma.Sample(rng);
+    s.write_normals = ro.normals;
+  }
+  return result;
+}
+
+}  // namespace cpsim::sim
