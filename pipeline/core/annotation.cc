@@ -1,7 +1,9 @@
 #include "pipeline/core/annotation.h"
 
 #include <cmath>
+#include <sstream>
 
+#include "pipeline/core/cuboid.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
 
@@ -33,12 +35,42 @@ std::vector<const ObjectAnnotation*> FrameAnnotation::Targets() const {
 
 namespace {
 
+// Plausibility bounds of the reader (docs/formats.md, "Bounds and consistency"):
+// far beyond any real scene, low enough that products and squares of these
+// values (volumes, squared distances) stay finite downstream.
+constexpr double kMaxMetres = 1e6;       // |coordinate| of any 3D point or translation, metres
+constexpr double kMaxObjectSize = 1e3;   // largest cuboid side, metres
+constexpr double kMaxPixels = 1e15;      // |coordinate| of a 2D keypoint or box, pixels
+// Relative tolerance of the consistency checks between redundant fields.
+constexpr double kConsistencyTolerance = 1e-4;
+
+std::string Num(double x) {
+  std::ostringstream os;
+  os.precision(9);
+  os << x;
+  return os.str();
+}
+
+void CheckMagnitude(const Vec3& v, double bound, const JsonPath& at, const char* what) {
+  if (!(v.cwiseAbs().maxCoeff() <= bound)) at.Fail(std::string(what) + " with coordinates within +-" + Num(bound));
+}
+
+template <typename Array>
+void CheckMagnitudes(const Array& pts, double bound, const JsonPath& at, const char* what) {
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!(pts[i].cwiseAbs().maxCoeff() <= bound)) at[i].Fail(std::string(what) + " with coordinates within +-" + Num(bound));
+  }
+}
+
 OrderedJson BoxToJson(const Box2& b) { return OrderedJson::array({b.x_min, b.y_min, b.x_max, b.y_max}); }
 
 Box2 BoxFromJson(const Json& v, const JsonPath& at) {
   const auto x = GetNumbers(v, at, 4);
   Box2 b{x[0], x[1], x[2], x[3]};
   if (b.x_max < b.x_min || b.y_max < b.y_min) at.Fail("a box [x_min, y_min, x_max, y_max] with min <= max");
+  for (double v : x) {
+    if (!(std::abs(v) <= kMaxPixels)) at.Fail("a box with coordinates within +-" + Num(kMaxPixels) + " pixels");
+  }
   return b;
 }
 
@@ -55,6 +87,7 @@ Plane PlaneFromJson(const Json& v, const JsonPath& at) {
   p.point = GetVec3(Member(v, "point", at), at / "point");
   p.normal = GetVec3(Member(v, "normal", at), at / "normal");
   if (std::abs(p.normal.norm() - 1.0) > 1e-6) (at / "normal").Fail("a unit normal");
+  CheckMagnitude(p.point, kMaxMetres, at / "point", "a point (metres)");
   return p;
 }
 
@@ -116,7 +149,7 @@ OrderedJson ObjectToJson(const ObjectAnnotation& o) {
   return j;
 }
 
-ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at) {
+ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrinsics& intrinsics) {
   CheckKeys(v,
             {"category", "instance_id", "is_target", "symmetry", "cam_from_object", "dims", "relative_dims",
              "keypoints_3d", "keypoints_2d", "keypoint_flags", "visible_fraction", "truncation_fraction",
@@ -137,12 +170,50 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at) {
         static_cast<int>(GetInt(Member(s, "training_rotations", sp), sp / "training_rotations", 1, 1000));
   }
   o.cam_from_object = GetRigid3(Member(v, "cam_from_object", at), at / "cam_from_object");
+  CheckMagnitude(o.cam_from_object.translation, kMaxMetres, at / "cam_from_object" / "translation",
+                 "a translation (metres)");
   o.dims = GetVec3(Member(v, "dims", at), at / "dims");
   if (!(o.dims.minCoeff() > 0.0)) (at / "dims").Fail("positive dims (x, y, z) in metres");
+  if (!(o.dims.maxCoeff() <= kMaxObjectSize)) {
+    (at / "dims").Fail("dims (x, y, z) of at most " + Num(kMaxObjectSize) + " m, got [" + Num(o.dims.x()) + ", " +
+                       Num(o.dims.y()) + ", " + Num(o.dims.z()) + "]");
+  }
   o.relative_dims = GetVec3(Member(v, "relative_dims", at), at / "relative_dims");
   if (!(o.relative_dims.minCoeff() > 0.0)) (at / "relative_dims").Fail("positive relative dims");
+  {
+    const Vec3 r = RelativeDims(o.dims);
+    if (!((o.relative_dims - r).cwiseAbs().maxCoeff() <= kConsistencyTolerance * r.cwiseAbs().maxCoeff())) {
+      (at / "relative_dims").Fail("relative dims (x/y, 1, z/y) of 'dims', i.e. [" + Num(r.x()) + ", 1, " + Num(r.z()) +
+                                  "]");
+    }
+  }
   o.keypoints_3d = GetKeypoints3(Member(v, "keypoints_3d", at), at / "keypoints_3d");
+  {
+    // keypoints_3d must be the cuboid of (cam_from_object, dims) in Objectron order.
+    const Keypoints3 expected = TransformKeypoints(o.cam_from_object, CuboidKeypoints(o.dims));
+    const double tol = kConsistencyTolerance * (o.dims.norm() + o.cam_from_object.translation.norm()) + 1e-9;
+    for (int i = 0; i < kNumKeypoints; ++i) {
+      if (!((o.keypoints_3d[i] - expected[i]).norm() <= tol)) {
+        ((at / "keypoints_3d")[static_cast<size_t>(i)])
+            .Fail("keypoint " + std::to_string(i) +
+                  " of the cuboid given by 'cam_from_object' and 'dims' (Objectron order, camera frame), i.e. [" +
+                  Num(expected[i].x()) + ", " + Num(expected[i].y()) + ", " + Num(expected[i].z()) + "]");
+      }
+    }
+  }
   o.keypoints_2d = GetKeypoints2(Member(v, "keypoints_2d", at), at / "keypoints_2d");
+  CheckMagnitudes(o.keypoints_2d, kMaxPixels, at / "keypoints_2d", "a keypoint (pixels)");
+  for (int i = 0; i < kNumKeypoints; ++i) {
+    // In front of the camera the 2D keypoint is the projection of the 3D one.
+    const Vec3& p = o.keypoints_3d[static_cast<size_t>(i)];
+    if (!(p.z() > 1e-6)) continue;
+    const Vec2 expected = intrinsics.Project(p);
+    if (!((o.keypoints_2d[i] - expected).norm() <= kConsistencyTolerance * (1.0 + expected.norm()))) {
+      ((at / "keypoints_2d")[static_cast<size_t>(i)])
+          .Fail("the projection of keypoints_3d[" + std::to_string(i) + "] with the frame's intrinsics, i.e. [" +
+                Num(expected.x()) + ", " + Num(expected.y()) + "]");
+    }
+  }
   o.keypoint_flags = FlagsFromJson(Member(v, "keypoint_flags", at), at / "keypoint_flags");
   o.visible_fraction = GetNumber(Member(v, "visible_fraction", at), at / "visible_fraction", 0.0, 1.0);
   o.truncation_fraction = GetNumber(Member(v, "truncation_fraction", at), at / "truncation_fraction", 0.0, 1.0);
@@ -227,10 +298,12 @@ FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at) {
     f.intrinsics.Check(at.file(), "intrinsics");
   }
   f.cam_from_world = GetRigid3(Member(j, "cam_from_world", at), at / "cam_from_world");
+  CheckMagnitude(f.cam_from_world.translation, kMaxMetres, at / "cam_from_world" / "translation",
+                 "a translation (metres)");
   f.ground_plane = PlaneFromJson(Member(j, "ground_plane", at), at / "ground_plane");
   const Json& objects = Member(j, "objects", at);
   if (!objects.is_array()) (at / "objects").Fail("a list of objects");
-  for (size_t i = 0; i < objects.size(); ++i) f.objects.push_back(ObjectFromJson(objects[i], (at / "objects")[i]));
+  for (size_t i = 0; i < objects.size(); ++i) f.objects.push_back(ObjectFromJson(objects[i], (at / "objects")[i], f.intrinsics));
   return f;
 }
 

@@ -85,6 +85,14 @@ struct FrameAnnotation {
 
 OrderedJson ToJson(const FrameAnnotation& frame);
 // Validates every field; throws InputError naming `at.file()` and the key.
+// Besides types and ranges (docs/formats.md, "Bounds and consistency"):
+//  - bounds: 3D points and translations within +-1e6 m, cuboid sides in (0, 1000] m,
+//    2D keypoints and boxes within +-1e15 px (so squares and volumes stay finite);
+//  - consistency of the redundant fields, to a relative 1e-4: relative_dims =
+//    RelativeDims(dims); keypoints_3d = the cuboid of (cam_from_object, dims) in
+//    Objectron order; keypoints_2d = the projection of keypoints_3d with the
+//    frame's intrinsics for points with z > 1e-6 (a wrong keypoint order, frame
+//    or pixel convention is an error, not a silently wrong metric).
 FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at);
 
 FrameAnnotation ReadFrameAnnotation(const std::filesystem::path& file);

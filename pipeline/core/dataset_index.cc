@@ -55,7 +55,16 @@ fs::path DatasetIndex::FramePath(long long frame_index, const std::string& suffi
 }
 
 FrameAnnotation DatasetIndex::ReadFrame(long long frame_index) const {
-  return ReadFrameAnnotation(AnnotationPath(frame_index));
+  const fs::path file = AnnotationPath(frame_index);
+  FrameAnnotation f = ReadFrameAnnotation(file);
+  // The file name is the frame index: a copied or renamed file must not be
+  // evaluated as another frame.
+  if (f.frame_index != frame_index) {
+    throw InputError(file.string(), "key 'frame_index'",
+                     "expected " + std::to_string(frame_index) + " (the frame of this file name), got " +
+                         std::to_string(f.frame_index));
+  }
+  return f;
 }
 
 DatasetIndex OpenDataset(const fs::path& dir, bool require_complete) {

@@ -41,6 +41,8 @@ struct DatasetIndex {
 
   std::filesystem::path AnnotationPath(long long frame_index) const;
   std::filesystem::path FramePath(long long frame_index, const std::string& suffix) const;
+  // Reads frames/NNNNNN.json; InputError unless its frame_index is `frame_index`
+  // (a copied or renamed file must not be evaluated as another frame).
   FrameAnnotation ReadFrame(long long frame_index) const;
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "pipeline/core/error.h"
@@ -36,6 +37,78 @@ long LineOfOffset(const std::string& text, size_t offset) {
   offset = std::min(offset, text.size());
   return 1 + static_cast<long>(std::count(text.begin(), text.begin() + static_cast<long>(offset), '\n'));
 }
+
+// Normalises a quaternion unless it is already unit to within rounding. Plain
+// normalized() is not idempotent in floating point (normalising its result can
+// change the last bit), so a write -> read -> write cycle would not reproduce
+// the bytes; a quaternion that is unit to 4e-15 is kept as it is.
+Eigen::Quaterniond StableNormalized(const Eigen::Quaterniond& q) {
+  return std::abs(q.squaredNorm() - 1.0) <= 4e-15 ? q : q.normalized();
+}
+
+// Deepest nesting of arrays/objects accepted. No cpsim format nests more than a
+// few levels; the limit keeps recursive code (nlohmann's dump, copies) from
+// overflowing the stack on hostile input.
+constexpr int kMaxJsonDepth = 100;
+
+// Byte offset where `text` first nests deeper than kMaxJsonDepth (brackets
+// outside strings), or npos.
+size_t TooDeepAt(const std::string& text) {
+  int depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth) return i;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return std::string::npos;
+}
+
+// Parses `text`; every failure is an InputError naming `file` and a line.
+// `line_of` maps a byte offset to the line reported; `what_expected` prefixes the reason.
+Json ParseChecked(const std::string& text, const std::string& file, const std::function<long(size_t)>& line_of,
+                  const std::string& what_expected) {
+  const size_t deep = TooDeepAt(text);
+  if (deep != std::string::npos) {
+    throw InputError(file, std::to_string(line_of(deep)),
+                     what_expected + " (arrays and objects nested at most " + std::to_string(kMaxJsonDepth) +
+                         " deep)");
+  }
+  try {
+    return Json::parse(text);
+  } catch (const Json::parse_error& e) {
+    std::string what = e.what();
+    const auto pos = what.find("syntax error");
+    throw InputError(file, std::to_string(line_of(e.byte == 0 ? 0 : e.byte - 1)),
+                     what_expected + " (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
+  } catch (const Json::exception& e) {
+    // For example out_of_range.406 "number overflow parsing '1e999'": no byte
+    // offset is given, so locate the quoted token if possible.
+    std::string what = e.what();
+    size_t offset = 0;
+    const auto q1 = what.find('\'');
+    const auto q2 = q1 == std::string::npos ? std::string::npos : what.find('\'', q1 + 1);
+    if (q2 != std::string::npos) {
+      const auto at = text.find(what.substr(q1 + 1, q2 - q1 - 1));
+      if (at != std::string::npos) offset = at;
+    }
+    const auto bracket = what.find("] ");
+    throw InputError(file, std::to_string(line_of(offset)),
+                     what_expected + " (" + (bracket == std::string::npos ? what : what.substr(bracket + 2)) +
+                         ")");
+  }
+}
 }  // namespace
 
 Json ReadJsonFile(const std::filesystem::path& file) {
@@ -47,26 +120,13 @@ Json ReadJsonFile(const std::filesystem::path& file) {
   if (text.find_first_not_of(" \t\r\n") == std::string::npos) {
     throw InputError(file.string(), "", "a JSON document, got an empty file");
   }
-  try {
-    return Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    const long line = LineOfOffset(text, e.byte == 0 ? 0 : e.byte - 1);
-    std::string what = e.what();
-    const auto pos = what.find("syntax error");
-    throw InputError(file.string(), std::to_string(line),
-                     "valid JSON (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
-  }
+  return ParseChecked(
+      text, file.string(), [&](size_t offset) { return LineOfOffset(text, offset); }, "valid JSON");
 }
 
 Json ParseJsonLine(const std::string& text, const std::string& file, long line_number) {
-  try {
-    return Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    std::string what = e.what();
-    const auto pos = what.find("syntax error");
-    throw InputError(file, std::to_string(line_number),
-                     "one valid JSON value per line (" + (pos == std::string::npos ? what : what.substr(pos)) + ")");
-  }
+  return ParseChecked(
+      text, file, [&](size_t) { return line_number; }, "one valid JSON value per line");
 }
 
 const Json& Member(const Json& object, const std::string& key, const JsonPath& at) {
@@ -196,7 +256,10 @@ Rigid3 GetRigid3(const Json& v, const JsonPath& at) {
   const Eigen::Quaterniond quat(q[3], q[0], q[1], q[2]);
   if (std::abs(quat.norm() - 1.0) > 1e-3) (at / "quaternion_xyzw").Fail("a unit quaternion [x, y, z, w]");
   const Vec3 t = GetVec3(Member(v, "translation", at), at / "translation");
-  return Rigid3(quat.normalized(), t);
+  Rigid3 out;  // (not the constructor: it normalises again)
+  out.rotation = StableNormalized(quat);
+  out.translation = t;
+  return out;
 }
 
 OrderedJson ToJson(const Vec2& v) { return OrderedJson::array({v.x(), v.y()}); }
@@ -221,7 +284,7 @@ OrderedJson ToJson(const Mat4& m) {
 }
 
 OrderedJson ToJson(const Rigid3& t) {
-  Eigen::Quaterniond q = t.rotation.normalized();
+  Eigen::Quaterniond q = StableNormalized(t.rotation);
   if (q.w() < 0) q.coeffs() *= -1.0;  // canonical sign: w >= 0
   OrderedJson j;
   j["quaternion_xyzw"] = OrderedJson::array({q.x(), q.y(), q.z(), q.w()});

@@ -33,10 +33,12 @@ class JsonPath {
   std::string path_;
 };
 
-// Parses a whole file; a missing file, an empty file or a syntax error throws
-// InputError naming the file (and byte offset / line for syntax errors).
+// Parses a whole file; a missing file, an empty file, a syntax error, a number
+// that overflows a double (1e999) or arrays/objects nested more than 100 deep
+// (a guard for the recursive code that handles parsed values) throw InputError
+// naming the file and the line.
 Json ReadJsonFile(const std::filesystem::path& file);
-// Parses one line of a JSON-lines file; errors name file and line number.
+// Parses one line of a JSON-lines file, with the same rules; errors name file and line number.
 Json ParseJsonLine(const std::string& text, const std::string& file, long line_number);
 
 // Accessors: each throws InputError at `at / key` when the key is missing or the
@@ -59,7 +61,9 @@ Keypoints3 GetKeypoints3(const Json& v, const JsonPath& at);
 Keypoints2 GetKeypoints2(const Json& v, const JsonPath& at);
 Mat4 GetMat4(const Json& v, const JsonPath& at);
 // {"quaternion_xyzw": [x, y, z, w], "translation": [x, y, z]}; the quaternion
-// must have norm within 1e-3 of 1 (it is then normalised).
+// must have norm within 1e-3 of 1 (it is then normalised, unless it is unit to
+// rounding already, so that ToJson(GetRigid3(x)) is a fixed point: write ->
+// read -> write reproduces the bytes).
 Rigid3 GetRigid3(const Json& v, const JsonPath& at);
 
 // Writers matching the readers above.

@@ -1,5 +1,7 @@
 #include "pipeline/core/prediction.h"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 
 #include "pipeline/core/error.h"
@@ -46,6 +48,23 @@ std::array<Vec2, N> PointsFromJson(const Json& v, const JsonPath& at) {
   return out;
 }
 
+// Plausibility bounds of the reader (docs/formats.md, "Bounds and consistency"),
+// the same as the annotation reader's: squares and products stay finite downstream.
+constexpr double kMaxMetres = 1e6;   // |coordinate| of 3D points, translations, dims, obj_scale
+constexpr double kMaxPixels = 1e15;  // |coordinate| of 2D points and boxes, pixels
+
+template <typename V>
+void CheckBound(const V& v, double bound, const JsonPath& at) {
+  if (!(v.cwiseAbs().maxCoeff() <= bound)) {
+    at.Fail("values within +-" + std::string(bound == kMaxPixels ? "1e15 (pixels)" : "1e6 (metres or units)"));
+  }
+}
+
+template <typename Array>
+void CheckBounds(const Array& pts, double bound, const JsonPath& at) {
+  for (size_t i = 0; i < pts.size(); ++i) CheckBound(pts[i], bound, at[i]);
+}
+
 }  // namespace
 
 OrderedJson ToJson(const PredictedObject& p) {
@@ -63,11 +82,8 @@ OrderedJson ToJson(const PredictedObject& p) {
   // Unset pose fields are written as zeros so the file never carries NaN.
   j["cam_from_object"] = ToJson(ok ? p.cam_from_object : Rigid3());
   j["location"] = ToJson(ok ? p.cam_from_object.translation : Vec3::Zero());
-  {
-    Eigen::Quaterniond q = ok ? p.cam_from_object.rotation.normalized() : Eigen::Quaterniond::Identity();
-    if (q.w() < 0) q.coeffs() *= -1.0;
-    j["quaternion_xyzw"] = OrderedJson::array({q.x(), q.y(), q.z(), q.w()});
-  }
+  // The same numbers as cam_from_object's (one normalisation, canonical sign w >= 0).
+  j["quaternion_xyzw"] = j["cam_from_object"]["quaternion_xyzw"];
   j["dims"] = ToJson(p.dims);
   j["kps_pnp"] = ToJson(ok ? p.kps_pnp : ZeroKeypoints2());
   j["kps_3d_cam"] = ToJson(ok ? p.kps_3d_cam : ZeroKeypoints3());
@@ -111,6 +127,23 @@ PredictedObject PredictedObjectFromJson(const Json& j, const JsonPath& at) {
   // they are validated but cam_from_object is authoritative.
   GetVec3(Member(j, "location", at), at / "location");
   GetNumbers(Member(j, "quaternion_xyzw", at), at / "quaternion_xyzw", 4);
+  CheckBound(p.ct, kMaxPixels, at / "ct");
+  CheckBound(Vec2(std::max(std::abs(p.bbox.x_min), std::abs(p.bbox.x_max)),
+                  std::max(std::abs(p.bbox.y_min), std::abs(p.bbox.y_max))),
+             kMaxPixels, at / "bbox");
+  CheckBounds(p.kps_displacement_mean, kMaxPixels, at / "kps_displacement_mean");
+  CheckBounds(p.kps_heatmap_mean, kMaxPixels, at / "kps_heatmap_mean");
+  CheckBounds(p.kps_pnp, kMaxPixels, at / "kps_pnp");
+  CheckBound(p.obj_scale, kMaxMetres, at / "obj_scale");
+  CheckBound(p.cam_from_object.translation, kMaxMetres, at / "cam_from_object" / "translation");
+  CheckBound(p.dims, kMaxMetres, at / "dims");
+  CheckBounds(p.kps_3d_cam, kMaxMetres, at / "kps_3d_cam");
+  if (!(p.reprojection_error_px >= 0.0 && p.reprojection_error_px <= kMaxPixels)) {
+    (at / "reprojection_error_px").Fail("a non-negative RMS error in pixels (at most 1e15)");
+  }
+  if (!(p.scale_factor > 0.0 && p.scale_factor <= kMaxMetres)) {
+    (at / "scale_factor").Fail("a positive scale factor (metres per model unit, at most 1e6)");
+  }
   if (p.PoseOk() && !(p.kps_3d_cam[0].z() > 0.0)) (at / "kps_3d_cam").Fail("a box in front of the camera (z > 0) for pose_status ok");
   return p;
 }

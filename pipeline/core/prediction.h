@@ -72,6 +72,9 @@ struct FramePrediction {
 };
 
 OrderedJson ToJson(const PredictedObject& p);
+// Validates every field (types, ranges; 3D values within +-1e6, 2D values within
+// +-1e15 px, scale_factor in (0, 1e6], reprojection error >= 0; a pose_status ok
+// box in front of the camera); throws InputError naming `at.file()` and the key.
 PredictedObject PredictedObjectFromJson(const Json& j, const JsonPath& at);
 OrderedJson ToJson(const FramePrediction& f);
 FramePrediction FramePredictionFromJson(const Json& j, const JsonPath& at);
