@@ -1,1 +1,15 @@
-# sim/dataset: filled in by its module work.
+cpsim_add_library(cpsim_dataset
+  SOURCES
+    export.cc
+    ground_truth.cc
+    render_job.cc
+    writer.cc
+  PUBLIC_DEPS
+    cpsim_render
+    cpsim_scene
+    cpsim_core
+  PRIVATE_DEPS
+    opencv_core
+    opencv_imgproc
+    opencv_imgcodecs
+)

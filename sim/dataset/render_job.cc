@@ -1,0 +1,298 @@
+#include "sim/dataset/render_job.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "pipeline/core/dataset_index.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
+#include "sim/render/renderer.h"
+#include "sim/scene/sampler.h"
+
+namespace fs = std::filesystem;
+
+namespace cpsim::sim {
+
+Shard Shard::Parse(const std::string& text, const std::string& source) {
+  const auto slash = text.find('/');
+  Shard s;
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument("no slash");
+    size_t used = 0;
+    s.index = std::stoi(text.substr(0, slash), &used);
+    if (used != slash) throw std::invalid_argument("index");
+    const std::string n = text.substr(slash + 1);
+    s.count = std::stoi(n, &used);
+    if (used != n.size()) throw std::invalid_argument("count");
+  } catch (const std::exception&) {
+    throw InputError(source, "", "a shard I/N (for example 0/4), got '" + text + "'");
+  }
+  if (s.count < 1 || s.count > 100000 || s.index < 0 || s.index >= s.count) {
+    throw InputError(source, "", "a shard I/N with 0 <= I < N <= 100000, got '" + text + "'");
+  }
+  return s;
+}
+
+ProgressMode ParseProgressMode(const std::string& name, const std::string& source) {
+  if (name == "auto") return ProgressMode::kAuto;
+  if (name == "bar") return ProgressMode::kBar;
+  if (name == "lines") return ProgressMode::kLines;
+  if (name == "none") return ProgressMode::kNone;
+  throw InputError(source, "", "one of auto, bar, lines, none, got '" + name + "'");
+}
+
+void RenderJobOptions::Check() const {
+  if (out.empty()) throw InputError("--out", "", "an output folder");
+  if (frames < 1 || frames > kMaxFrames) {
+    throw InputError("--frames", "", "a frame count in [1, " + std::to_string(kMaxFrames) + "], got " + std::to_string(frames));
+  }
+  if (threads < 0 || threads > 1024) throw InputError("--threads", "", "a thread count in [0, 1024]");
+  if (resume && force) throw InputError("--resume/--force", "", "at most one of --resume and --force");
+  write.Check();
+}
+
+DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, ExportFormat format) {
+  DatasetManifest m;
+  m.scene = spec.name;
+  m.category = spec.category;
+  m.seed = seed;
+  m.frame_count = frames;
+  m.layout = ExportFormatName(format);
+  m.extra["writer"] = "cpsim";
+  m.extra["scene_file"] = "scene.yaml";
+  m.extra["image"] = {{"width", spec.image.width}, {"height", spec.image.height}};
+  return m;
+}
+
+RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index, int threads,
+                                    const GroundTruthOptions& gt_options) {
+  const SceneInstance instance = SampleFrame(spec, seed, frame_index);
+  RenderOptions render_options;
+  render_options.threads = threads;
+  const RenderScene scene(instance, render_options);
+  RenderedDatasetFrame out;
+  out.frame = scene.Render();
+  out.annotation = ComputeGroundTruth(instance, scene, out.frame, gt_options);
+  return out;
+}
+
+namespace {
+
+class Progress {
+ public:
+  Progress(ProgressMode mode, std::ostream& out, std::string label, long long total)
+      : out_(out), label_(std::move(label)), total_(total), start_(Clock::now()), last_(start_) {
+    if (mode == ProgressMode::kAuto) mode = isatty(STDERR_FILENO) && &out == &std::cerr ? ProgressMode::kBar : ProgressMode::kLines;
+    mode_ = mode;
+  }
+  void Update(long long done, bool final = false) {
+    if (mode_ == ProgressMode::kNone) return;
+    const auto now = Clock::now();
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const double since = std::chrono::duration<double>(now - last_).count();
+    if (!final && mode_ == ProgressMode::kLines && since < 5.0) return;
+    if (!final && mode_ == ProgressMode::kBar && since < 0.1) return;
+    last_ = now;
+    const double rate = elapsed > 0 ? done / elapsed : 0.0;
+    const double eta = rate > 0 ? (total_ - done) / rate : 0.0;
+    char buf[256];
+    if (mode_ == ProgressMode::kBar) {
+      const int width = 30;
+      const int filled = total_ > 0 ? static_cast<int>(width * done / total_) : width;
+      std::string bar(static_cast<size_t>(filled), '#');
+      bar.resize(width, '.');
+      std::snprintf(buf, sizeof(buf), "\r%s [%s] %lld/%lld frames  %.1f frames/s  ETA %.0f s ", label_.c_str(),
+                    bar.c_str(), done, total_, rate, eta);
+      out_ << buf << (final ? "\n" : "") << std::flush;
+    } else {
+      std::snprintf(buf, sizeof(buf), "%s: %lld/%lld frames, %.1f frames/s, ETA %.0f s", label_.c_str(), done, total_,
+                    rate, eta);
+      out_ << buf << "\n" << std::flush;
+    }
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  std::ostream& out_;
+  std::string label_;
+  long long total_;
+  ProgressMode mode_ = ProgressMode::kLines;
+  Clock::time_point start_;
+  Clock::time_point last_;
+};
+
+// Prepares the output folder (see RenderDataset for the rules).
+void PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_text) {
+  const fs::path manifest_path = o.out / "manifest.json";
+  std::error_code ec;
+  const bool exists_nonempty = fs::exists(o.out, ec) && fs::is_directory(o.out, ec) && !fs::is_empty(o.out, ec);
+  if (exists_nonempty && !o.force) {
+    const bool has_manifest = fs::exists(manifest_path);
+    const bool same = has_manifest && ReadFileBytes(manifest_path) == manifest_text;
+    if (o.resume || o.shard.count > 1) {
+      if (has_manifest && !same) {
+        throw InputError(manifest_path.string(), "",
+                         "the manifest of the same scene, seed, frame count and format to resume or fill shards "
+                         "(this folder holds a different dataset; pass --force to replace it)");
+      }
+      if (!has_manifest && o.resume) {
+        throw InputError(o.out.string(), "", "a cpsim dataset folder to resume (no manifest.json)");
+      }
+      if (!has_manifest) {
+        // Another shard may be creating the dataset right now: accept only its files.
+        for (const auto& e : fs::directory_iterator(o.out)) {
+          const std::string name = e.path().filename().string();
+          const bool ours = name == "frames" || name == "centerpose" || name == "dope" ||
+                            name.rfind("manifest.json", 0) == 0 || name.rfind("scene.yaml", 0) == 0;
+          if (!ours) throw InputError(o.out.string(), "", "an empty folder or a dataset of the same scene for shards");
+        }
+      }
+      PrepareOutputDir(o.out, false, true);
+      return;
+    }
+  }
+  PrepareOutputDir(o.out, o.force, false);
+}
+
+}  // namespace
+
+RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& options) {
+  options.Check();
+  SceneSpec spec = spec_in;
+  const std::uint64_t seed = options.seed.value_or(spec.seed);
+  spec.seed = seed;
+  spec.Check();
+  const DatasetManifest manifest = MakeManifest(spec, seed, options.frames, options.write.format);
+  const std::string manifest_text = DumpJson(ToJson(manifest));
+  PrepareDatasetDir(options, manifest_text);
+  WriteFileAtomic(options.out / "manifest.json", manifest_text);
+  WriteResolvedScene(options.out / "scene.yaml", spec);
+
+  std::ostream& log = options.log ? *options.log : std::cerr;
+  std::vector<long long> todo;
+  RenderJobResult result;
+  for (long long i = 0; i < options.frames; ++i) {
+    if (!options.shard.Owns(i)) continue;
+    if ((options.resume || options.shard.count > 1) && fs::exists(options.out / "frames" / (FrameStem(i) + ".json"))) {
+      ++result.skipped;
+      continue;
+    }
+    todo.push_back(i);
+  }
+  Progress progress(options.progress, log, options.label.empty() ? spec.name : options.label,
+                    static_cast<long long>(todo.size()));
+  const auto start = std::chrono::steady_clock::now();
+  for (long long i : todo) {
+    RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, options.threads, options.ground_truth);
+    WriteFrame(options.out, std::move(f.annotation), f.frame, options.write);
+    ++result.rendered;
+    progress.Update(result.rendered);
+  }
+  progress.Update(result.rendered, true);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+namespace {
+// Writes the merged dataset into the prepared folder `out` (MergeDatasets).
+void WriteMergedFiles(const std::vector<fs::path>& shards, const std::vector<int>& owner,
+                      const DatasetManifest& manifest, const std::string& manifest_text, const std::string& scene_text,
+                      const fs::path& out);
+}  // namespace
+
+void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, bool force) {
+  if (shards.empty()) throw InputError("cpsim merge", "", "at least one shard folder");
+  std::string manifest_text;
+  std::string scene_text;
+  for (const auto& s : shards) {
+    const fs::path m = s / "manifest.json";
+    if (!fs::exists(m)) throw InputError(s.string(), "", "a cpsim dataset folder (no manifest.json)");
+    DatasetManifestFromJson(ReadJsonFile(m), JsonPath(m.string()));  // validates
+    const std::string text = ReadFileBytes(m);
+    if (manifest_text.empty()) {
+      manifest_text = text;
+      scene_text = ReadFileBytes(s / "scene.yaml");
+    } else if (text != manifest_text) {
+      throw InputError(m.string(), "", "the same manifest as " + (shards[0] / "manifest.json").string() +
+                                           " (shards of one dataset: same scene, seed, frames, format)");
+    }
+  }
+  const DatasetManifest manifest = DatasetManifestFromJson(Json::parse(manifest_text), JsonPath("manifest"));
+  // Every frame must be complete in some shard (the first shard holding it is
+  // used). Checked frame by frame and failing at the first missing one: a
+  // manifest may claim up to 10^8 frames, so no full scan before the check.
+  std::vector<int> owner;
+  for (long long i = 0; i < manifest.frame_count; ++i) {
+    int o = -1;
+    for (size_t k = 0; k < shards.size() && o < 0; ++k) {
+      if (fs::exists(shards[k] / "frames" / (FrameStem(i) + ".json"))) o = static_cast<int>(k);
+    }
+    if (o < 0) {
+      throw InputError(shards[0].string(), "", "every frame in some shard (frame " + std::to_string(i) +
+                                                   " is in none; render it with --shard and --resume)");
+    }
+    owner.push_back(o);
+  }
+  std::error_code ec;
+  const bool existed = fs::exists(out, ec);
+  PrepareOutputDir(out, force, false);
+  try {
+    WriteMergedFiles(shards, owner, manifest, manifest_text, scene_text, out);
+  } catch (...) {
+    if (!existed) fs::remove_all(out, ec);  // bad input leaves no partial output
+    throw;
+  }
+}
+
+namespace {
+
+void WriteMergedFiles(const std::vector<fs::path>& shards, const std::vector<int>& owner,
+                      const DatasetManifest& manifest, const std::string& manifest_text, const std::string& scene_text,
+                      const fs::path& out) {
+  WriteFileAtomic(out / "manifest.json", manifest_text);
+  WriteFileAtomic(out / "scene.yaml", scene_text);
+  // The files of each (shard, sub-folder), by frame stem (the name up to its
+  // first '.'), listed once: a per-frame scan would be quadratic in the frames.
+  std::map<std::pair<size_t, std::string>, std::map<std::string, std::vector<fs::path>>> listing;
+  for (size_t k = 0; k < shards.size(); ++k) {
+    for (const char* sub : {"frames", "centerpose", "dope"}) {
+      const fs::path dir = shards[k] / sub;
+      if (!fs::exists(dir)) continue;
+      auto& by_stem = listing[{k, sub}];
+      for (const auto& e : fs::directory_iterator(dir)) {
+        const std::string name = e.path().filename().string();
+        if (IsTempName(name)) continue;
+        by_stem[name.substr(0, name.find('.'))].push_back(e.path());
+      }
+    }
+  }
+  for (long long i = 0; i < manifest.frame_count; ++i) {
+    const size_t k = static_cast<size_t>(owner[static_cast<size_t>(i)]);
+    const std::string stem = FrameStem(i);
+    for (const char* sub : {"frames", "centerpose", "dope"}) {
+      const auto l = listing.find({k, sub});
+      if (l == listing.end()) continue;
+      const auto f = l->second.find(stem);
+      if (f == l->second.end()) continue;
+      // Copy every file of this frame; the annotation last.
+      std::vector<fs::path> files = f->second;
+      std::sort(files.begin(), files.end(), [&](const fs::path& a, const fs::path& b) {
+        const bool aj = std::string(sub) == "frames" && a.filename() == stem + ".json";
+        const bool bj = std::string(sub) == "frames" && b.filename() == stem + ".json";
+        if (aj != bj) return bj;
+        return a < b;
+      });
+      for (const auto& file : files) WriteFileAtomic(out / sub / file.filename(), ReadFileBytes(file));
+    }
+  }
+}
+
+}  // namespace
+
+}  // namespace cpsim::sim

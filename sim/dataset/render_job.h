@@ -1,0 +1,83 @@
+// Rendering a dataset: every frame is a pure function of (scene, seed, frame
+// index), so frames can be rendered in any order, by any number of processes
+// (shards), resumed after an interruption, and merged into exactly the folder
+// one machine would have made (docs/datasets.md).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pipeline/core/dataset_index.h"
+#include "sim/dataset/ground_truth.h"
+#include "sim/dataset/writer.h"
+#include "sim/scene/scene_spec.h"
+
+namespace cpsim::sim {
+
+// Shard I of N owns the frames with index % N == I.
+struct Shard {
+  int index = 0;
+  int count = 1;
+  // "I/N" with 0 <= I < N <= 100000; throws InputError(source, ...) otherwise.
+  static Shard Parse(const std::string& text, const std::string& source = "--shard");
+  bool Owns(long long frame_index) const { return frame_index % count == index; }
+};
+
+enum class ProgressMode {
+  kAuto,   // a bar on a terminal, plain lines otherwise
+  kBar,    // one self-updating line: frames done, frames/s, ETA
+  kLines,  // a line every 5 s and at the end (for logs)
+  kNone,
+};
+ProgressMode ParseProgressMode(const std::string& name, const std::string& source = "--progress");
+
+struct RenderJobOptions {
+  std::filesystem::path out;           // dataset folder
+  long long frames = 0;                // frames 0 .. frames-1, [1, kMaxFrames]
+  std::optional<std::uint64_t> seed;   // overrides the scene's seed
+  int threads = 0;                     // renderer threads (0 = all); output does not depend on it
+  Shard shard;                         // which frames this process renders
+  bool resume = false;                 // keep complete frames of an existing folder, render the rest
+  bool force = false;                  // replace an existing non-empty folder
+  WriteOptions write;                  // formats and encoder settings
+  GroundTruthOptions ground_truth;
+  ProgressMode progress = ProgressMode::kAuto;
+  std::ostream* log = nullptr;         // progress output (nullptr = std::cerr)
+  std::string label;                   // progress label (default: the scene name)
+
+  void Check() const;
+};
+
+inline constexpr long long kMaxFrames = 10000000;
+
+struct RenderJobResult {
+  long long rendered = 0;  // frames rendered by this call
+  long long skipped = 0;   // complete frames kept (--resume)
+  double seconds = 0.0;
+};
+
+// The manifest of a dataset of `spec` (seed already resolved) with `frames` frames.
+DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, ExportFormat format);
+
+// Renders the shard's frames of the dataset into options.out. An existing
+// non-empty folder is an InputError unless --force (replaced), --resume, or it
+// is a dataset with the same manifest being filled by several shards.
+RenderJobResult RenderDataset(const SceneSpec& spec, const RenderJobOptions& options);
+
+// Renders one frame completely (sample, render, ground truth) without writing.
+struct RenderedDatasetFrame {
+  FrameAnnotation annotation;
+  RenderedFrame frame;
+};
+RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index, int threads,
+                                    const GroundTruthOptions& gt_options = {});
+
+// Merges shard folders (each a dataset with the same manifest) into `out`:
+// verifies the manifests agree and that every frame is present exactly once.
+void MergeDatasets(const std::vector<std::filesystem::path>& shards, const std::filesystem::path& out, bool force);
+
+}  // namespace cpsim::sim

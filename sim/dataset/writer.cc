@@ -1,0 +1,98 @@
+#include "sim/dataset/writer.h"
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pipeline/core/dataset_index.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/exr_io.h"
+#include "pipeline/core/fs_util.h"
+#include "sim/dataset/export.h"
+
+namespace fs = std::filesystem;
+
+namespace cpsim::sim {
+
+ExportFormat ParseExportFormat(const std::string& name, const std::string& source) {
+  if (name == "cpsim") return ExportFormat::kCpsim;
+  if (name == "centerpose") return ExportFormat::kCenterPose;
+  if (name == "dope") return ExportFormat::kDope;
+  throw InputError(source, "", "one of cpsim, centerpose, dope, got '" + name + "'");
+}
+
+std::string ExportFormatName(ExportFormat format) {
+  switch (format) {
+    case ExportFormat::kCpsim: return "cpsim";
+    case ExportFormat::kCenterPose: return "centerpose";
+    case ExportFormat::kDope: return "dope";
+  }
+  return "cpsim";
+}
+
+void WriteOptions::Check() const {
+  if (png_compression < 0 || png_compression > 9) {
+    throw InputError("write options", "png_compression", "a zlib level in [0, 9], got " + std::to_string(png_compression));
+  }
+}
+
+std::vector<std::uint8_t> EncodePng(const RenderedFrame& frame, int compression) {
+  CPSIM_CHECK(frame.rgb.size() == static_cast<size_t>(frame.width) * frame.height * 3, "rgb size");
+  cv::Mat rgb(frame.height, frame.width, CV_8UC3, const_cast<std::uint8_t*>(frame.rgb.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  std::vector<std::uint8_t> bytes;
+  const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, compression};
+  CPSIM_CHECK(cv::imencode(".png", bgr, bytes, params), "PNG encoding failed");
+  return bytes;
+}
+
+void WriteFrame(const fs::path& dir, FrameAnnotation annotation, const RenderedFrame& frame,
+                const WriteOptions& options) {
+  const std::string stem = FrameStem(annotation.frame_index);
+  const fs::path frames = dir / "frames";
+  const std::vector<std::uint8_t> png = EncodePng(frame, options.png_compression);
+  const std::string png_bytes(png.begin(), png.end());
+  annotation.rgb_file = stem + ".png";
+  WriteFileAtomic(frames / annotation.rgb_file, png_bytes);
+  if (options.write_depth) {
+    ExrImage depth;
+    depth.width = frame.width;
+    depth.height = frame.height;
+    depth.channels.push_back(ExrChannel{"Z", ExrChannel::Type::kFloat, frame.depth, {}});
+    annotation.depth_file = stem + ".depth.exr";
+    WriteExr(frames / annotation.depth_file, depth);
+  }
+  if (options.write_instance) {
+    ExrImage ids;
+    ids.width = frame.width;
+    ids.height = frame.height;
+    ids.channels.push_back(ExrChannel{"id", ExrChannel::Type::kUint, {}, frame.instance_id});
+    annotation.instance_file = stem + ".id.exr";
+    WriteExr(frames / annotation.instance_file, ids);
+  }
+  if (!frame.normals.empty()) {
+    ExrImage normals;
+    normals.width = frame.width;
+    normals.height = frame.height;
+    const size_t n = static_cast<size_t>(frame.width) * frame.height;
+    for (int c = 0; c < 3; ++c) {
+      ExrChannel ch{std::string("N.") + "XYZ"[c], ExrChannel::Type::kFloat, std::vector<float>(n), {}};
+      for (size_t i = 0; i < n; ++i) ch.f[i] = frame.normals[3 * i + c];
+      normals.channels.push_back(std::move(ch));
+    }
+    annotation.normals_file = stem + ".normals.exr";
+    WriteExr(frames / annotation.normals_file, normals);
+  }
+  if (options.format != ExportFormat::kCpsim) {
+    const bool cp = options.format == ExportFormat::kCenterPose;
+    const fs::path export_dir = dir / (cp ? "centerpose" : "dope");
+    WriteFileAtomic(export_dir / (stem + ".png"), png_bytes);
+    const OrderedJson j = cp ? ToCenterPoseJson(annotation) : ToDopeJson(annotation, stem + ".png");
+    WriteFileAtomic(export_dir / (stem + ".json"), DumpJson(j));
+  }
+  // Last: the annotation marks the frame complete.
+  WriteFrameAnnotation(frames / (stem + ".json"), annotation);
+}
+
+}  // namespace cpsim::sim
