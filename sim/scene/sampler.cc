@@ -401,6 +401,25 @@ bool ClearOfObjects(const Rigid3& pose, const Vec3& dims, const std::vector<Plac
   return true;
 }
 
+// True iff every camera sees the box in front, with its projected centre and at
+// least 5 of its 8 projected corners inside the image (TargetOptions::in_view).
+bool InView(const Intrinsics& k, const Rigid3& world_from_object, const Vec3& dims,
+            const std::vector<CameraPlacement>& cameras) {
+  const Keypoints3 kps = CuboidKeypoints(dims);
+  for (const CameraPlacement& c : cameras) {
+    int corners_inside = 0;
+    for (int i = 0; i < kNumKeypoints; ++i) {
+      const Vec3 p = c.cam_from_world * (world_from_object * kps[i]);
+      if (!(p.z() > 0.0)) return false;
+      const bool inside = k.Contains(k.Project(p));
+      if (i == 0 && !inside) return false;
+      if (i > 0 && inside) ++corners_inside;
+    }
+    if (corners_inside < 5) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 double ProjectedHeightFraction(const Intrinsics& k, const Rigid3& cam_from_world,
@@ -588,7 +607,11 @@ SampledFrame SampleFrameWithReport(const SceneSpec& spec, std::uint64_t seed, lo
                       cam_rng.Uniform(-1.0, 1.0) * spec.camera.center_jitter * k.height);
       camera = PlaceCamera(k, world_from_primary, primary_dims, v.az_deg, v.el_deg, v.fraction, v.jitter,
                            clearance);
-      if (camera.exact) break;
+      // With targets.in_view the primary target must be detectable too: a wide
+      // object (bike, laptop) at a large height fraction can overflow the
+      // portrait frame's width, so such a draw is redrawn.
+      if (camera.exact && (!spec.targets.in_view || InView(k, world_from_primary, primary_dims, {camera})))
+        break;
     }
     report.requested_height_fraction = v.fraction;
     reference = camera;
@@ -642,6 +665,11 @@ SampledFrame SampleFrameWithReport(const SceneSpec& spec, std::uint64_t seed, lo
     const Rigid3 pose = Upright(yaws[static_cast<size_t>(i)], p.x(), p.z(), o.dims);
     if (!ClearOfCameras(pose, o.dims, keep_clear, clearance) || !ClearOfObjects(pose, o.dims, placed))
       continue;
+    if (spec.targets.in_view) {
+      std::vector<CameraPlacement> views = checked;
+      views.push_back(camera);
+      if (!InView(k, pose, o.dims, views)) continue;
+    }
     extent[side] = offset + r;
     o.world_from_object = pose;
     placed.push_back({o, info.material_slots, static_cast<std::uint64_t>(i)});

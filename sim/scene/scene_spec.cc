@@ -3,8 +3,10 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include "pipeline/core/error.h"
@@ -192,6 +194,7 @@ void ParseAll(YamlMap& root, const CategoryInfo& info, SceneSpec* s) {
     m.RangeOf("yaw_deg", &t.yaw_deg);
     m.RangeOf("gap", &t.gap);
     m.RangeOf("depth_offset", &t.depth_offset);
+    m.Bool("in_view", &t.in_view);
     m.Finish();
   }
   {
@@ -652,11 +655,45 @@ void LoadSceneAssets(SceneSpec* s) {
   }
 }
 
+namespace {
+
+// Records where documents start, ignoring their content.
+class DocumentCounter : public YAML::EventHandler {
+ public:
+  std::vector<YAML::Mark> starts;
+  void OnDocumentStart(const YAML::Mark& mark) override { starts.push_back(mark); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+
+// The first document of `text`, and the start of a second one if there is one.
+// Not YAML::LoadAll: yaml-cpp 0.7's LoadAll never returns on some inputs (a
+// document starting with ',' yields empty documents forever, allocating each:
+// found by fuzz/fuzz_scene). At most two documents are looked at here.
+YAML::Node LoadFirstDocument(const std::string& text, std::optional<YAML::Mark>* second) {
+  std::istringstream in(text);
+  YAML::Parser parser(in);
+  DocumentCounter counter;
+  for (int k = 0; k < 2 && parser.HandleNextDocument(counter); ++k) {
+  }
+  if (counter.starts.size() > 1) *second = counter.starts[1];
+  return YAML::Load(text);
+}
+
+}  // namespace
+
 SceneSpec ParseScene(const std::string& yaml_text, const std::string& source,
                      const std::filesystem::path& base_dir, const std::string& default_name) {
-  std::vector<YAML::Node> docs;
+  YAML::Node first;
+  std::optional<YAML::Mark> second;
   try {
-    docs = YAML::LoadAll(yaml_text);
+    first = LoadFirstDocument(yaml_text, &second);
   } catch (const YAML::Exception& e) {
     // Name the key on the offending line, when there is one.
     std::string near;
@@ -674,11 +711,17 @@ SceneSpec ParseScene(const std::string& yaml_text, const std::string& source,
     if (!near.empty()) loc += " (near key '" + near + "')";
     throw InputError(source, loc, "expected valid YAML (" + e.msg + ")");
   }
-  if (docs.empty() || docs[0].IsNull())
-    throw InputError(source, "1:1", "expected a scene (the file is empty)");
-  if (docs.size() > 1)
-    throw InputError(source, internal::Where(docs[1].Mark(), "expected "), "expected one YAML document");
-  const YAML::Node& doc = docs[0];
+  if (!first.IsDefined() || first.IsNull()) {
+    const bool blank = yaml_text.find_first_not_of(" \t\r\n") == std::string::npos;
+    throw InputError(source, "1:1",
+                     blank ? "expected a scene (the file is empty)"
+                           : "expected a scene (a YAML mapping of keys), got no YAML document");
+  }
+  if (second) {
+    throw InputError(source, std::to_string(second->line + 1) + ":" + std::to_string(second->column + 1),
+                     "expected one YAML document (a second one starts here)");
+  }
+  const YAML::Node& doc = first;
 
   MarkTable marks;
   YamlMap root(doc, "", source, doc.Mark(), &marks);
@@ -711,7 +754,7 @@ SceneSpec ParseScene(const std::string& yaml_text, const std::string& source,
 
 SceneSpec ReadSceneFile(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "expected ", "a readable scene file (cannot open it)");
+  if (!in) throw InputError(file.string(), "", "expected a readable scene file (cannot open it)");
   std::stringstream buffer;
   buffer << in.rdbuf();
   std::error_code ec;
@@ -733,7 +776,7 @@ SceneSpec BuiltinScene(const std::string& name) {
         names.emplace_back(f.path.substr(7, f.path.size() - 12));
       }
     }
-    throw InputError(name, "expected ", "a builtin scene name (" + Join(names) + ") or a scene file path");
+    throw InputError(name, "", "expected a builtin scene name (" + Join(names) + ") or a scene file path");
   }
   return ParseScene(text, "builtin:scenes/" + name + ".yaml", {}, name);
 }
@@ -795,6 +838,7 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   w.RangeOf("yaw_deg", s.targets.yaw_deg);
   w.RangeOf("gap", s.targets.gap);
   w.RangeOf("depth_offset", s.targets.depth_offset);
+  w.Bool("in_view", s.targets.in_view);
   w.Close();
   w.Open("distractors");
   const DistractorOptions& d = s.distractors;

@@ -122,6 +122,12 @@ struct TargetOptions {
   Range yaw_deg{0.0, 360.0};      // yaw of each target about world y, [-360, 720]
   Range gap{0.02, 0.3};           // clearance between neighbouring targets, m, [0, 10]
   Range depth_offset{-0.2, 0.2};  // secondary targets' offset along the view direction, m, [-10, 10]
+  // Secondary targets only where every camera of the frame (all frames of a
+  // sequence) sees them in front, with the projected centre and at least 5 of the
+  // 8 projected corners inside the image (CenterPose's training targets skip
+  // objects with the centre outside and <= 4 corners inside, SPEC §2.3; such an
+  // object is then undetectable even for a perfect network).
+  bool in_view = true;
   bool operator==(const TargetOptions&) const = default;
   // Throws InputError naming 'targets.<field>'.
   void Check(const std::string& source) const;

@@ -106,6 +106,7 @@ TEST(Sampler, ObjectsRestOnThePlaneWithoutInterpenetration) {
     SceneSpec spec = BuiltinScene(name);
     spec.targets.count = IntRange{1, 3};
     spec.distractors.count = IntRange{2, 5};
+    spec.targets.in_view = false;  // this test is about placement geometry only
     for (long long f = 0; f < 12; ++f) {
       const SampledFrame sf = SampleFrameWithReport(spec, 3, f);
       const SceneInstance& s = sf.scene;
@@ -218,7 +219,7 @@ TEST(Sampler, PurposesAreIndependent) {
 // Several target instances: all placed, all of the target category, apart.
 TEST(Sampler, MultipleTargetsForNmsTests) {
   const SceneSpec spec = WithYaml(
-      "targets: {count: 4, gap: [0.01, 0.05]}\ndistractors: {count: 0}\n"
+      "targets: {count: 4, gap: [0.01, 0.05], in_view: false}\ndistractors: {count: 0}\n"
       "camera: {height_fraction: [0.2, 0.3]}\n",
       "cup");
   for (long long f = 0; f < 10; ++f) {
@@ -368,6 +369,42 @@ TEST(Sampler, ViewpointConvention) {
   EXPECT_TRUE(cpsim::testing::VecNear(ViewpointDegrees(cam_at(Vec3(2, 0, 0)), box), Vec2(0, 0), 1e-12));
   EXPECT_TRUE(cpsim::testing::VecNear(ViewpointDegrees(cam_at(Vec3(0, 0, 2)), box), Vec2(90, 0), 1e-12));
   EXPECT_NEAR(ViewpointDegrees(cam_at(Vec3(1, 1, 0)), box).y(), 45.0, 1e-12);
+}
+
+
+// targets.in_view (default true): every placed target has its projected centre
+// and at least 5 corners inside the image, recomputed here from the cuboid.
+TEST(Sampler, InViewKeepsEveryTargetDetectable) {
+  int targets = 0, rejected_somewhere = 0;
+  for (const std::string& name : CategoryNames()) {
+    SCOPED_TRACE(name);
+    SceneSpec spec = BuiltinScene(name);
+    spec.targets.count = IntRange{3, 4};
+    SceneSpec off = spec;
+    off.targets.in_view = false;
+    for (long long f = 0; f < 10; ++f) {
+      const SampledFrame sf = SampleFrameWithReport(spec, 5, f);
+      const SampledFrame so = SampleFrameWithReport(off, 5, f);
+      if (so.report.targets_placed > sf.report.targets_placed) ++rejected_somewhere;
+      const Intrinsics& k = sf.scene.intrinsics;
+      for (const ObjectInstance& o : sf.scene.objects) {
+        if (!o.is_target) continue;
+        ++targets;
+        int inside = 0;
+        const Keypoints3 kps = CuboidKeypoints(o.dims);
+        for (int i = 0; i < kNumKeypoints; ++i) {
+          const Vec3 p = sf.scene.cam_from_world * (o.world_from_object * kps[i]);
+          ASSERT_GT(p.z(), 0.0);
+          const bool in = k.Contains(k.Project(p));
+          if (i == 0) EXPECT_TRUE(in) << "centre outside, frame " << f;
+          else if (in) ++inside;
+        }
+        EXPECT_GE(inside, 5) << "frame " << f << " id " << o.instance_id;
+      }
+    }
+  }
+  EXPECT_GT(targets, 120);  // 10 categories x 10 frames, at least the primary each
+  EXPECT_GT(rejected_somewhere, 0);  // the option does something on these specs
 }
 
 }  // namespace
