@@ -1,0 +1,141 @@
+// cpsim render / merge / scenes.
+#include <iostream>
+
+#include "pipeline/core/error.h"
+#include "sim/cli/command.h"
+#include "sim/dataset/render_job.h"
+#include "sim/scene/categories.h"
+#include "sim/scene/scene_spec.h"
+
+namespace cpsim::cli {
+
+void AddThreadsOption(CLI::App* app, int* threads) {
+  app->add_option("--threads", *threads,
+                  "Worker threads (0 = all hardware threads). Outputs are byte-identical for any value.")
+      ->default_val(0)
+      ->check(CLI::Range(0, 1024));
+}
+
+void RegisterRender(CLI::App& root, CommandList& commands) {
+  struct Args {
+    std::string scene;
+    long long frames = 0;
+    std::string seed;
+    std::string out;
+    int threads = 0;
+    std::string shard = "0/1";
+    bool resume = false;
+    bool force = false;
+    std::string format = "cpsim";
+    int png_compression = 1;
+    std::string progress = "auto";
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* app = root.add_subcommand(
+      "render",
+      "Render a dataset: frames 0..N-1 of a scene, each a pure function of (scene, seed, frame index), with "
+      "RGB (PNG), depth and instance ids (OpenEXR) and an annotation JSON per frame (docs/formats.md).");
+  app->add_option("--scene", args->scene,
+                  "Scene: a YAML file (docs/scene-format.md) or a built-in name (bike, book, bottle, camera, "
+                  "cereal_box, chair, cup, mug, laptop, shoe; see 'cpsim scenes')")
+      ->required();
+  app->add_option("--frames", args->frames, "Number of frames N (frames 0..N-1)")->required();
+  app->add_option("--seed", args->seed, "Seed (default: the scene file's seed)");
+  app->add_option("--out", args->out, "Output dataset folder (must be new or empty unless --force/--resume)")
+      ->required();
+  AddThreadsOption(app, &args->threads);
+  app->add_option("--shard", args->shard,
+                  "Render only shard I of N (frames with index % N == I), e.g. 3/8; shards merge with 'cpsim merge' "
+                  "or fill one shared folder")
+      ->default_val("0/1");
+  app->add_flag("--resume", args->resume,
+                "Keep the complete frames of an interrupted run in --out and render the missing ones");
+  app->add_flag("--force", args->force, "Replace the content of a non-empty --out");
+  app->add_option("--format", args->format,
+                  "Also export: cpsim (only cpsim's layout), centerpose (CenterPose's JSON in its OpenGL frame), "
+                  "dope (DOPE/NVISII JSON)")
+      ->default_val("cpsim");
+  app->add_option("--png-compression", args->png_compression, "zlib level of the PNG encoder, 0..9")
+      ->default_val(1)
+      ->check(CLI::Range(0, 9));
+  app->add_option("--progress", args->progress,
+                  "Progress output: auto (a bar on a terminal, lines otherwise), bar, lines, none")
+      ->default_val("auto");
+  commands.push_back({app, [args] {
+                        const sim::SceneSpec spec = sim::LoadScene(args->scene);
+                        sim::RenderJobOptions o;
+                        o.out = args->out;
+                        o.frames = args->frames;
+                        if (!args->seed.empty()) {
+                          try {
+                            size_t used = 0;
+                            o.seed = std::stoull(args->seed, &used);
+                            if (used != args->seed.size() || args->seed[0] == '-') throw std::invalid_argument("");
+                          } catch (const std::exception&) {
+                            throw InputError("--seed", "", "a non-negative integer, got '" + args->seed + "'");
+                          }
+                        }
+                        o.threads = args->threads;
+                        o.shard = sim::Shard::Parse(args->shard);
+                        o.resume = args->resume;
+                        o.force = args->force;
+                        o.write.format = sim::ParseExportFormat(args->format);
+                        o.write.png_compression = args->png_compression;
+                        o.progress = sim::ParseProgressMode(args->progress);
+                        const sim::RenderJobResult r = sim::RenderDataset(spec, o);
+                        std::cout << "cpsim render: " << r.rendered << " frames rendered";
+                        if (r.skipped > 0) std::cout << ", " << r.skipped << " complete frames kept";
+                        std::cout << " in " << r.seconds << " s; dataset in " << args->out << "\n";
+                        return 0;
+                      }});
+}
+
+void RegisterMerge(CLI::App& root, CommandList& commands) {
+  struct Args {
+    std::vector<std::string> shards;
+    std::string out;
+    bool force = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* app = root.add_subcommand(
+      "merge", "Merge shard folders of one dataset (same manifest) into one folder, checking every frame is present");
+  app->add_option("shards", args->shards, "Shard dataset folders")->required();
+  app->add_option("--out", args->out, "Merged dataset folder")->required();
+  app->add_flag("--force", args->force, "Replace the content of a non-empty --out");
+  commands.push_back({app, [args] {
+                        std::vector<std::filesystem::path> shards(args->shards.begin(), args->shards.end());
+                        sim::MergeDatasets(shards, args->out, args->force);
+                        std::cout << "cpsim merge: " << shards.size() << " shards merged into " << args->out << "\n";
+                        return 0;
+                      }});
+}
+
+void RegisterScenes(CLI::App& root, CommandList& commands) {
+  struct Args {
+    std::string show;
+    bool resolved = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* app = root.add_subcommand("scenes", "List the built-in scenes, or print one (as a starting point)");
+  app->add_option("--show", args->show, "Print this built-in scene file (or any scene file) to stdout");
+  app->add_flag("--resolved", args->resolved, "With --show: print the resolved scene (every default filled in)");
+  commands.push_back({app, [args] {
+                        if (args->show.empty()) {
+                          for (const auto& name : sim::CategoryNames()) std::cout << name << "\n";
+                          return 0;
+                        }
+                        if (args->resolved) {
+                          std::cout << sim::ResolvedSceneYaml(sim::LoadScene(args->show));
+                        } else {
+                          const std::string text = sim::BuiltinSceneText(args->show);
+                          if (text.empty()) {
+                            throw InputError("--show", "", "a built-in scene name (see 'cpsim scenes'), got '" +
+                                                               args->show + "'");
+                          }
+                          std::cout << text;
+                        }
+                        return 0;
+                      }});
+}
+
+}  // namespace cpsim::cli
