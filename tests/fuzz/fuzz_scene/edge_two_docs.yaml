@@ -1,0 +1,4 @@
+version: 1
+category: [mug
+---
+version: 2

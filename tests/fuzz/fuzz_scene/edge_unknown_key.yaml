@@ -1,0 +1,3 @@
+version: 1
+category: mug
+camera: {elevation_degrees: 30}

@@ -1,0 +1,50 @@
+# Builtin scene "bike": a bicycle standing on the ground.
+# Every key not written here takes its default (docs/scene-format.md); the
+# resolved scene (cpsim writes it next to each dataset) lists them all.
+version: 1
+category: bike
+seed: 0
+image:
+  width: 600
+  height: 800
+  fx: 663.03
+  fy: 663.03
+  cx: 300.28
+  cy: 395.00
+shape:
+  wheel_radius: [0.28, 0.36]
+  wheelbase: [0.95, 1.15]
+  handlebar_height: [0.92, 1.2]
+camera:
+  mode: orbit
+  azimuth_deg: [0, 360]
+  elevation_deg: [10, 70]
+  height_fraction: [0.2, 0.6]
+  center_jitter: 0.1
+  sequence:
+    frames: 30
+    azimuth_span_deg: [90, 180]
+targets:
+  count: [1, 1]
+distractors:
+  count: [0, 2]
+  category_probability: 0.5
+  categories: [chair, book, bottle]
+  occluder_probability: 0.5
+  max_occlusion: 0.6
+ground:
+  enabled: true
+  half_size: 10.0
+backdrop:
+  enabled: true
+  distance: [1.0, 3.0]
+lights:
+  count: [1, 3]
+  types: {directional: 0.5, point: 0.3, area: 0.2}
+  irradiance: [2.0, 4.0]
+environment:
+  map_probability: 0.5
+  maps: [sky.exr, studio.exr]
+render:
+  samples_per_pixel: 4
+  shadows: true

@@ -1,0 +1,49 @@
+# Builtin scene "laptop": laptops opened 60-130 degrees.
+# Every key not written here takes its default (docs/scene-format.md); the
+# resolved scene (cpsim writes it next to each dataset) lists them all.
+version: 1
+category: laptop
+seed: 0
+image:
+  width: 600
+  height: 800
+  fx: 663.03
+  fy: 663.03
+  cx: 300.28
+  cy: 395.00
+shape:
+  width: [0.28, 0.40]
+  hinge_angle_deg: [60, 130]
+camera:
+  mode: orbit
+  azimuth_deg: [0, 360]
+  elevation_deg: [10, 70]
+  height_fraction: [0.2, 0.6]
+  center_jitter: 0.1
+  sequence:
+    frames: 30
+    azimuth_span_deg: [90, 180]
+targets:
+  count: [1, 1]
+distractors:
+  count: [0, 3]
+  category_probability: 0.5
+  categories: [cup, mug, book, bottle]
+  occluder_probability: 0.5
+  max_occlusion: 0.6
+ground:
+  enabled: true
+  half_size: 6.0
+backdrop:
+  enabled: true
+  distance: [0.5, 2.5]
+lights:
+  count: [1, 3]
+  types: {directional: 0.5, point: 0.3, area: 0.2}
+  irradiance: [2.0, 4.0]
+environment:
+  map_probability: 0.5
+  maps: [sky.exr, studio.exr]
+render:
+  samples_per_pixel: 4
+  shadows: true

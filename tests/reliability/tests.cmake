@@ -1,0 +1,13 @@
+# The reliability test targets, shared by tests/reliability/CMakeLists.txt and
+# register.cmake. Each test runs CPSIM_BINARY_DIR/cpsim as a child process, so
+# each depends on the cpsim target.
+set(CPSIM_RELIABILITY_DIR ${CMAKE_SOURCE_DIR}/tests/reliability)
+foreach(name bad_input numerics determinism interruption limits)
+  if(EXISTS ${CPSIM_RELIABILITY_DIR}/test_${name}.cc AND NOT TARGET test_reliability_${name})
+    cpsim_add_test(test_reliability_${name}
+      SOURCES ${CPSIM_RELIABILITY_DIR}/test_${name}.cc
+      DEPS cpsim_core
+      LABELS reliability)
+    add_dependencies(test_reliability_${name} cpsim)
+  endif()
+endforeach()
