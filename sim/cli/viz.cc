@@ -31,6 +31,9 @@ bool Drawable(const Vec2& p) { return std::isfinite(p.x()) && std::isfinite(p.y(
 void Label(cv::Mat* image, const std::string& text, cv::Point at, const cv::Scalar& color, double size = 0.45) {
   int baseline = 0;
   const cv::Size s = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, size, 1, &baseline);
+  // Keep the whole label inside the picture (a label at a box's right edge would be cut off).
+  at.x = std::clamp(at.x, 1, std::max(1, image->cols - s.width - 2));
+  at.y = std::clamp(at.y, s.height + 2, std::max(s.height + 2, image->rows - baseline - 2));
   cv::rectangle(*image, cv::Rect(at.x - 1, at.y - s.height - 2, s.width + 2, s.height + baseline + 3), kBlack,
                 cv::FILLED);
   cv::putText(*image, text, at, cv::FONT_HERSHEY_SIMPLEX, size, color, 1, cv::LINE_AA);

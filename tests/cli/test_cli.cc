@@ -100,5 +100,24 @@ TEST(Cli, MissingFilesAreOneLineAndExitTwo) {
   for (const char* d : {"a", "b", "c", "d", "e"}) EXPECT_FALSE(std::filesystem::exists(dir / d)) << d;
 }
 
+// docs/cli.md's reference section is the current `cpsim --help-all`
+// (regenerate it with tools/update-cli-doc).
+TEST(Cli, DocsCliMdIsCurrent) {
+  const Output o = RunCpsim("--help-all");
+  ASSERT_EQ(o.code, 0);
+  std::ifstream in(std::string(CPSIM_SOURCE_DIR) + "/docs/cli.md");
+  ASSERT_TRUE(in.good());
+  const std::string doc((std::istreambuf_iterator<char>(in)), {});
+  const std::string begin = "<!-- BEGIN cpsim --help-all -->\n```text\n";
+  const std::string end = "```\n<!-- END cpsim --help-all -->";
+  const size_t b = doc.find(begin), e = doc.find(end);
+  ASSERT_NE(b, std::string::npos);
+  ASSERT_NE(e, std::string::npos);
+  const std::string documented = doc.substr(b + begin.size(), e - b - begin.size());
+  EXPECT_TRUE(documented == o.stdout_text)
+      << "docs/cli.md is out of date: run tools/update-cli-doc (" << documented.size() << " vs "
+      << o.stdout_text.size() << " bytes)";
+}
+
 }  // namespace
 }  // namespace cpsim::cli
