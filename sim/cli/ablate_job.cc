@@ -747,6 +747,34 @@ struct TableText {
   std::string note;
 };
 
+// Whether any AP of `c` (any category or the mean) exceeds 1.
+bool ApAboveOne(const AblationConfigResult& c) {
+  auto above = [](const AblationMetrics& m) {
+    for (AblationMetric k : {AblationMetric::kApIou50, AblationMetric::kApAzimuth15, AblationMetric::kApElevation10}) {
+      if (m.Get(k).value_or(0.0) > 1.0) return true;
+    }
+    return false;
+  };
+  if (above(c.mean)) return true;
+  for (const auto& m : c.per_category) {
+    if (above(m)) return true;
+  }
+  return false;
+}
+
+bool AnyApAboveOne(const std::vector<AblationConfigResult>& configs) {
+  for (const auto& c : configs) {
+    if (ApAboveOne(c)) return true;
+  }
+  return false;
+}
+
+// Appended to the note of a table holding an AP above 1.
+const char kApAboveOneNote[] =
+    " Some AP values exceed 1: under nearest matching (protocols centerpose and objectron) every duplicate "
+    "detection of a GT counts as a true positive, so recall and AP can exceed 1 (docs/evaluation.md, "
+    "\"Average precision\"); the strict protocol counts duplicates as false positives.";
+
 std::vector<TableText> AblationTables(const AblationResult& r) {
   std::vector<TableText> tables;
   if (!r.table2.empty()) {
@@ -769,6 +797,7 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
     }
     t.note = r.protocol_line + ". Rows: decoding strategies; dims " + DimsSourceName(r.table2.front().dims) +
              ". Paper mean: CenterPose Table II on Objectron (SPEC §7).";
+    if (AnyApAboveOne(r.table2)) t.note += kApAboveOneNote;
     tables.push_back(std::move(t));
 
     TableText h;
@@ -785,6 +814,7 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
     }
     h.note = r.protocol_line + ". Rows: decoding strategies; dims " + DimsSourceName(r.table2.front().dims) +
              ". Recall: GT with at least one matched prediction whose pose is ok.";
+    if (AnyApAboveOne(r.table2)) h.note += kApAboveOneNote;
     tables.push_back(std::move(h));
   }
   if (!r.table3.empty()) {
@@ -807,6 +837,7 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
              ". Dim. error: mean relative-dims error over matched predictions (sum over axes of |r_pred - r_gt| / "
              "r_gt). Others: mean over the categories present other than book and laptop; mean: over all present. "
              "Paper rows: CenterPose Table III on Objectron (SPEC §7).";
+    if (AnyApAboveOne(r.table3)) t.note += kApAboveOneNote;
     tables.push_back(std::move(t));
 
     TableText pc;
@@ -827,6 +858,7 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
       }
     }
     pc.note = r.protocol_line + ". Rows: dims sources; strategy " + StrategyName(r.table3.front().strategy) + ".";
+    if (AnyApAboveOne(r.table3)) pc.note += kApAboveOneNote;
     tables.push_back(std::move(pc));
   }
   for (const AblationSweep& sw : r.sweeps) {
@@ -853,6 +885,12 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
                                                                StrategyName(r.base.strategy) + ", dims " +
                                                                DimsSourceName(r.base.dims) + ")") +
              "; every other synthetic-network parameter as in the base heads. Values: mean over categories.";
+    for (const auto& row : sw.runs) {
+      if (AnyApAboveOne(row)) {
+        t.note += kApAboveOneNote;
+        break;
+      }
+    }
     tables.push_back(std::move(t));
   }
   return tables;
@@ -1069,11 +1107,32 @@ std::string SweepsCsv(const AblationResult& r) {
   return os.str();
 }
 
+namespace {
+
+// OpenCV's Hershey fonts draw ASCII only: "°" would come out as "??".
+std::string AsciiLabel(std::string s) {
+  const std::string degree = "\u00b0";
+  for (size_t at = s.find(degree); at != std::string::npos; at = s.find(degree)) s.replace(at, degree.size(), " deg");
+  return s;
+}
+
+// The legend entry of series `s` (RenderLinePlot's legend has room for about
+// 16 characters): the series name, except for the base series, named by its
+// strategy when its dims are predicted and "base" otherwise (the tables say
+// which configuration that is).
+std::string LegendName(const AblationSweep& sw, size_t s) {
+  if (sw.spec.series != SweepSeries::kBase) return sw.series[s];
+  const AblationConfigResult& r = sw.runs.front()[s];
+  return r.dims == DimsSource::kPredicted ? StrategyName(r.strategy) : std::string("base");
+}
+
+}  // namespace
+
 cv::Mat RenderSweepPlot(const AblationSweep& sw) {
   auto panel = [&](AblationMetric m) {
     LinePlot plot;
     // (The y label is left empty: RenderLinePlot draws it where a long one would overlap the title.)
-    plot.title = std::string(AblationMetricLabel(m)) + " vs " + sw.spec.term + " (mean over categories)";
+    plot.title = AsciiLabel(AblationMetricLabel(m)) + " vs " + sw.spec.term + " (mean over categories)";
     plot.x_label = sw.spec.term;
     plot.y_label = "";
     const bool fraction = m == AblationMetric::kApIou50 || m == AblationMetric::kApAzimuth15 ||
@@ -1082,7 +1141,7 @@ cv::Mat RenderSweepPlot(const AblationSweep& sw) {
     double y_max = 1.0;
     for (size_t s = 0; s < sw.series.size(); ++s) {
       PlotSeries series;
-      series.name = sw.series[s];
+      series.name = LegendName(sw, s);
       for (size_t l = 0; l < sw.runs.size(); ++l) {
         const std::optional<double> v = sw.runs[l][s].mean.Get(m);
         series.x.push_back(sw.spec.levels[l]);

@@ -191,13 +191,17 @@ struct AblationResult {
 AblationResult RunAblation(const std::vector<DatasetIndex>& datasets, const AblateOptions& options,
                            std::ostream& log);
 
-// Writers (deterministic; docs/ablation.md "Files"):
+// Writers (deterministic; docs/ablation.md "Files"). A table holding an AP
+// above 1 (duplicates under nearest matching, docs/evaluation.md) says so in
+// its note, in the Markdown and the HTML page.
 std::string AblationToMarkdown(const AblationResult& r);
 OrderedJson AblationToJson(const AblationResult& r);  // "cpsim-ablation", version 1
 std::string Table2Csv(const AblationResult& r);       // one row per strategy x category (and mean)
 std::string Table3Csv(const AblationResult& r);       // one row per dims source x category (and book/laptop/others/mean)
 std::string SweepsCsv(const AblationResult& r);       // one row per term x level x series x category (and mean)
-// Two panels: AP@0.5 and the sweep's watch metric (mean row) against the level, one curve per series.
+// Two panels: AP@0.5 and the sweep's watch metric (mean row) against the level, one curve per series
+// (legend: the series name; the base series by its strategy, or "base" when its dims are not predicted).
+// Text is ASCII ("deg" for the degree sign: OpenCV's fonts have no other glyphs).
 cv::Mat RenderSweepPlot(const AblationSweep& sweep);
 
 // Table III's columns for one configuration and metric: book, laptop, others,

@@ -1,6 +1,6 @@
 // A rendered suite shared by the test processes of one build (ctest runs every
 // TEST in its own process): rendered once into
-//   <tmp>/cpsim_tests/suites/<name>-<mtime of the built cpsim binary>/
+//   <tmp>/cpsim_tests/suites/<name>-b<hash of the build folder>-<mtime of the built cpsim binary>/
 // and reused while that binary is unchanged: rendering is a pure function of
 // scene, seed and frame index, and cpsim links the renderer, so a rebuilt
 // renderer gets a fresh folder. (Tests using this depend on the cpsim target.)
@@ -12,6 +12,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -29,14 +30,17 @@ inline std::filesystem::path CachedSuite(const std::string& name, const std::vec
   auto exe_time = fs::last_write_time(fs::path(CPSIM_BINARY_DIR) / "cpsim", ec);
   if (ec) exe_time = fs::last_write_time(fs::read_symlink("/proc/self/exe", ec), ec);
   const fs::path root = fs::temp_directory_path() / "cpsim_tests" / "suites";
-  const fs::path dir =
-      root / (name + "-" + std::to_string(static_cast<long long>(exe_time.time_since_epoch().count())));
+  // Keyed by the build folder too: several build folders on one machine (one
+  // per engineer or CI job) must not remove each other's suites while in use.
+  const std::string prefix =
+      name + "-b" + std::to_string(std::hash<std::string>()(std::string(CPSIM_BINARY_DIR)) % 1000000007ULL) + "-";
+  const fs::path dir = root / (prefix + std::to_string(static_cast<long long>(exe_time.time_since_epoch().count())));
   if (fs::exists(dir / "suite.json")) return dir;
   fs::create_directories(root);
-  // Suites of earlier builds are stale: remove them.
+  // Suites of earlier builds of this build folder are stale: remove them.
   for (const auto& e : fs::directory_iterator(root, ec)) {
     const std::string n = e.path().filename().string();
-    if (n.rfind(name + "-", 0) == 0 && e.path() != dir) fs::remove_all(e.path(), ec);
+    if (n.rfind(prefix, 0) == 0 && e.path() != dir) fs::remove_all(e.path(), ec);
   }
   const fs::path tmp = root / (name + ".tmp-" + std::to_string(::getpid()));
   fs::remove_all(tmp, ec);

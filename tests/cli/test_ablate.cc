@@ -468,6 +468,126 @@ TEST(AblateTerms, BackgroundNoiseMattersOnlyAboveTheVertexThreshold) {
   EXPECT_LT(Value(runs[2][1], M::kMeanIou), Value(runs[0][1], M::kMeanIou) - 0.03);
 }
 
+// The vertex-heatmap sub-terms that act through the simulator's exact corner
+// flags, the thin-axis power of the dims error, and outside-image peaks
+// (docs/synthetic-network.md). They are not default sweeps: ParseSweepSpec
+// makes them (series = strategies unless set). Measured values quoted below
+// are means over categories on data seeds 3 / 5 / 7 / 11 (docs/ablation.md).
+AblateOptions TermSweep(const std::string& text, SweepSeries series,
+                        std::vector<Strategy> strategies = {Strategy::kDisplacement, Strategy::kHeatmap,
+                                                            Strategy::kDispHeatmap}) {
+  AblateOptions o;
+  o.infer.heads = ParseHeadSourceSpec("synthetic:typical");
+  o.table2 = o.table3 = false;
+  o.strategies = std::move(strategies);
+  SweepSpec s = ParseSweepSpec(text);
+  s.series = series;
+  o.sweep_specs = {s};
+  o.threads = 2;
+  return o;
+}
+
+TEST(AblateTerms, SelfOccludedCornerDropoutLowersHeatmapApAndDispHeatmapFallsBack) {
+  const AblationResult r = RunGrid(TermSweep("missing_self_occluded=0,1", SweepSeries::kStrategies));
+  const auto& runs = r.sweeps.at(0).runs;  // [level][displacement, heatmap, disp_heatmap]
+  ExpectSameMetrics(runs[0][0], runs[1][0], "displacement");
+  // Every corner hidden by the object itself loses its peak: Heatmap has fewer
+  // (often too few) points; AP drop 0.19 / 0.08 / 0.09 / 0.05. Disp.+Heatmap
+  // keeps the displacement points: -0.02 .. 0.02.
+  const double drop_heat = Value(runs[0][1], M::kApIou50) - Value(runs[1][1], M::kApIou50);
+  const double drop_fused = Value(runs[0][2], M::kApIou50) - Value(runs[1][2], M::kApIou50);
+  EXPECT_GT(drop_heat, 0.03);
+  EXPECT_GT(drop_heat, drop_fused + 0.03);
+}
+
+TEST(AblateTerms, UnsupportedCornersWithoutPeaksBreakHeatmapNotTheFusion) {
+  const AblationResult r = RunGrid(TermSweep("missing_unsupported=0,1", SweepSeries::kStrategies));
+  const auto& runs = r.sweeps.at(0).runs;
+  ExpectSameMetrics(runs[0][0], runs[1][0], "displacement");
+  // Corners not on the object's surface (most corners of bikes, bottles, cups,
+  // mugs, chairs, shoes) lose their peaks: Heatmap's AP falls from ~0.95 to
+  // ~0.15 (drop 0.78-0.85); Disp.+Heatmap falls by 0-0.04.
+  EXPECT_GT(Value(runs[0][1], M::kApIou50) - Value(runs[1][1], M::kApIou50), 0.5);
+  EXPECT_LT(Value(runs[1][1], M::kRecall), Value(runs[0][1], M::kRecall) - 0.4);
+  EXPECT_LT(Value(runs[0][2], M::kApIou50) - Value(runs[1][2], M::kApIou50), 0.1);
+}
+
+TEST(AblateTerms, WeakFlaggedPeaksFallBelowTheVertexThreshold) {
+  const AblationResult r = RunGrid(TermSweep("weak_factor=0.1,1", SweepSeries::kStrategies));
+  const auto& runs = r.sweeps.at(0).runs;  // level 0: weak_factor 0.1, level 1: 1
+  ExpectSameMetrics(runs[0][0], runs[1][0], "displacement");
+  // Flagged corners that keep a peak get height 0.7 x 0.1 < 0.1, the decoder's
+  // vertex threshold: as if missing. Heatmap AP 0.10-0.16 at 0.1 vs 0.81-0.86 at 1.
+  EXPECT_GT(Value(runs[1][1], M::kApIou50) - Value(runs[0][1], M::kApIou50), 0.5);
+}
+
+TEST(AblateTerms, ThinAxisPowerRaisesThePredictedDimsError) {
+  const AblationResult r = RunGrid(TermSweep("dims_thin_power=0,2", SweepSeries::kDims));
+  const auto& sw = r.sweeps.at(0);
+  ASSERT_EQ(sw.series, (std::vector<std::string>{"lifting", "predicted", "gt"}));
+  const auto& runs = sw.runs;
+  // Power 2: the log-std along an axis 3x thinner than the largest is 9x (capped
+  // at 4x) dims_sigma: rel-dims error 0.22 -> 0.48 (seed 3), AP drop 0.19-0.22.
+  EXPECT_GT(Value(runs[1][1], M::kMeanRelDimsError), Value(runs[0][1], M::kMeanRelDimsError) + 0.1);
+  EXPECT_GT(Value(runs[0][1], M::kApIou50) - Value(runs[1][1], M::kApIou50), 0.1);
+  ExpectSameMetrics(runs[0][0], runs[1][0], "lifting");
+  ExpectSameMetrics(runs[0][2], runs[1][2], "gt dims");
+}
+
+TEST(AblateTerms, OutsideImagePeaksGiveHeatmapPointsForTruncatedObjects) {
+  const AblationResult r = RunGrid(TermSweep("outside_peak=0,1", SweepSeries::kStrategies));
+  const auto& runs = r.sweeps.at(0).runs;
+  ExpectSameMetrics(runs[0][0], runs[1][0], "displacement");
+  // Corners outside the image but inside the letterbox grid get weak peaks
+  // (height 0.7 x 0.6 > 0.1): the Heatmap strategy has a point there instead
+  // of none. Counted on the decoded detections of every frame. (Its AP moves
+  // by -0.007 .. +0.066 on data seeds 3, 5, 7, 11: few corners are in the
+  // border, and a weak peak can also attract another vertex, so the AP is not
+  // tested.)
+  auto heatmap_points = [&](double outside_peak) {
+    SyntheticNetworkOptions s = SyntheticPreset("typical");
+    s.outside_peak = outside_peak;
+    const SyntheticNetwork net(s);
+    DecodeOptions d;
+    d.strategy = Strategy::kHeatmap;
+    Decoder decoder(d);
+    HeadSourceOptions h;
+    long long points = 0;
+    for (const DatasetIndex& ds : Suite()) {
+      for (long long i : ds.frames) {
+        const FrameAnnotation gt = ds.ReadFrame(i);
+        const DecodeResult res =
+            decoder.Decode(net.Run(gt, h.TransformFor(gt.intrinsics.width, gt.intrinsics.height)), i);
+        for (const Detection& det : res.detections) points += static_cast<long long>(det.points.size());
+      }
+    }
+    return points;
+  };
+  const long long without = heatmap_points(0.0), with = heatmap_points(1.0);
+  ASSERT_GT(without, 500);
+  EXPECT_GT(with, without) << "no corner of the suite got an outside-image peak";
+}
+
+// A table holding an AP above 1 (duplicates under nearest matching) says why.
+TEST(AblateTables, ApAboveOneIsExplainedInTheTableNote) {
+  AblationResult r;
+  r.protocol_line = "Protocol centerpose";
+  r.categories = {"mug"};
+  AblationConfigResult c;
+  c.categories = {"mug"};
+  AblationMetrics m;
+  m.values[static_cast<size_t>(M::kApIou50)] = 0.9;
+  m.values[static_cast<size_t>(M::kApElevation10)] = 1.0;
+  c.per_category = {m};
+  c.mean = m;
+  r.table2 = {c};
+  r.base = c;
+  EXPECT_EQ(AblationToMarkdown(r).find("exceed 1"), std::string::npos);
+  r.table2[0].per_category[0].values[static_cast<size_t>(M::kApElevation10)] = 1.05;
+  const std::string md = AblationToMarkdown(r);
+  EXPECT_NE(md.find("Some AP values exceed 1"), std::string::npos) << md;
+}
+
 // ---------------------------------------------------------------------------
 // Tables, options, files.
 

@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "pipeline/core/fs_util.h"
+#include "sim/cli/ablate_job.h"
 #include "sim/cli/report_html.h"
 #include "sim/cli/run_job.h"
 #include "tests/testing/matchers.h"
@@ -207,6 +208,69 @@ TEST_F(RunReport, RendersInHeadlessChromium) {
   }
   EXPECT_GT(non_white, static_cast<long long>(im.total() / 20)) << "screenshot nearly blank";
   EXPECT_GT(colours.size(), 500u);
+}
+
+// The ablation's page (OUT/report/index.html of `cpsim ablate`): self-contained,
+// with the Table II / III tables, one plot per sweep and the overlay sheet, and
+// it renders in headless Chromium with those elements in the DOM.
+TEST(AblationReport, PageIsSelfContainedAndRendersInHeadlessChromium) {
+  const std::string chromium = FindChromium();
+  ASSERT_FALSE(chromium.empty())
+      << "Chromium is required for this test and was not found: install it with 'apt-get install -y chromium'";
+  const fs::path work = testing::TestTempDir();
+  AblateOptions o;
+  o.out = work / "ablate";
+  o.categories = {"book", "mug"};
+  o.frames = 2;
+  o.seed = 4;
+  o.samples_per_pixel = 1;
+  o.strategies = {Strategy::kDisplacement, Strategy::kDispHeatmap};
+  o.sweep_specs = {ParseSweepSpec("disp_sigma=0,0.1"), ParseSweepSpec("dims_sigma=0,0.3")};
+  o.threads = 2;
+  o.progress = sim::ProgressMode::kNone;
+  std::ostringstream log;
+  RunAblateJob(o, log);
+  const fs::path html_file = o.out / "report" / "index.html";
+  const std::string html = ReadFileBytes(html_file);
+  EXPECT_EQ(html.find("http://"), std::string::npos);
+  EXPECT_EQ(html.find("https://"), std::string::npos);
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  int images = 0;
+  const std::regex src("src=\"([^\"]{0,16})");
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), src); it != std::sregex_iterator(); ++it) {
+    EXPECT_EQ((*it)[1].str().substr(0, 11), "data:image/") << (*it)[1].str();
+    ++images;
+  }
+  EXPECT_EQ(images, 3);  // two sweep plots and the overlay contact sheet
+  const std::string flags =
+      " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking "
+      "--disable-component-update --disable-sync --user-data-dir=";
+  const std::string url = "file://" + fs::absolute(html_file).string();
+  const auto [dom_status, dom] =
+      Shell("timeout 120 " + chromium + flags + (work / "profile-dom").string() + " --dump-dom '" + url + "' 2>/dev/null");
+  ASSERT_EQ(dom_status, 0) << "chromium --dump-dom failed";
+  for (const char* id : {"id=\"table-i\"", "id=\"table-ii\"", "id=\"table-iii\"", "id=\"sweep-disp-sigma\"",
+                         "id=\"plot-disp_sigma\"", "id=\"plot-dims_sigma\"", "id=\"overlay-sheet\""}) {
+    EXPECT_NE(dom.find(id), std::string::npos) << id;
+  }
+  for (const char* cell : {"<td>Displacement</td>", "<td>Disp.+Heatmap</td>", "<td>Keypoint lifting (no dims)</td>"}) {
+    EXPECT_NE(dom.find(cell), std::string::npos) << cell;
+  }
+  const fs::path shot = work / "shot.png";
+  const auto [shot_status, shot_log] =
+      Shell("timeout 120 " + chromium + flags + (work / "profile-shot").string() + " --screenshot=" + shot.string() +
+            " --window-size=1200,2000 '" + url + "' 2>&1");
+  ASSERT_EQ(shot_status, 0) << shot_log;
+  const cv::Mat im = cv::imread(shot.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(im.empty()) << "no screenshot written: " << shot_log;
+  long long non_white = 0;
+  for (int y = 0; y < im.rows; ++y) {
+    for (int x = 0; x < im.cols; ++x) {
+      const cv::Vec3b c = im.at<cv::Vec3b>(y, x);
+      if (c[0] < 240 || c[1] < 240 || c[2] < 240) ++non_white;
+    }
+  }
+  EXPECT_GT(non_white, static_cast<long long>(im.total() / 20)) << "screenshot nearly blank";
 }
 
 TEST(RunJob, SameBytesForAnyThreadCount) {
