@@ -8,6 +8,8 @@
 #include <set>
 #include <string>
 
+#include <unistd.h>
+
 #include "sim/cli/command.h"
 #include "tests/testing/matchers.h"
 
@@ -22,16 +24,23 @@ struct Output {
 
 // Runs the built cpsim binary with `args`.
 Output RunCpsim(const std::string& args) {
-  const auto dir = std::filesystem::temp_directory_path() / "cpsim_tests" / "cli_run";
+  // One folder per test and process: ctest -j runs tests (and other build
+  // folders' tests) at the same time.
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const auto dir = std::filesystem::temp_directory_path() / "cpsim_tests" /
+                   (std::string("cli_run.") + info->name() + "." + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
   const std::string cmd = std::string(CPSIM_BINARY_DIR) + "/cpsim " + args + " >" + out + " 2>" + err;
   const int status = std::system(cmd.c_str());
   Output o;
   o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream so(out), se(err);
-  o.stdout_text.assign(std::istreambuf_iterator<char>(so), {});
-  o.stderr_text.assign(std::istreambuf_iterator<char>(se), {});
+  {
+    std::ifstream so(out), se(err);
+    o.stdout_text.assign(std::istreambuf_iterator<char>(so), {});
+    o.stderr_text.assign(std::istreambuf_iterator<char>(se), {});
+  }
+  std::filesystem::remove_all(dir);
   return o;
 }
 
