@@ -2,13 +2,25 @@
 //
 //   build-eval/bench/bench_eval --benchmark_min_time=1
 //
+// Data mode (no benchmark runs; used by tools/bench for the end-to-end `cpsim
+// eval` time and peak-RSS figures):
+//   bench_eval --write-synthetic-eval DIR FRAMES
+// writes DIR/data (a cpsim dataset: manifest.json + FRAMES annotation JSON files)
+// and DIR/pred (meta.json + predictions.jsonl) from MakeSyntheticEval(FRAMES, 3),
+// the same frames BM_EvaluateStored10kFrames evaluates; `cpsim eval --data DIR/data
+// --pred DIR/pred --out R` then evaluates them.
+//
 // Targets (brief): 3D IoU >= 300,000 box pairs/s per core; symmetric IoU with 100
 // rotations >= 3,000 pairs/s; 10,000 frames of stored predictions < 30 s.
 // BM_Iou3dQhull is the reference algorithm (Objectron's kept points + Qhull), the
 // baseline the closed form is compared with in the same process.
 #include <benchmark/benchmark.h>
 
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "pipeline/core/random.h"
@@ -146,4 +158,27 @@ BENCHMARK(BM_EvaluateStored10kFrames)->Unit(benchmark::kSecond)->Iterations(1);
 }  // namespace
 }  // namespace cpsim
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  if (argc >= 2 && std::strcmp(argv[1], "--write-synthetic-eval") == 0) {
+    if (argc != 4) {
+      std::fprintf(stderr, "usage: bench_eval --write-synthetic-eval DIR FRAMES\n");
+      return 2;
+    }
+    const long frames = std::strtol(argv[3], nullptr, 10);
+    if (frames < 1 || frames > 1000000) {
+      std::fprintf(stderr, "bench_eval: FRAMES must be in [1, 1000000], got '%s'\n", argv[3]);
+      return 2;
+    }
+    const std::filesystem::path dir = argv[2];
+    std::filesystem::remove_all(dir / "data");
+    std::filesystem::remove_all(dir / "pred");
+    cpsim::testing::WriteSyntheticEval(cpsim::testing::MakeSyntheticEval(static_cast<int>(frames), 3), dir / "data",
+                                       dir / "pred");
+    return 0;
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -167,6 +167,10 @@ SceneInstance DemoScene(int width, int height) {
     cone.radius_top = 0.0;
     cone.half_height = 0.03;
     o.parts.push_back(cone);
+    // Cuboids of the toys: their exact bounds about the object origin (left at the
+    // default 1 m cube they made the ground truth trace a 1 m box's projection,
+    // partly behind the camera: 5 x 5 images of RenderAlone rays per toy).
+    o.dims = Vec3(0.06, 0.06, 0.06);
     s.objects.push_back(o);
     ObjectInstance c = Object("toy", id++, Vec3(-0.02, 0.015, 0.22), 1.2);
     c.is_target = false;
@@ -175,6 +179,7 @@ SceneInstance DemoScene(int width, int height) {
     cap.radius = 0.015;
     cap.half_height = 0.03;
     c.parts.push_back(cap);
+    c.dims = Vec3(2 * (0.03 + 0.015), 0.03, 0.03);  // lying along x
     s.objects.push_back(c);
   }
   {  // A mesh: tetrahedron, flat shaded.
@@ -187,6 +192,8 @@ SceneInstance DemoScene(int width, int height) {
     p.mesh = mesh;
     p.mesh_scale = Vec3(0.05, 0.05, 0.05);
     o.parts.push_back(p);
+    // Centred on the origin: x in +-0.045, y in [-0.025, 0.05], z in [-0.05, 0.025].
+    o.dims = Vec3(0.09, 0.1, 0.1);
     s.objects.push_back(o);
   }
 

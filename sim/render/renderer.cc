@@ -22,6 +22,8 @@ constexpr int kLanes = 16;  // rays per packet: a 4 x 4 pixel block
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kPiF = std::numbers::pi_v<float>;
 constexpr float kInvPiF = 1.0f / std::numbers::pi_v<float>;
+// RenderAlone regions below this many pixels are traced on one thread.
+constexpr long long kAloneParallelPixels = 1 << 15;
 
 // Geometry of one primitive, shared with Embree (vertex and index buffers) and
 // read back when shading a hit.
@@ -136,6 +138,46 @@ std::uint64_t PixelSeed(std::uint64_t frame_seed, int x, int y) {
   return Mix64(frame_seed ^ Mix64(xy));
 }
 
+// Mix64 of pipeline/core/random.cc, inline (the same constants and steps).
+inline std::uint64_t InlineMix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// The per-pixel generators of one packet: lane l is bit for bit the stream of
+// cpsim::Rng(PixelSeed(frame_seed, x, y)) (PCG32 XSH-RR with the default
+// stream of pipeline/core/random.cc), kept inline and side by side so that the
+// per-lane draws in the shading loops cost no call and no Rng object.
+struct LaneRngs {
+  static constexpr std::uint64_t kMult = 6364136223846793005ULL;
+  static constexpr std::uint64_t kInc = (0x853c49e6748fea9bULL << 1u) | 1u;
+  std::uint64_t state[kLanes];
+
+  // Rng(seed): state 0, one step, += Mix64(seed), one step.
+  void Seed(int l, std::uint64_t seed) { state[l] = (kInc + InlineMix64(seed)) * kMult + kInc; }
+  std::uint32_t Next(int l) {
+    const std::uint64_t old = state[l];
+    state[l] = old * kMult + kInc;
+    const auto xorshifted = static_cast<std::uint32_t>(((old >> 18u) ^ old) >> 27u);
+    const auto rot = static_cast<std::uint32_t>(old >> 59u);
+    return (xorshifted >> rot) | (xorshifted << ((-rot) & 31u));
+  }
+  // UniformPair of sim/render/sampling.h on lane l.
+  void Pair(int l, float* u1, float* u2) {
+    const std::uint32_t bits = Next(l);
+    *u1 = static_cast<float>(bits >> 16) * (1.0f / 65536.0f);
+    *u2 = static_cast<float>(bits & 0xFFFFu) * (1.0f / 65536.0f);
+  }
+};
+
+inline std::uint64_t InlinePixelSeed(std::uint64_t frame_seed, int x, int y) {
+  const std::uint64_t xy =
+      (static_cast<std::uint64_t>(static_cast<std::uint32_t>(y)) << 32) | static_cast<std::uint32_t>(x);
+  return InlineMix64(frame_seed ^ InlineMix64(xy));
+}
+
 }  // namespace
 
 struct RenderScene::Impl {
@@ -206,7 +248,7 @@ struct RenderScene::Impl {
   void SampleEnvironment(const ShadeState& st, LightSample& ls) const;
   void AddContribution(const ShadeState& st, float weight, LightSample& ls, Accum& acc,
                        RenderStats& stats) const;
-  void ShadeSample(const int* valid, const RTCRayHit16& rh, std::vector<Rng>& rngs, Accum& acc,
+  void ShadeSample(const int* valid, const RTCRayHit16& rh, LaneRngs& rngs, Accum& acc,
                    RenderStats& stats) const;
   // Camera-sample patterns for one frame (see "Anti-aliasing" in docs/rendering.md).
   struct PatternTable {
@@ -214,8 +256,9 @@ struct RenderScene::Impl {
     std::vector<float> xy;  // pattern p: xy[2 spp p + 2 s], xy[2 spp p + 2 s + 1]
   };
   PatternTable MakePatterns() const;
+  // counts: NumObjects() visible-pixel counters of this tile.
   void RenderTile(long long tile, const PatternTable& patterns, float* linear, RenderedFrame& frame,
-                  std::vector<long long>& counts, RenderStats& stats) const;
+                  long long* counts, RenderStats& stats) const;
   // linear: 3 floats per pixel.
   void Finish(const float* linear, RenderedFrame& frame) const;
   HitResult Hit1(RTCScene s, const Vec3& origin, const Vec3& direction, double t_max) const;
@@ -772,10 +815,18 @@ void RenderScene::Impl::AddContribution(const ShadeState& st, float weight, Ligh
   if (active == 0) return;
   if (st.any_specular) {
     // Blinn-Phong lobe, energy-normalised: ks (s + 8) / (8 pi) (n.h)^s.
+    // n.h for every lane first (a vector loop: the same IEEE operations per
+    // lane as Normalized() and the dot product), then the scalar pow only for
+    // the lanes whose lobe is not negligible.
+    alignas(64) float nh_l[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      const float hx = ls.wx[l] + st.wox[l], hy = ls.wy[l] + st.woy[l], hz = ls.wz[l] + st.woz[l];
+      const float inv = 1.0f / std::sqrt(hx * hx + (hy * hy + hz * hz));  // Eigen squaredNorm order
+      nh_l[l] = st.nsx[l] * (hx * inv) + st.nsy[l] * (hy * inv) + st.nsz[l] * (hz * inv);
+    }
     for (int l = 0; l < kLanes; ++l) {
       if (!ls.active[l] || !(st.ks[l] > 0.0f)) continue;
-      const V3f h = Normalized(V3f(ls.wx[l] + st.wox[l], ls.wy[l] + st.woy[l], ls.wz[l] + st.woz[l]));
-      const float nh = st.nsx[l] * h.x() + st.nsy[l] * h.y() + st.nsz[l] * h.z();
+      const float nh = nh_l[l];
       if (!(nh > st.cut[l])) continue;
       const float lobe = weight * st.ks[l] * (st.shin[l] + 8.0f) / (8.0f * kPiF) * std::pow(nh, st.shin[l]);
       ls.cr[l] += lobe * ls.er[l];
@@ -823,7 +874,7 @@ void RenderScene::Impl::AddContribution(const ShadeState& st, float weight, Ligh
 // Random numbers are drawn per lane from the lane's own Rng in a fixed order
 // (light by light, sample by sample, then the environment), so a pixel's value
 // does not depend on its neighbours or on the schedule.
-void RenderScene::Impl::ShadeSample(const int* valid, const RTCRayHit16& rh, std::vector<Rng>& rngs,
+void RenderScene::Impl::ShadeSample(const int* valid, const RTCRayHit16& rh, LaneRngs& rngs,
                                     Accum& acc, RenderStats& stats) const {
   const RenderSettings& set = scene.settings;
   ShadeState st;
@@ -838,7 +889,7 @@ void RenderScene::Impl::ShadeSample(const int* valid, const RTCRayHit16& rh, std
       for (int l = 0; l < kLanes; ++l) {
         ls.u1[l] = ls.u2[l] = 0.0f;
         if (light.soft && st.hit[l] > 0.0f) {
-          UniformPair(rngs[l], &ls.u1[l], &ls.u2[l]);
+          rngs.Pair(l, &ls.u1[l], &ls.u2[l]);
         }
       }
       SampleLight(light, st, ls);
@@ -850,7 +901,7 @@ void RenderScene::Impl::ShadeSample(const int* valid, const RTCRayHit16& rh, std
       for (int l = 0; l < kLanes; ++l) {
         ls.u1[l] = ls.u2[l] = 0.0f;
         if (st.hit[l] > 0.0f) {
-          UniformPair(rngs[l], &ls.u1[l], &ls.u2[l]);
+          rngs.Pair(l, &ls.u1[l], &ls.u2[l]);
         }
       }
       SampleEnvironment(st, ls);
@@ -910,8 +961,7 @@ RenderScene::Impl::PatternTable RenderScene::Impl::MakePatterns() const {
 }
 
 void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns, float* linear,
-                                   RenderedFrame& frame, std::vector<long long>& counts,
-                                   RenderStats& tile_stats) const {
+                                   RenderedFrame& frame, long long* counts, RenderStats& tile_stats) const {
   const int ts = options.tile_size;
   const int tiles_x = (width + ts - 1) / ts;
   const int tx0 = static_cast<int>(tile % tiles_x) * ts;
@@ -922,11 +972,17 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
   const bool normals = scene.settings.write_normals;
   const std::uint64_t frame_seed =
       SeedFor(scene.seed, "pixel", {static_cast<std::uint64_t>(scene.frame_index)});
-  std::vector<float> pattern(static_cast<size_t>(kLanes) * 2 * spp);
+  // (Not needed by a geometry-only pass: no allocation there.)
+  std::vector<float> pattern(options.geometry_only ? 0 : static_cast<size_t>(kLanes) * 2 * spp);
   const float inv_fx = 1.0f / fx, inv_fy = 1.0f / fy;
-  std::vector<Rng> rngs;
-  rngs.reserve(kLanes);
+  LaneRngs rngs;
   RenderStats stats;  // local: no shared cache line while the tile runs
+  // Visible-pixel counters, local for the same reason (neighbouring tiles'
+  // counters share cache lines), copied out at the end.
+  const size_t num_objects = instances.size() - 1;
+  long long local_counts[64];
+  long long* const tile_counts = num_objects <= 64 ? local_counts : counts;
+  std::fill_n(tile_counts, num_objects, 0LL);
 
   for (int by = ty0; by < ty1; by += 4) {
     for (int bx = tx0; bx < tx1; bx += 4) {
@@ -958,7 +1014,7 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
         const InstanceData& inst = instances[rh.hit.instID[0][l]];
         frame.depth[pi] = rh.ray.tfar[l];
         frame.instance_id[pi] = inst.instance_id;
-        if (inst.object_index >= 0) ++counts[inst.object_index];
+        if (inst.object_index >= 0) ++tile_counts[inst.object_index];
         if (normals) {
           // In the camera frame directly: the ray direction there is (x', y', 1).
           const GeomData& g = inst.geoms[rh.hit.geomID[l]];
@@ -982,11 +1038,10 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
 
       // Camera samples: each pixel's own Rng picks one multi-jittered pattern.
       // Stored sample-major: pattern[(2 s) * 16 + l] = x, pattern[(2 s + 1) * 16 + l] = y.
-      rngs.clear();
       for (int l = 0; l < kLanes; ++l) {
-        rngs.emplace_back(valid[l] ? PixelSeed(frame_seed, px[l], py[l]) : 0);
+        rngs.Seed(l, valid[l] ? InlinePixelSeed(frame_seed, px[l], py[l]) : 0);
         const float* one =
-            valid[l] ? &patterns.xy[static_cast<size_t>(rngs[l].NextU32() >> (32 - patterns.bits)) * 2 * spp]
+            valid[l] ? &patterns.xy[static_cast<size_t>(rngs.Next(l) >> (32 - patterns.bits)) * 2 * spp]
                      : patterns.xy.data();
         for (int s = 0; s < spp; ++s) {
           pattern[static_cast<size_t>(2 * s) * kLanes + l] = one[2 * s];
@@ -1018,6 +1073,7 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
     }
   }
   tile_stats = stats;
+  if (tile_counts != counts) std::copy_n(tile_counts, num_objects, counts);
 }
 
 // Linear radiance -> blur -> exposure -> sRGB -> noise -> 8 bit.
@@ -1116,15 +1172,16 @@ RenderedFrame RenderScene::Render() const {
   const int ts = s.options.tile_size;
   const long long tiles = static_cast<long long>((s.width + ts - 1) / ts) * ((s.height + ts - 1) / ts);
   const size_t num_objects = s.scene.objects.size();
-  std::vector<std::vector<long long>> tile_counts(tiles, std::vector<long long>(num_objects, 0));
+  // One flat array (tile t's counters at t * num_objects): one allocation, not one per tile.
+  std::vector<long long> tile_counts(static_cast<size_t>(tiles) * num_objects, 0);
   std::vector<RenderStats> tile_stats(tiles);
   const Impl::PatternTable patterns = s.options.geometry_only ? Impl::PatternTable() : s.MakePatterns();
   ParallelFor(tiles, s.options.threads, [&](long long t) {
-    s.RenderTile(t, patterns, linear.get(), frame, tile_counts[t], tile_stats[t]);
+    s.RenderTile(t, patterns, linear.get(), frame, tile_counts.data() + t * num_objects, tile_stats[t]);
   });
   frame.visible_pixels.assign(num_objects, 0);
   for (long long t = 0; t < tiles; ++t) {
-    for (size_t o = 0; o < num_objects; ++o) frame.visible_pixels[o] += tile_counts[t][o];
+    for (size_t o = 0; o < num_objects; ++o) frame.visible_pixels[o] += tile_counts[t * num_objects + o];
     frame.stats.pixel_centre_rays += tile_stats[t].pixel_centre_rays;
     frame.stats.camera_rays += tile_stats[t].camera_rays;
     frame.stats.shadow_rays += tile_stats[t].shadow_rays;
@@ -1205,7 +1262,10 @@ AloneResult RenderScene::RenderAlone(int object_index, const PixelRegion& region
   RTCScene solo = s.instances[object_index].solo;
   const int block_rows = (region.y1 - region.y0 + 3) / 4;
   std::vector<AloneResult> rows(block_rows);
-  ParallelFor(block_rows, s.options.threads, [&](long long row) {
+  // A small region (a typical object's box) costs less than starting threads:
+  // trace it on the calling thread (the result does not depend on it).
+  const int threads = region.Pixels() < kAloneParallelPixels ? 1 : s.options.threads;
+  ParallelFor(block_rows, threads, [&](long long row) {
     AloneResult& r = rows[row];
     const int by = region.y0 + 4 * static_cast<int>(row);
     for (int bx = region.x0; bx < region.x1; bx += 4) {

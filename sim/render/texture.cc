@@ -24,6 +24,11 @@ inline int FloorInt(float x) {
   const int i = static_cast<int>(x);
   return i - (static_cast<float>(i) > x ? 1 : 0);
 }
+// floor(x) of a float as a 64-bit integer (exact for |x| < 2^62).
+inline long long FloorInt64(float x) {
+  const long long i = static_cast<long long>(x);
+  return i - (static_cast<float>(i) > x ? 1 : 0);
+}
 
 // Pattern cell indices: |x| stays below 1e10 (coordinates <= 1e4 m, scale >=
 // 1e-6 m; ValidateSceneInstance), far inside FloorInt's exact range.
@@ -43,23 +48,35 @@ ValueNoise::ValueNoise(std::uint64_t seed) {
   for (int i = 0; i < 256; ++i) perm_[256 + i] = perm_[i];
 }
 
+// In float throughout, bit for bit the former double formulation without its
+// conversions: floor(x) of a float x is exactly representable as a float
+// (below 2^23 in magnitude it is a small integer, above it x is already an
+// integer), and x - floor(x) in float is the exact difference rounded once, as
+// the double subtraction (exact, or so close to 1 that both round to the same
+// float) rounded to float was.
 float ValueNoise::Octave(const Eigen::Vector3f& p) const {
-  const long long fx = FloorInt(static_cast<double>(p.x()));
-  const long long fy = FloorInt(static_cast<double>(p.y()));
-  const long long fz = FloorInt(static_cast<double>(p.z()));
-  const float tx = Smooth(static_cast<float>(p.x() - static_cast<double>(fx)));
-  const float ty = Smooth(static_cast<float>(p.y() - static_cast<double>(fy)));
-  const float tz = Smooth(static_cast<float>(p.z() - static_cast<double>(fz)));
+  const long long fx = FloorInt64(p.x());
+  const long long fy = FloorInt64(p.y());
+  const long long fz = FloorInt64(p.z());
+  const float tx = Smooth(p.x() - static_cast<float>(fx));
+  const float ty = Smooth(p.y() - static_cast<float>(fy));
+  const float tz = Smooth(p.z() - static_cast<float>(fz));
   const int ix = static_cast<int>(fx & 255);
   const int iy = static_cast<int>(fy & 255);
   const int iz = static_cast<int>(fz & 255);
-  auto v = [&](int dx, int dy, int dz) {
-    return values_[perm_[perm_[perm_[ix + dx] + ((iy + dy) & 255)] + ((iz + dz) & 255)]];
-  };
-  const float x00 = v(0, 0, 0) + tx * (v(1, 0, 0) - v(0, 0, 0));
-  const float x10 = v(0, 1, 0) + tx * (v(1, 1, 0) - v(0, 1, 0));
-  const float x01 = v(0, 0, 1) + tx * (v(1, 0, 1) - v(0, 0, 1));
-  const float x11 = v(0, 1, 1) + tx * (v(1, 1, 1) - v(0, 1, 1));
+  // The lattice hash perm[perm[perm[x] + y] + z] of the 8 corners, each level
+  // loaded once.
+  const int a0 = perm_[ix], a1 = perm_[ix + 1];
+  const int iy1 = (iy + 1) & 255, iz1 = (iz + 1) & 255;
+  const int b00 = perm_[a0 + iy], b01 = perm_[a0 + iy1], b10 = perm_[a1 + iy], b11 = perm_[a1 + iy1];
+  const float v000 = values_[perm_[b00 + iz]], v001 = values_[perm_[b00 + iz1]];
+  const float v010 = values_[perm_[b01 + iz]], v011 = values_[perm_[b01 + iz1]];
+  const float v100 = values_[perm_[b10 + iz]], v101 = values_[perm_[b10 + iz1]];
+  const float v110 = values_[perm_[b11 + iz]], v111 = values_[perm_[b11 + iz1]];
+  const float x00 = v000 + tx * (v100 - v000);
+  const float x10 = v010 + tx * (v110 - v010);
+  const float x01 = v001 + tx * (v101 - v001);
+  const float x11 = v011 + tx * (v111 - v011);
   const float y0 = x00 + ty * (x10 - x00);
   const float y1 = x01 + ty * (x11 - x01);
   return y0 + tz * (y1 - y0);

@@ -1,0 +1,209 @@
+// bench_dataset: one dataset frame end to end, and its file encoders on their
+// own (docs/performance.md, "Rendering").
+//
+//   build-perf/bench/bench_dataset --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//
+// Scene: DemoScene(640, 480) with the soft key light only (the scene of
+// BM_RenderFrame/lights:1 in bench_render), 4 spp, shadows on. Benchmarks:
+//   BM_FrameWithGroundTruth/threads:T  what `cpsim render` does per frame: RenderScene
+//                                      construction, Render(), ComputeGroundTruth
+//                                      (keypoint occlusion rays, RenderAlone per
+//                                      object) and WriteFrame (PNG + depth EXR +
+//                                      id EXR + annotation JSON, atomic renames)
+//                                      into a temporary folder. The issue-6 target
+//                                      "640x480, 4 spp, shadows, all ground truth
+//                                      written <= 40 ms on 2 threads" is this one.
+//   BM_RenderOnly/threads:T            RenderScene construction + Render() of the same frame;
+//   BM_GroundTruth/threads:T           ComputeGroundTruth alone;
+//   BM_EncodePng/level:L               PNG encoding of the 8-bit frame at zlib level L (bytes counter);
+//   BM_WriteExrDepth, BM_WriteExrId    one EXR file (ZIP, as WriteFrame writes it);
+//   BM_WriteAnnotation                 the annotation JSON.
+// After the runs the program prints a summary of the medians.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include <benchmark/benchmark.h>
+
+#include "pipeline/core/annotation.h"
+#include "pipeline/core/exr_io.h"
+#include "sim/dataset/ground_truth.h"
+#include "sim/dataset/writer.h"
+#include "sim/render/demo_scene.h"
+#include "sim/render/renderer.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using cpsim::sim::RenderedFrame;
+using cpsim::sim::RenderOptions;
+using cpsim::sim::RenderScene;
+using cpsim::sim::SceneInstance;
+
+SceneInstance KeyLightScene() {
+  SceneInstance s = cpsim::sim::DemoScene(640, 480);
+  s.lights.resize(1);  // the soft directional key light
+  return s;
+}
+
+// A fresh, per-process scratch folder (removed at exit).
+const fs::path& Scratch() {
+  static const fs::path dir = [] {
+    const fs::path d = fs::temp_directory_path() / ("cpsim_bench_dataset." + std::to_string(::getpid()));
+    fs::remove_all(d);
+    fs::create_directories(d / "frames");
+    return d;
+  }();
+  return dir;
+}
+
+struct Rendered {
+  SceneInstance scene;
+  RenderedFrame frame;
+  cpsim::FrameAnnotation annotation;
+};
+
+const Rendered& OneFrame() {
+  static const Rendered r = [] {
+    Rendered out;
+    out.scene = KeyLightScene();
+    RenderOptions o;
+    o.threads = 2;
+    const RenderScene rs(out.scene, o);
+    out.frame = rs.Render();
+    out.annotation = cpsim::sim::ComputeGroundTruth(out.scene, rs, out.frame);
+    return out;
+  }();
+  return r;
+}
+
+void BM_FrameWithGroundTruth(benchmark::State& state) {
+  const SceneInstance scene = KeyLightScene();
+  RenderOptions options;
+  options.threads = static_cast<int>(state.range(0));
+  const cpsim::sim::WriteOptions write;  // the defaults of `cpsim render`
+  for (auto _ : state) {
+    const RenderScene rs(scene, options);
+    const RenderedFrame frame = rs.Render();
+    cpsim::FrameAnnotation a = cpsim::sim::ComputeGroundTruth(scene, rs, frame);
+    cpsim::sim::WriteFrame(Scratch(), std::move(a), frame, write);
+  }
+}
+BENCHMARK(BM_FrameWithGroundTruth)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_RenderOnly(benchmark::State& state) {
+  const SceneInstance scene = KeyLightScene();
+  RenderOptions options;
+  options.threads = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    const RenderScene rs(scene, options);
+    benchmark::DoNotOptimize(rs.Render().rgb.data());
+  }
+}
+BENCHMARK(BM_RenderOnly)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_GroundTruth(benchmark::State& state) {
+  const Rendered& r = OneFrame();
+  RenderOptions options;
+  options.threads = static_cast<int>(state.range(0));
+  const RenderScene rs(r.scene, options);
+  for (auto _ : state) benchmark::DoNotOptimize(cpsim::sim::ComputeGroundTruth(r.scene, rs, r.frame).objects.size());
+}
+BENCHMARK(BM_GroundTruth)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_EncodePng(benchmark::State& state) {
+  const Rendered& r = OneFrame();
+  size_t bytes = 0;
+  for (auto _ : state) bytes = cpsim::sim::EncodePng(r.frame, static_cast<int>(state.range(0))).size();
+  state.counters["bytes"] = static_cast<double>(bytes);
+}
+BENCHMARK(BM_EncodePng)->ArgName("level")->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Arg(6)->UseRealTime()->Unit(
+    benchmark::kMillisecond);
+
+void BM_WriteExrDepth(benchmark::State& state) {
+  const Rendered& r = OneFrame();
+  cpsim::ExrImage depth;
+  depth.width = r.frame.width;
+  depth.height = r.frame.height;
+  depth.channels.push_back(cpsim::ExrChannel{"Z", cpsim::ExrChannel::Type::kFloat, r.frame.depth, {}});
+  const fs::path file = Scratch() / "depth.exr";
+  for (auto _ : state) cpsim::WriteExr(file, depth);
+  state.counters["bytes"] = static_cast<double>(fs::file_size(file));
+}
+BENCHMARK(BM_WriteExrDepth)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_WriteExrId(benchmark::State& state) {
+  const Rendered& r = OneFrame();
+  cpsim::ExrImage ids;
+  ids.width = r.frame.width;
+  ids.height = r.frame.height;
+  ids.channels.push_back(cpsim::ExrChannel{"id", cpsim::ExrChannel::Type::kUint, {}, r.frame.instance_id});
+  const fs::path file = Scratch() / "id.exr";
+  for (auto _ : state) cpsim::WriteExr(file, ids);
+  state.counters["bytes"] = static_cast<double>(fs::file_size(file));
+}
+BENCHMARK(BM_WriteExrId)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_WriteAnnotation(benchmark::State& state) {
+  const Rendered& r = OneFrame();
+  const fs::path file = Scratch() / "annotation.json";
+  for (auto _ : state) cpsim::WriteFrameAnnotation(file, r.annotation);
+}
+BENCHMARK(BM_WriteAnnotation)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// Records the median (or the only) real time of every benchmark, in ms.
+class SummaryReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& run : runs) {
+      const bool median = run.run_type == Run::RT_Aggregate && run.aggregate_name == "median";
+      const bool single = run.run_type == Run::RT_Iteration && run.repetitions <= 1;
+      if (median || single) {
+        const double to_ms = 1e3 / benchmark::GetTimeUnitMultiplier(run.time_unit);
+        times_[run.run_name.str()] = run.GetAdjustedRealTime() * to_ms;
+      }
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+  // Median time of the benchmark whose name starts with `prefix` (NaN if none).
+  double Get(const std::string& prefix) const {
+    double found = NAN;
+    for (const auto& [name, t] : times_) {
+      if (name.rfind(prefix, 0) == 0) found = t;
+    }
+    return found;
+  }
+
+ private:
+  std::map<std::string, double> times_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  SummaryReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::Shutdown();
+  std::printf("\nDataset frame (medians of this run; ms):\n");
+  std::printf("  frame + ground truth + files, 2 threads: %8.2f  (target <= 40)\n",
+              reporter.Get("BM_FrameWithGroundTruth/threads:2/real_time"));
+  std::printf("  frame + ground truth + files, 1 thread:  %8.2f\n",
+              reporter.Get("BM_FrameWithGroundTruth/threads:1/real_time"));
+  std::printf("  of which render (build + Render), 2 thr: %8.2f\n", reporter.Get("BM_RenderOnly/threads:2/real_time"));
+  std::printf("  ground truth, 2 threads:                 %8.2f\n", reporter.Get("BM_GroundTruth/threads:2/real_time"));
+  std::printf("  PNG level 1 / 3 / 6:                     %8.2f %8.2f %8.2f\n",
+              reporter.Get("BM_EncodePng/level:1/real_time"), reporter.Get("BM_EncodePng/level:3/real_time"),
+              reporter.Get("BM_EncodePng/level:6/real_time"));
+  std::printf("  depth EXR, id EXR, JSON:                 %8.2f %8.2f %8.3f\n", reporter.Get("BM_WriteExrDepth/real_time"),
+              reporter.Get("BM_WriteExrId/real_time"), reporter.Get("BM_WriteAnnotation/real_time"));
+  std::error_code ec;
+  fs::remove_all(Scratch(), ec);
+  return 0;
+}
