@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <future>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -188,12 +189,26 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
   Progress progress(options.progress, log, options.label.empty() ? spec.name : options.label,
                     static_cast<long long>(todo.size()));
   const auto start = std::chrono::steady_clock::now();
-  for (long long i : todo) {
-    RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, options.threads, options.ground_truth);
-    WriteFrame(options.out, std::move(f.annotation), f.frame, options.write);
+  // Frame i's files are encoded and written (one thread: PNG, EXR, JSON) while
+  // frame i + 1 renders; frames still complete in order, one at a time, so the
+  // files and their order of appearance are those of a serial loop. A write
+  // error surfaces at the next frame (or at the end) and stops the job; the
+  // frames written before it stay complete (--resume continues from them).
+  std::future<void> pending;
+  auto finish_pending = [&] {
+    if (!pending.valid()) return;
+    pending.get();
     ++result.rendered;
     progress.Update(result.rendered);
+  };
+  for (long long i : todo) {
+    RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, options.threads, options.ground_truth);
+    finish_pending();
+    pending = std::async(std::launch::async, [&options, f = std::move(f)]() mutable {
+      WriteFrame(options.out, std::move(f.annotation), f.frame, options.write);
+    });
   }
+  finish_pending();
   progress.Update(result.rendered, true);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
