@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <string>
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include "pipeline/core/rigid3.h"
@@ -47,8 +49,11 @@ template <typename A, typename B>
 // next run of the same test, so failures can be inspected).
 inline std::filesystem::path TestTempDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  // The process id keeps concurrent runs of the same test (ctest -j, several
+  // build folders) apart.
   std::filesystem::path dir = std::filesystem::temp_directory_path() / "cpsim_tests" /
-                              (std::string(info->test_suite_name()) + "." + info->name());
+                              (std::string(info->test_suite_name()) + "." + info->name() + "." +
+                               std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
