@@ -20,15 +20,21 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// Removed when the fuzzer exits normally (not after a crash: the folder then
+// still holds the input). Never freed, so that the exit handler can use it.
 const fs::path& Dir() {
-  static const fs::path dir = [] {
+  static const fs::path* dir = [] {
     const char* env = std::getenv("CPSIM_FUZZ_TMP");
     fs::path base = env ? fs::path(env) : (fs::is_directory("/dev/shm") ? fs::path("/dev/shm") : fs::path("/tmp"));
-    fs::path d = base / ("cpsim_fuzz_prediction." + std::to_string(::getpid()));
-    fs::create_directories(d);
+    auto* d = new fs::path(base / ("cpsim_fuzz_prediction." + std::to_string(::getpid())));
+    fs::create_directories(*d);
+    std::atexit([] {
+      std::error_code ec;
+      fs::remove_all(Dir(), ec);
+    });
     return d;
   }();
-  return dir;
+  return *dir;
 }
 
 void Write(const fs::path& file, const std::string& bytes) {

@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <sstream>
 
@@ -617,10 +618,20 @@ SceneSpec DefaultScene(const std::string& category) {
 }
 
 void LoadSceneAssets(SceneSpec* s) {
+  // A list may name one asset many times: each reference is resolved once, so
+  // that a long list of repeats stays fast (a 60 KB list took seconds in
+  // fuzz/fuzz_scene).
+  std::map<std::string, std::string> resolved;  // reference as written -> resolved reference
   auto images = [&](const std::string& path, std::vector<std::string>* refs) {
     for (std::size_t i = 0; i < refs->size(); ++i) {
+      const auto hit = resolved.find((*refs)[i]);
+      if (hit != resolved.end()) {
+        (*refs)[i] = hit->second;
+        continue;
+      }
       const std::string loc = "key '" + path + "[" + std::to_string(i) + "]'";
       const ResolvedAsset a = ResolveAsset((*refs)[i], s->base_dir, s->source, loc);
+      resolved[(*refs)[i]] = a.reference;
       (*refs)[i] = a.reference;
       if (s->assets.images.count(a.reference) == 0)
         s->assets.images[a.reference] = LoadImageAsset(a, s->source, loc);
@@ -631,9 +642,16 @@ void LoadSceneAssets(SceneSpec* s) {
   images("materials.fabric_images", &s->materials.fabric_images);
   images("ground.material.images", &s->ground.material.images);
   images("backdrop.material.images", &s->backdrop.material.images);
+  resolved.clear();  // environment maps are loaded as EXR, not as images
   for (std::size_t i = 0; i < s->environment.maps.size(); ++i) {
+    const auto hit = resolved.find(s->environment.maps[i]);
+    if (hit != resolved.end()) {
+      s->environment.maps[i] = hit->second;
+      continue;
+    }
     const std::string loc = "key 'environment.maps[" + std::to_string(i) + "]'";
     const ResolvedAsset a = ResolveAsset(s->environment.maps[i], s->base_dir, s->source, loc);
+    resolved[s->environment.maps[i]] = a.reference;
     s->environment.maps[i] = a.reference;
     if (s->assets.environments.count(a.reference) == 0) {
       s->assets.environments[a.reference] = LoadEnvironmentAsset(a, s->source, loc);
@@ -649,6 +667,7 @@ void LoadSceneAssets(SceneSpec* s) {
   for (std::size_t i = 0; i < s->distractors.categories.size(); ++i) {
     const CategoryInfo* info = FindCategory(s->distractors.categories[i]);
     if (info == nullptr || info->default_mesh.empty()) continue;
+    if (s->assets.distractor_meshes.count(info->name) != 0) continue;  // listed before
     const std::string loc = "key 'distractors.categories[" + std::to_string(i) + "]'";
     const ResolvedAsset a = ResolveAsset("builtin:" + info->default_mesh, {}, s->source, loc);
     s->assets.distractor_meshes[info->name] = LoadMeshAsset(a, s->source, loc);

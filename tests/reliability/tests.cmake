@@ -1,5 +1,5 @@
-# The reliability test targets, shared by tests/reliability/CMakeLists.txt and
-# register.cmake. Each test runs CPSIM_BINARY_DIR/cpsim as a child process, so
+# The reliability test targets (included by tests/reliability/CMakeLists.txt).
+# Each test runs CPSIM_BINARY_DIR/cpsim as a child process, so
 # each depends on the cpsim target.
 set(CPSIM_RELIABILITY_DIR ${CMAKE_SOURCE_DIR}/tests/reliability)
 foreach(name bad_input numerics determinism interruption limits)
