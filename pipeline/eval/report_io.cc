@@ -156,7 +156,7 @@ std::string ReportToMarkdown(const EvalReport& report) {
   os << "\n## Counts\n\n";
   os << "| category | frames | counted | GT | GT kept | recall denominator | predictions | skipped | "
         "evaluated | "
-        "matched | unmatched | duplicates | pose failed | invalid | scale failed |\n";
+        "matched | unmatched | duplicates (strict: FP) | pose failed | invalid | scale failed |\n";
   os << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const CategoryReport* c : rows) {
     const FrameCounts& f = c->frames;

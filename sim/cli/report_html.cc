@@ -225,7 +225,7 @@ HtmlSection EvalReportSection(const EvalReport& report, const std::string& proto
   t3.id = "counts";
   t3.caption = "Counts";
   t3.header = {"category", "frames", "counted", "GT kept", "predictions", "evaluated", "matched", "unmatched",
-               "duplicates", "pose failed", "scale failed"};
+               "duplicates (strict: FP)", "pose failed", "scale failed"};
   for (const CategoryReport* c : rows) {
     const FrameCounts& f = c->frames;
     const PredictionCounts& p = c->predictions;
