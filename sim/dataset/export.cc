@@ -58,7 +58,7 @@ OrderedJson ToCenterPoseJson(const FrameAnnotation& f) {
   return j;
 }
 
-OrderedJson ToDopeJson(const FrameAnnotation& f, const std::string& image_file) {
+OrderedJson DopeJsonFromAnnotation(const FrameAnnotation& f, const std::string& image_file) {
   const Intrinsics& k = f.intrinsics;
   const Rigid3 world_from_cam = f.cam_from_world.Inverse();
   OrderedJson j;

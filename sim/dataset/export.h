@@ -33,10 +33,10 @@ inline constexpr std::array<int, 9> kDopeFromObjectron = {8, 4, 2, 6, 7, 3, 1, 5
 
 // CenterPose pairs NAME.png with NAME.json; its layout has no image key.
 OrderedJson ToCenterPoseJson(const FrameAnnotation& frame);
-OrderedJson ToDopeJson(const FrameAnnotation& frame, const std::string& image_file);
+OrderedJson DopeJsonFromAnnotation(const FrameAnnotation& frame, const std::string& image_file);
 
 // The Objectron-order keypoints (camera frame, OpenCV, metres) of every object of a
-// DOPE JSON document written by ToDopeJson (for round-trip checks and users' tools).
+// DOPE JSON document written by DopeJsonFromAnnotation (for round-trip checks and users' tools).
 std::vector<Keypoints3> ReadDopeKeypoints3d(const Json& dope, const JsonPath& at);
 std::vector<Keypoints2> ReadDopeProjectedCuboid(const Json& dope, const JsonPath& at);
 

@@ -176,7 +176,7 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
   WriteResolvedScene(options.out / "scene.yaml", spec);
 
   std::ostream& log = options.log ? *options.log : std::cerr;
-  std::vector<long long> todo;
+  std::vector<long long> frames_to_render;
   RenderJobResult result;
   for (long long i = 0; i < options.frames; ++i) {
     if (!options.shard.Owns(i)) continue;
@@ -184,10 +184,10 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
       ++result.skipped;
       continue;
     }
-    todo.push_back(i);
+    frames_to_render.push_back(i);
   }
   Progress progress(options.progress, log, options.label.empty() ? spec.name : options.label,
-                    static_cast<long long>(todo.size()));
+                    static_cast<long long>(frames_to_render.size()));
   const auto start = std::chrono::steady_clock::now();
   // Frame i's files are encoded and written (one thread: PNG, EXR, JSON) while
   // frame i + 1 renders; frames still complete in order, one at a time, so the
@@ -201,7 +201,7 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
     ++result.rendered;
     progress.Update(result.rendered);
   };
-  for (long long i : todo) {
+  for (long long i : frames_to_render) {
     RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, options.threads, options.ground_truth);
     finish_pending();
     pending = std::async(std::launch::async, [&options, f = std::move(f)]() mutable {

@@ -88,7 +88,7 @@ void WriteFrame(const fs::path& dir, FrameAnnotation annotation, const RenderedF
     const bool cp = options.format == ExportFormat::kCenterPose;
     const fs::path export_dir = dir / (cp ? "centerpose" : "dope");
     WriteFileAtomic(export_dir / (stem + ".png"), png_bytes);
-    const OrderedJson j = cp ? ToCenterPoseJson(annotation) : ToDopeJson(annotation, stem + ".png");
+    const OrderedJson j = cp ? ToCenterPoseJson(annotation) : DopeJsonFromAnnotation(annotation, stem + ".png");
     WriteFileAtomic(export_dir / (stem + ".json"), DumpJson(j));
   }
   // Last: the annotation marks the frame complete.

@@ -74,7 +74,7 @@ TEST(CenterPoseExport, ProjectionRuleRecoversProjectedCuboid) {
 
 TEST(DopeExport, RoundTripToObjectronOrder) {
   const FrameAnnotation f = MakeFrame();
-  const Json j = Json::parse(ToDopeJson(f, "000000.png").dump());
+  const Json j = Json::parse(DopeJsonFromAnnotation(f, "000000.png").dump());
   const auto kps3 = ReadDopeKeypoints3d(j, JsonPath("dope"));
   const auto kps2 = ReadDopeProjectedCuboid(j, JsonPath("dope"));
   ASSERT_EQ(kps3.size(), 2u);

@@ -1,5 +1,5 @@
 # Tests of sim/render (docs/rendering.md). The preview tool writes PNGs to look at.
-add_executable(render_preview render_preview.cc)
+add_executable(render_preview ${CMAKE_SOURCE_DIR}/tools/render_preview.cc)  # a viewing tool, not a test
 target_link_libraries(render_preview PRIVATE cpsim_render opencv_imgcodecs opencv_core cpsim_warnings cpsim_opt)
 set_target_properties(render_preview PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 

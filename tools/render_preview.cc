@@ -1,7 +1,7 @@
 // render_preview: renders DemoScene (sim/render/demo_scene.h) and writes PNGs
 // to look at: rgb.png, depth.png (near = bright), ids.png (one colour per
 // instance id) and normals.png (camera-frame normal mapped to [0, 255]).
-//   build-render/tests/render_preview OUT_DIR [WIDTH HEIGHT SPP [ao]]
+//   build/tests/render_preview (source in tools/) OUT_DIR [WIDTH HEIGHT SPP [ao]]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
