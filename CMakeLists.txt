@@ -49,6 +49,7 @@ find_package(Qhull REQUIRED)
 find_package(Threads REQUIRED)
 if(CPSIM_BUILD_TESTS)
   find_package(GTest REQUIRED)
+  find_package(ZLIB REQUIRED)  # tests/dataset reads PNG streams back independently of libpng
 endif()
 if(CPSIM_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

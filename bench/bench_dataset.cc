@@ -5,7 +5,7 @@
 //
 // Scene: DemoScene(640, 480) with the soft key light only (the scene of
 // BM_RenderFrame/lights:1 in bench_render), 4 spp, shadows on. Benchmarks:
-//   BM_FrameWithGroundTruth/threads:T  what `cpsim render` does per frame: RenderScene
+//   BM_FrameWithGroundTruth/threads:T/zip:Z  what `cpsim render` does per frame: RenderScene
 //                                      construction, Render(), ComputeGroundTruth
 //                                      (keypoint occlusion rays, RenderAlone per
 //                                      object) and WriteFrame (PNG + depth EXR +
@@ -15,8 +15,9 @@
 //                                      written <= 40 ms on 2 threads" is this one.
 //   BM_RenderOnly/threads:T            RenderScene construction + Render() of the same frame;
 //   BM_GroundTruth/threads:T           ComputeGroundTruth alone;
-//   BM_EncodePng/level:L               PNG encoding of the 8-bit frame at zlib level L (bytes counter);
-//   BM_WriteExrDepth, BM_WriteExrId    one EXR file (ZIP, as WriteFrame writes it);
+//   BM_WriteFrame/threads:T            WriteFrame alone (the files of one frame, T threads);
+//   BM_EncodePng/level:L               PNG encoding of the 8-bit frame at zlib level L, -1 = fast (bytes counter);
+//   BM_WriteExrDepth/zip:Z, BM_WriteExrId  one EXR file (ZIP or uncompressed, as WriteFrame writes it);
 //   BM_WriteAnnotation                 the annotation JSON.
 // After the runs the program prints a summary of the medians.
 #include <cmath>
@@ -82,11 +83,14 @@ const Rendered& OneFrame() {
   return r;
 }
 
+// range(0): threads (renderer and file writer); range(1): 1 = depth EXR ZIP (the default), 0 = uncompressed.
 void BM_FrameWithGroundTruth(benchmark::State& state) {
   const SceneInstance scene = KeyLightScene();
   RenderOptions options;
   options.threads = static_cast<int>(state.range(0));
-  const cpsim::sim::WriteOptions write;  // the defaults of `cpsim render`
+  cpsim::sim::WriteOptions write;  // the defaults of `cpsim render`
+  write.threads = options.threads;
+  if (state.range(1) == 0) write.depth_compression = cpsim::sim::WriteOptions::DepthCompression::kNone;
   for (auto _ : state) {
     const RenderScene rs(scene, options);
     const RenderedFrame frame = rs.Render();
@@ -94,7 +98,22 @@ void BM_FrameWithGroundTruth(benchmark::State& state) {
     cpsim::sim::WriteFrame(Scratch(), std::move(a), frame, write);
   }
 }
-BENCHMARK(BM_FrameWithGroundTruth)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FrameWithGroundTruth)
+    ->ArgNames({"threads", "zip"})
+    ->Args({1, 1})
+    ->Args({2, 1})
+    ->Args({2, 0})
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
+// WriteFrame alone (PNG + depth EXR + id EXR + annotation, default settings) on T threads.
+void BM_WriteFrame(benchmark::State& state) {
+  const Rendered& r = OneFrame();
+  cpsim::sim::WriteOptions write;
+  write.threads = static_cast<int>(state.range(0));
+  for (auto _ : state) cpsim::sim::WriteFrame(Scratch(), r.annotation, r.frame, write);
+}
+BENCHMARK(BM_WriteFrame)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 void BM_RenderOnly(benchmark::State& state) {
   const SceneInstance scene = KeyLightScene();
@@ -122,20 +141,23 @@ void BM_EncodePng(benchmark::State& state) {
   for (auto _ : state) bytes = cpsim::sim::EncodePng(r.frame, static_cast<int>(state.range(0))).size();
   state.counters["bytes"] = static_cast<double>(bytes);
 }
-BENCHMARK(BM_EncodePng)->ArgName("level")->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Arg(6)->UseRealTime()->Unit(
+// level -1: WriteOptions::kPngFast (the default).
+BENCHMARK(BM_EncodePng)->ArgName("level")->Arg(-1)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Arg(6)->UseRealTime()->Unit(
     benchmark::kMillisecond);
 
+// range(0): 1 = ZIP (the default), 0 = uncompressed.
 void BM_WriteExrDepth(benchmark::State& state) {
   const Rendered& r = OneFrame();
   cpsim::ExrImage depth;
   depth.width = r.frame.width;
   depth.height = r.frame.height;
+  depth.compress = state.range(0) == 1;
   depth.channels.push_back(cpsim::ExrChannel{"Z", cpsim::ExrChannel::Type::kFloat, r.frame.depth, {}});
   const fs::path file = Scratch() / "depth.exr";
   for (auto _ : state) cpsim::WriteExr(file, depth);
   state.counters["bytes"] = static_cast<double>(fs::file_size(file));
 }
-BENCHMARK(BM_WriteExrDepth)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WriteExrDepth)->ArgName("zip")->Arg(1)->Arg(0)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 void BM_WriteExrId(benchmark::State& state) {
   const Rendered& r = OneFrame();
@@ -193,15 +215,20 @@ int main(int argc, char** argv) {
   benchmark::Shutdown();
   std::printf("\nDataset frame (medians of this run; ms):\n");
   std::printf("  frame + ground truth + files, 2 threads: %8.2f  (target <= 40)\n",
-              reporter.Get("BM_FrameWithGroundTruth/threads:2/real_time"));
+              reporter.Get("BM_FrameWithGroundTruth/threads:2/zip:1/real_time"));
+  std::printf("  the same, depth EXR uncompressed:        %8.2f\n",
+              reporter.Get("BM_FrameWithGroundTruth/threads:2/zip:0/real_time"));
   std::printf("  frame + ground truth + files, 1 thread:  %8.2f\n",
-              reporter.Get("BM_FrameWithGroundTruth/threads:1/real_time"));
+              reporter.Get("BM_FrameWithGroundTruth/threads:1/zip:1/real_time"));
   std::printf("  of which render (build + Render), 2 thr: %8.2f\n", reporter.Get("BM_RenderOnly/threads:2/real_time"));
   std::printf("  ground truth, 2 threads:                 %8.2f\n", reporter.Get("BM_GroundTruth/threads:2/real_time"));
-  std::printf("  PNG level 1 / 3 / 6:                     %8.2f %8.2f %8.2f\n",
-              reporter.Get("BM_EncodePng/level:1/real_time"), reporter.Get("BM_EncodePng/level:3/real_time"),
-              reporter.Get("BM_EncodePng/level:6/real_time"));
-  std::printf("  depth EXR, id EXR, JSON:                 %8.2f %8.2f %8.3f\n", reporter.Get("BM_WriteExrDepth/real_time"),
+  std::printf("  files (WriteFrame), 1 / 2 threads:       %8.2f %8.2f\n", reporter.Get("BM_WriteFrame/threads:1/real_time"),
+              reporter.Get("BM_WriteFrame/threads:2/real_time"));
+  std::printf("  PNG fast / level 1 / 3 / 6:              %8.2f %8.2f %8.2f %8.2f\n",
+              reporter.Get("BM_EncodePng/level:-1/real_time"), reporter.Get("BM_EncodePng/level:1/real_time"),
+              reporter.Get("BM_EncodePng/level:3/real_time"), reporter.Get("BM_EncodePng/level:6/real_time"));
+  std::printf("  depth EXR zip / none, id EXR, JSON:      %8.2f %8.2f %8.2f %8.3f\n",
+              reporter.Get("BM_WriteExrDepth/zip:1/real_time"), reporter.Get("BM_WriteExrDepth/zip:0/real_time"),
               reporter.Get("BM_WriteExrId/real_time"), reporter.Get("BM_WriteAnnotation/real_time"));
   std::error_code ec;
   fs::remove_all(Scratch(), ec);

@@ -1,8 +1,12 @@
 #include "pipeline/core/exr_io.h"
 
+#include <algorithm>
+#include <cstddef>
+
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
+#include <ImfIO.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfCompression.h>
@@ -20,32 +24,59 @@ const ExrChannel* ExrImage::Find(const std::string& name) const {
   return nullptr;
 }
 
+namespace {
+
+// An OpenEXR output stream into memory: the file is encoded completely, then
+// written through WriteFileAtomic, whose every write and close is checked.
+// (Imf::OutputFile writing to a file itself reports nothing when the final
+// flush in its destructor fails - on a full disk that left an empty or
+// truncated file under its final name.)
+class MemoryOStream : public Imf::OStream {
+ public:
+  MemoryOStream() : Imf::OStream("memory") {}
+  void write(const char c[], int n) override {
+    if (pos_ + n > bytes_.size()) bytes_.resize(pos_ + n);
+    std::copy(c, c + n, bytes_.begin() + static_cast<std::ptrdiff_t>(pos_));
+    pos_ += static_cast<size_t>(n);
+  }
+  uint64_t tellp() override { return pos_; }
+  void seekp(uint64_t pos) override { pos_ = static_cast<size_t>(pos); }
+  const std::string& bytes() const { return bytes_; }
+
+ private:
+  std::string bytes_;
+  size_t pos_ = 0;
+};
+
+}  // namespace
+
 void WriteExr(const std::filesystem::path& file, const ExrImage& image) {
   CPSIM_CHECK(image.width > 0 && image.height > 0, "WriteExr: empty image");
   const size_t n = static_cast<size_t>(image.width) * image.height;
-  WriteAtomicWith(file, [&](const std::filesystem::path& tmp) {
-    try {
-      Imf::Header header(image.width, image.height);
-      header.compression() = Imf::ZIP_COMPRESSION;
-      Imf::FrameBuffer fb;
-      for (const auto& c : image.channels) {
-        const bool is_float = c.type == ExrChannel::Type::kFloat;
-        CPSIM_CHECK((is_float ? c.f.size() : c.u.size()) == n, "WriteExr: channel size mismatch: " + c.name);
-        header.channels().insert(c.name, Imf::Channel(is_float ? Imf::FLOAT : Imf::UINT));
-        char* base = is_float ? reinterpret_cast<char*>(const_cast<float*>(c.f.data()))
-                              : reinterpret_cast<char*>(const_cast<std::uint32_t*>(c.u.data()));
-        const size_t elem = is_float ? sizeof(float) : sizeof(std::uint32_t);
-        fb.insert(c.name, Imf::Slice(is_float ? Imf::FLOAT : Imf::UINT, base, elem, elem * image.width));
-      }
-      Imf::OutputFile out(tmp.c_str(), header, 1);
-      out.setFrameBuffer(fb);
-      out.writePixels(image.height);
-    } catch (const InputError&) {
-      throw;
-    } catch (const std::exception& e) {
-      throw InputError(tmp.string(), "", std::string("a writable EXR file (") + e.what() + ")");
+  MemoryOStream stream;
+  try {
+    Imf::Header header(image.width, image.height);
+    header.compression() = image.compress ? Imf::ZIP_COMPRESSION : Imf::NO_COMPRESSION;
+    Imf::FrameBuffer fb;
+    for (const auto& c : image.channels) {
+      const bool is_float = c.type == ExrChannel::Type::kFloat;
+      CPSIM_CHECK((is_float ? c.f.size() : c.u.size()) == n, "WriteExr: channel size mismatch: " + c.name);
+      header.channels().insert(c.name, Imf::Channel(is_float ? Imf::FLOAT : Imf::UINT));
+      char* base = is_float ? reinterpret_cast<char*>(const_cast<float*>(c.f.data()))
+                            : reinterpret_cast<char*>(const_cast<std::uint32_t*>(c.u.data()));
+      const size_t elem = is_float ? sizeof(float) : sizeof(std::uint32_t);
+      fb.insert(c.name, Imf::Slice(is_float ? Imf::FLOAT : Imf::UINT, base, elem, elem * image.width));
     }
-  });
+    // Scoped: the destructor writes the line offset table.
+    Imf::OutputFile out(stream, header, 1);
+    out.setFrameBuffer(fb);
+    out.writePixels(image.height);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(file.string(), "", std::string("an encodable EXR image (") + e.what() + ")");
+  }
+  WriteFileAtomic(file, stream.bytes());
 }
 
 ExrImage ReadExr(const std::filesystem::path& file) {

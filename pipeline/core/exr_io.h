@@ -1,5 +1,5 @@
-// Float and integer images as OpenEXR (scanline, ZIP compression, no
-// premultiplication). Used for depth (channel "Z", float32 metres along the
+// Float and integer images as OpenEXR (scanline, ZIP compression unless
+// ExrImage::compress is false, no premultiplication). Used for depth (channel "Z", float32 metres along the
 // optical axis), instance ids (channel "id", uint32) and normals ("N.X", "N.Y",
 // "N.Z", float32, camera frame). docs/formats.md.
 #pragma once
@@ -22,6 +22,9 @@ struct ExrImage {
   int width = 0;
   int height = 0;
   std::vector<ExrChannel> channels;
+  // ZIP_COMPRESSION (zlib, 16-line blocks); NO_COMPRESSION when false. Readers
+  // handle both (ReadExr reports nothing about it).
+  bool compress = true;
 
   // nullptr if absent.
   const ExrChannel* Find(const std::string& name) const;

@@ -27,7 +27,8 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
     bool resume = false;
     bool force = false;
     std::string format = "cpsim";
-    int png_compression = 1;
+    std::string png_compression = "fast";
+    std::string depth_compression = "zip";
     std::string progress = "auto";
   };
   auto args = std::make_shared<Args>();
@@ -55,15 +56,22 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
                   "Also export: cpsim (only cpsim's layout), centerpose (CenterPose's JSON in its OpenGL frame), "
                   "dope (DOPE/NVISII JSON)")
       ->default_val("cpsim");
-  app->add_option("--png-compression", args->png_compression, "zlib level of the PNG encoder, 0..9")
-      ->default_val(1)
-      ->check(CLI::Range(0, 9));
+  app->add_option("--png-compression", args->png_compression,
+                  "PNG encoder: fast (the SUB filter on every row, zlib level 1, RLE strategy) or a zlib level "
+                  "0..9 with libpng's adaptive row filters (slower; level 1 is 1.5x slower than fast and no smaller "
+                  "on rendered frames)")
+      ->default_val("fast");
+  app->add_option("--depth-compression", args->depth_compression,
+                  "Depth EXR compression: zip (smaller, 15-45 ms per frame) or none (1.8x larger files, ~3 ms)")
+      ->default_val("zip");
   app->add_option("--progress", args->progress,
                   "Progress output: auto (a bar on a terminal, lines otherwise), bar, lines, none")
       ->default_val("auto");
   commands.push_back({app, [args] {
-                        const sim::SceneSpec spec = sim::LoadScene(args->scene);
                         sim::RenderJobOptions o;
+                        o.write.png_compression = sim::ParsePngCompression(args->png_compression);
+                        o.write.depth_compression = sim::ParseDepthCompression(args->depth_compression);
+                        const sim::SceneSpec spec = sim::LoadScene(args->scene);
                         o.out = args->out;
                         o.frames = args->frames;
                         if (!args->seed.empty()) {
@@ -80,7 +88,6 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
                         o.resume = args->resume;
                         o.force = args->force;
                         o.write.format = sim::ParseExportFormat(args->format);
-                        o.write.png_compression = args->png_compression;
                         o.progress = sim::ParseProgressMode(args->progress);
                         const sim::RenderJobResult r = sim::RenderDataset(spec, o);
                         std::cout << "cpsim render: " << r.rendered << " frames rendered";

@@ -189,11 +189,13 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
   Progress progress(options.progress, log, options.label.empty() ? spec.name : options.label,
                     static_cast<long long>(frames_to_render.size()));
   const auto start = std::chrono::steady_clock::now();
-  // Frame i's files are encoded and written (one thread: PNG, EXR, JSON) while
-  // frame i + 1 renders; frames still complete in order, one at a time, so the
-  // files and their order of appearance are those of a serial loop. A write
+  // Frame i's files are encoded and written (PNG and EXRs concurrently, then
+  // the JSON) while frame i + 1 renders; frames still complete in order, one at
+  // a time, so the files and their order of appearance are those of a serial loop. A write
   // error surfaces at the next frame (or at the end) and stops the job; the
   // frames written before it stay complete (--resume continues from them).
+  WriteOptions write = options.write;
+  write.threads = options.threads;
   std::future<void> pending;
   auto finish_pending = [&] {
     if (!pending.valid()) return;
@@ -204,8 +206,8 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
   for (long long i : frames_to_render) {
     RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, options.threads, options.ground_truth);
     finish_pending();
-    pending = std::async(std::launch::async, [&options, f = std::move(f)]() mutable {
-      WriteFrame(options.out, std::move(f.annotation), f.frame, options.write);
+    pending = std::async(std::launch::async, [&options, &write, f = std::move(f)]() mutable {
+      WriteFrame(options.out, std::move(f.annotation), f.frame, write);
     });
   }
   finish_pending();

@@ -39,11 +39,11 @@ struct RenderJobOptions {
   std::filesystem::path out;           // dataset folder
   long long frames = 0;                // frames 0 .. frames-1, [1, kMaxFrames]
   std::optional<std::uint64_t> seed;   // overrides the scene's seed
-  int threads = 0;                     // renderer threads (0 = all); output does not depend on it
+  int threads = 0;                     // renderer and file-writer threads (0 = all); output does not depend on it
   Shard shard;                         // which frames this process renders
   bool resume = false;                 // keep complete frames of an existing folder, render the rest
   bool force = false;                  // replace an existing non-empty folder
-  WriteOptions write;                  // formats and encoder settings
+  WriteOptions write;                  // formats and encoder settings (its threads: replaced by `threads`)
   GroundTruthOptions ground_truth;
   ProgressMode progress = ProgressMode::kAuto;
   std::ostream* log = nullptr;         // progress output (nullptr = std::cerr)

@@ -8,6 +8,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_io.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/parallel.h"
 #include "sim/dataset/export.h"
 
 namespace fs = std::filesystem;
@@ -31,18 +32,43 @@ std::string ExportFormatName(ExportFormat format) {
 }
 
 void WriteOptions::Check() const {
-  if (png_compression < 0 || png_compression > 9) {
-    throw InputError("write options", "png_compression", "a zlib level in [0, 9], got " + std::to_string(png_compression));
+  if (png_compression != kPngFast && (png_compression < 0 || png_compression > 9)) {
+    throw InputError("write options", "png_compression",
+                     "kPngFast or a zlib level in [0, 9], got " + std::to_string(png_compression));
   }
+  if (threads < 0 || threads > 4096) {
+    throw InputError("write options", "threads", "a thread count in [0, 4096], got " + std::to_string(threads));
+  }
+}
+
+int ParsePngCompression(const std::string& text, const std::string& source) {
+  if (text == "fast") return WriteOptions::kPngFast;
+  if (text.size() == 1 && text[0] >= '0' && text[0] <= '9') return text[0] - '0';
+  throw InputError(source, "", "fast or a zlib level 0..9, got '" + text + "'");
+}
+
+WriteOptions::DepthCompression ParseDepthCompression(const std::string& text, const std::string& source) {
+  if (text == "zip") return WriteOptions::DepthCompression::kZip;
+  if (text == "none") return WriteOptions::DepthCompression::kNone;
+  throw InputError(source, "", "one of zip, none, got '" + text + "'");
 }
 
 std::vector<std::uint8_t> EncodePng(const RenderedFrame& frame, int compression) {
   CPSIM_CHECK(frame.rgb.size() == static_cast<size_t>(frame.width) * frame.height * 3, "rgb size");
+  CPSIM_CHECK(compression == WriteOptions::kPngFast || (compression >= 0 && compression <= 9),
+              "EncodePng: compression " + std::to_string(compression));
   cv::Mat rgb(frame.height, frame.width, CV_8UC3, const_cast<std::uint8_t*>(frame.rgb.data()));
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
   std::vector<std::uint8_t> bytes;
-  const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, compression};
+  // OpenCV 4.6: without IMWRITE_PNG_COMPRESSION its encoder sets the SUB
+  // filter and zlib level 1 (Z_BEST_SPEED); IMWRITE_PNG_COMPRESSION L sets
+  // level L, libpng's adaptive filters and the default strategy. The test
+  // Writer.PngFastUsesTheSubFilterAtLevelOne reads both back from the bytes.
+  const std::vector<int> params =
+      compression == WriteOptions::kPngFast
+          ? std::vector<int>{cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE}
+          : std::vector<int>{cv::IMWRITE_PNG_COMPRESSION, compression};
   CPSIM_CHECK(cv::imencode(".png", bgr, bytes, params), "PNG encoding failed");
   return bytes;
 }
@@ -51,39 +77,58 @@ void WriteFrame(const fs::path& dir, FrameAnnotation annotation, const RenderedF
                 const WriteOptions& options) {
   const std::string stem = FrameStem(annotation.frame_index);
   const fs::path frames = dir / "frames";
-  const std::vector<std::uint8_t> png = EncodePng(frame, options.png_compression);
-  const std::string png_bytes(png.begin(), png.end());
   annotation.rgb_file = stem + ".png";
-  WriteFileAtomic(frames / annotation.rgb_file, png_bytes);
-  if (options.write_depth) {
-    ExrImage depth;
-    depth.width = frame.width;
-    depth.height = frame.height;
-    depth.channels.push_back(ExrChannel{"Z", ExrChannel::Type::kFloat, frame.depth, {}});
-    annotation.depth_file = stem + ".depth.exr";
-    WriteExr(frames / annotation.depth_file, depth);
-  }
-  if (options.write_instance) {
-    ExrImage ids;
-    ids.width = frame.width;
-    ids.height = frame.height;
-    ids.channels.push_back(ExrChannel{"id", ExrChannel::Type::kUint, {}, frame.instance_id});
-    annotation.instance_file = stem + ".id.exr";
-    WriteExr(frames / annotation.instance_file, ids);
-  }
-  if (!frame.normals.empty()) {
-    ExrImage normals;
-    normals.width = frame.width;
-    normals.height = frame.height;
-    const size_t n = static_cast<size_t>(frame.width) * frame.height;
-    for (int c = 0; c < 3; ++c) {
-      ExrChannel ch{std::string("N.") + "XYZ"[c], ExrChannel::Type::kFloat, std::vector<float>(n), {}};
-      for (size_t i = 0; i < n; ++i) ch.f[i] = frame.normals[3 * i + c];
-      normals.channels.push_back(std::move(ch));
+  if (options.write_depth) annotation.depth_file = stem + ".depth.exr";
+  if (options.write_instance) annotation.instance_file = stem + ".id.exr";
+  if (!frame.normals.empty()) annotation.normals_file = stem + ".normals.exr";
+  // The image files are independent: encoded and written concurrently (the
+  // costly ones first), each through its own temporary name. The annotation
+  // comes after all of them, so a frame is never marked complete early.
+  std::string png_bytes;
+  enum Task { kDepth, kPng, kIds, kNormals, kTasks };
+  ParallelFor(kTasks, options.threads, [&](long long task) {
+    switch (task) {
+      case kDepth:
+        if (options.write_depth) {
+          ExrImage depth;
+          depth.width = frame.width;
+          depth.height = frame.height;
+          depth.compress = options.depth_compression == WriteOptions::DepthCompression::kZip;
+          depth.channels.push_back(ExrChannel{"Z", ExrChannel::Type::kFloat, frame.depth, {}});
+          WriteExr(frames / annotation.depth_file, depth);
+        }
+        break;
+      case kPng: {
+        const std::vector<std::uint8_t> png = EncodePng(frame, options.png_compression);
+        png_bytes.assign(png.begin(), png.end());
+        WriteFileAtomic(frames / annotation.rgb_file, png_bytes);
+        break;
+      }
+      case kIds:
+        if (options.write_instance) {
+          ExrImage ids;
+          ids.width = frame.width;
+          ids.height = frame.height;
+          ids.channels.push_back(ExrChannel{"id", ExrChannel::Type::kUint, {}, frame.instance_id});
+          WriteExr(frames / annotation.instance_file, ids);
+        }
+        break;
+      default:
+        if (!frame.normals.empty()) {
+          ExrImage normals;
+          normals.width = frame.width;
+          normals.height = frame.height;
+          const size_t n = static_cast<size_t>(frame.width) * frame.height;
+          for (int c = 0; c < 3; ++c) {
+            ExrChannel ch{std::string("N.") + "XYZ"[c], ExrChannel::Type::kFloat, std::vector<float>(n), {}};
+            for (size_t i = 0; i < n; ++i) ch.f[i] = frame.normals[3 * i + c];
+            normals.channels.push_back(std::move(ch));
+          }
+          WriteExr(frames / annotation.normals_file, normals);
+        }
+        break;
     }
-    annotation.normals_file = stem + ".normals.exr";
-    WriteExr(frames / annotation.normals_file, normals);
-  }
+  });
   if (options.format != ExportFormat::kCpsim) {
     const bool cp = options.format == ExportFormat::kCenterPose;
     const fs::path export_dir = dir / (cp ? "centerpose" : "dope");

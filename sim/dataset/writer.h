@@ -21,20 +21,40 @@ ExportFormat ParseExportFormat(const std::string& name, const std::string& sourc
 std::string ExportFormatName(ExportFormat format);
 
 struct WriteOptions {
+  static constexpr int kPngFast = -1;
+
   // In addition to cpsim's own frames/ layout (always written, so every cpsim
   // command works on any dataset): centerpose/ or dope/ with NAME.png + NAME.json.
   ExportFormat format = ExportFormat::kCpsim;
-  // zlib level of the PNG encoder, 0..9 (1 is ~3x faster than the default 3 at ~10%
-  // larger files on rendered frames; see docs/performance.md).
-  int png_compression = 1;
+  // PNG encoder setting: kPngFast (OpenCV's speed path: the SUB filter on every
+  // row, zlib level 1, Z_RLE strategy), or a zlib level 0..9 with libpng's
+  // adaptive per-row filter choice. kPngFast is the default: on rendered frames
+  // it is 1.5x to 1.7x faster than level 1 and its files are no larger
+  // (docs/performance.md, "File encoding").
+  int png_compression = kPngFast;
+  // Compression of the depth EXR: ZIP (zlib on 16-line blocks, the OpenEXR
+  // default) or none. Float depth compresses poorly (about 1.8:1) and ZIP costs
+  // 15 to 45 ms per frame; kNone writes 1.8x larger files in ~3 ms. Instance
+  // ids and normals are always ZIP (ids compress ~200:1).
+  enum class DepthCompression { kZip, kNone };
+  DepthCompression depth_compression = DepthCompression::kZip;
   bool write_depth = true;      // NNNNNN.depth.exr, channel Z (float32 metres)
   bool write_instance = true;   // NNNNNN.id.exr, channel id (uint32)
+  // Threads that encode and write one frame's files concurrently (PNG, each
+  // EXR; 0 = all hardware threads). The bytes do not depend on it.
+  int threads = 0;
 
   void Check() const;
 };
 
-// Encodes 8-bit RGB as PNG bytes (OpenCV imgcodecs).
+// Encodes 8-bit RGB as PNG bytes (OpenCV imgcodecs); compression as WriteOptions::png_compression.
 std::vector<std::uint8_t> EncodePng(const RenderedFrame& frame, int compression);
+
+// "fast" -> WriteOptions::kPngFast, "0".."9" -> the level; throws InputError(source) otherwise.
+int ParsePngCompression(const std::string& text, const std::string& source = "--png-compression");
+// "zip", "none"; throws InputError(source) otherwise.
+WriteOptions::DepthCompression ParseDepthCompression(const std::string& text,
+                                                     const std::string& source = "--depth-compression");
 
 // Writes the frame's files and its annotation (which gets the file names filled in).
 void WriteFrame(const std::filesystem::path& dataset_dir, FrameAnnotation annotation, const RenderedFrame& frame,

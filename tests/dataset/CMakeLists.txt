@@ -2,5 +2,6 @@ cpsim_add_test(test_dataset
   SOURCES
     test_export.cc
     test_dataset.cc
-  DEPS cpsim_dataset
+    test_writer.cc
+  DEPS cpsim_dataset ZLIB::ZLIB opencv_core opencv_imgcodecs
   LABELS dataset)

@@ -363,6 +363,8 @@ TEST(BadInput, CommandLineArguments) {
       {"seed_negative", NoOp, render({"--seed", "-1"}), {"--seed"}},
       {"threads_negative", NoOp, render({"--threads", "-1"}), {"--threads"}},
       {"png_compression", NoOp, render({"--png-compression", "12"}), {"--png-compression"}},
+      {"png_compression_word", NoOp, render({"--png-compression", "fastest"}), {"--png-compression"}},
+      {"depth_compression", NoOp, render({"--depth-compression", "lz4"}), {"--depth-compression"}},
       {"resume_and_force", NoOp, render({"--resume", "--force"}), {"--resume"}},
       {"unknown_format", NoOp, render({"--format", "coco"}), {"--format"}},
       {"unknown_option", NoOp, render({"--bogus"}), {"--bogus"}},
