@@ -18,6 +18,8 @@
 //   BM_WriteFrame/threads:T            WriteFrame alone (the files of one frame, T threads);
 //   BM_EncodePng/level:L               PNG encoding of the 8-bit frame at zlib level L, -1 = fast (bytes counter);
 //   BM_WriteExrDepth/zip:Z, BM_WriteExrId  one EXR file (ZIP or uncompressed, as WriteFrame writes it);
+//   BM_EncodeMugFrame/file:F           PNG fast / level 1, depth EXR ZIP / none of a 600x800
+//                                      built-in mug frame (what `cpsim run` writes);
 //   BM_WriteAnnotation                 the annotation JSON.
 // After the runs the program prints a summary of the medians.
 #include <cmath>
@@ -34,9 +36,11 @@
 #include "pipeline/core/annotation.h"
 #include "pipeline/core/exr_io.h"
 #include "sim/dataset/ground_truth.h"
+#include "sim/dataset/render_job.h"
 #include "sim/dataset/writer.h"
 #include "sim/render/demo_scene.h"
 #include "sim/render/renderer.h"
+#include "sim/scene/scene_spec.h"
 
 namespace {
 
@@ -170,6 +174,35 @@ void BM_WriteExrId(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(fs::file_size(file));
 }
 BENCHMARK(BM_WriteExrId)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// The encoders on a frame of what `cpsim run` writes: built-in mug scene,
+// frame 0 (600 x 800, sensor noise). range(0): 0 = PNG fast, 1 = PNG level 1,
+// 2 = depth EXR ZIP, 3 = depth EXR uncompressed.
+void BM_EncodeMugFrame(benchmark::State& state) {
+  static const cpsim::sim::RenderedDatasetFrame mug = [] {
+    const cpsim::sim::SceneSpec spec = cpsim::sim::BuiltinScene("mug");
+    return cpsim::sim::RenderOneFrame(spec, spec.seed, 0, 2);
+  }();
+  const long long which = state.range(0);
+  cpsim::ExrImage depth;
+  depth.width = mug.frame.width;
+  depth.height = mug.frame.height;
+  depth.compress = which == 2;
+  depth.channels.push_back(cpsim::ExrChannel{"Z", cpsim::ExrChannel::Type::kFloat, mug.frame.depth, {}});
+  const fs::path file = Scratch() / "mug.depth.exr";
+  size_t bytes = 0;
+  for (auto _ : state) {
+    if (which <= 1) {
+      bytes = cpsim::sim::EncodePng(mug.frame, which == 0 ? cpsim::sim::WriteOptions::kPngFast : 1).size();
+    } else {
+      cpsim::WriteExr(file, depth);
+    }
+  }
+  if (which >= 2) bytes = fs::file_size(file);
+  state.counters["bytes"] = static_cast<double>(bytes);
+  state.SetLabel(which == 0 ? "png fast" : which == 1 ? "png 1" : which == 2 ? "depth zip" : "depth none");
+}
+BENCHMARK(BM_EncodeMugFrame)->ArgName("file")->DenseRange(0, 3)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 void BM_WriteAnnotation(benchmark::State& state) {
   const Rendered& r = OneFrame();

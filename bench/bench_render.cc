@@ -17,6 +17,8 @@
 //   BM_CategoryFrame/category:C/threads:T  scene construction + Render() of frames of the
 //                                   built-in category scenes (600 x 800, 4 spp: what
 //                                   `cpsim run` renders), C = -1 for all ten in turn;
+//   BM_RawEmbreeFrame/threads:T     the Embree work of a 4 spp key-light frame alone
+//                                   (centre, camera and shadow rays; no shading);
 //   BM_RawEmbreeStream/threads:T    the raw loop as coherent rtcIntersectNp streams
 //                                   (256 rays per tile), to compare with the packets.
 // After the runs the program prints the ratios the targets are stated in, each
@@ -108,6 +110,114 @@ double RawPacketPass(const RenderScene& rs, int threads) {
   });
   double total = 0.0;
   for (double v : sums) total += v;
+  return total;
+}
+
+// The Embree work of a 4 spp key-light frame and nothing else: per 4x4 packet
+// the pixel-centre rays, then per sample a jittered camera packet
+// (rtcIntersect16) and, for every lane that hit, one occlusion ray toward the
+// key light (rtcOccluded16) - as many rays of each kind as Render() traces for
+// KeyLightScene or more (Render skips lanes facing away from the light), no
+// shading, no random numbers, no outputs. The floor that Render() cannot beat
+// on this machine.
+double RawFramePass(const RenderScene& rs, int threads, long long* rays_out) {
+  const SceneInstance& s = rs.scene();
+  const int w = s.intrinsics.width, h = s.intrinsics.height;
+  const int spp = s.settings.samples_per_pixel;
+  const int tiles_x = (w + 15) / 16, tiles_y = (h + 15) / 16;
+  const Eigen::Matrix3f r = s.cam_from_world.Inverse().RotationMatrix().cast<float>();
+  const Eigen::Vector3f o = s.cam_from_world.Inverse().translation.cast<float>();
+  const Eigen::Vector3f to_light = (-s.lights.at(0).direction).normalized().cast<float>();
+  const float fx = static_cast<float>(s.intrinsics.fx), fy = static_cast<float>(s.intrinsics.fy);
+  const float cx = static_cast<float>(s.intrinsics.cx), cy = static_cast<float>(s.intrinsics.cy);
+  RTCScene scene = rs.EmbreeTopLevelScene();
+  std::vector<double> sums(static_cast<size_t>(tiles_x) * tiles_y, 0.0);
+  std::vector<long long> rays(sums.size(), 0);
+  cpsim::ParallelFor(tiles_x * tiles_y, threads, [&](long long t) {
+    const int tx0 = static_cast<int>(t % tiles_x) * 16, ty0 = static_cast<int>(t / tiles_x) * 16;
+    double sum = 0.0;
+    long long n = 0;
+    for (int by = ty0; by < std::min(h, ty0 + 16); by += 4) {
+      for (int bx = tx0; bx < std::min(w, tx0 + 16); bx += 4) {
+        alignas(64) int valid[16];
+        alignas(64) int shadow_valid[16];
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) RTCRay16 sr;
+        for (int pass = 0; pass <= spp; ++pass) {
+          // pass 0: pixel centres; pass 1..spp: a fixed stratified jitter.
+          const float jx = pass == 0 ? 0.0f : ((pass - 1) % 2 - 0.5f) * 0.5f;
+          const float jy = pass == 0 ? 0.0f : (((pass - 1) / 2) % 2 - 0.5f) * 0.5f;
+          for (int l = 0; l < 16; ++l) {
+            const int px = bx + (l & 3), py = by + (l >> 2);
+            valid[l] = (px < w && py < h) ? -1 : 0;
+            const float x = (static_cast<float>(px) + jx - cx) / fx, y = (static_cast<float>(py) + jy - cy) / fy;
+            const Eigen::Vector3f d = r.col(0) * x + r.col(1) * y + r.col(2);
+            rh.ray.org_x[l] = o.x();
+            rh.ray.org_y[l] = o.y();
+            rh.ray.org_z[l] = o.z();
+            rh.ray.dir_x[l] = d.x();
+            rh.ray.dir_y[l] = d.y();
+            rh.ray.dir_z[l] = d.z();
+            rh.ray.tnear[l] = 0.0f;
+            rh.ray.tfar[l] = INFINITY;
+            rh.ray.time[l] = 0.0f;
+            rh.ray.mask[l] = 0xFFFFFFFFu;
+            rh.ray.id[l] = static_cast<unsigned>(l);
+            rh.ray.flags[l] = 0;
+            rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+            rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
+            n += valid[l] ? 1 : 0;
+          }
+          RTCIntersectContext ctx;
+          rtcInitIntersectContext(&ctx);
+          ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+          rtcIntersect16(valid, scene, &ctx, &rh);
+          if (pass == 0) {
+            for (int l = 0; l < 16; ++l) {
+              if (valid[l] && rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID) sum += rh.ray.tfar[l];
+            }
+            continue;
+          }
+          int any = 0;
+          for (int l = 0; l < 16; ++l) {
+            const bool hit = valid[l] && rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
+            shadow_valid[l] = hit ? -1 : 0;
+            any += hit ? 1 : 0;
+            const float tf = hit ? rh.ray.tfar[l] : 0.0f;
+            sr.org_x[l] = rh.ray.org_x[l] + tf * rh.ray.dir_x[l] + 1e-4f * to_light.x();
+            sr.org_y[l] = rh.ray.org_y[l] + tf * rh.ray.dir_y[l] + 1e-4f * to_light.y();
+            sr.org_z[l] = rh.ray.org_z[l] + tf * rh.ray.dir_z[l] + 1e-4f * to_light.z();
+            sr.dir_x[l] = to_light.x();
+            sr.dir_y[l] = to_light.y();
+            sr.dir_z[l] = to_light.z();
+            sr.tnear[l] = 0.0f;
+            sr.tfar[l] = INFINITY;
+            sr.time[l] = 0.0f;
+            sr.mask[l] = 0xFFFFFFFFu;
+            sr.id[l] = static_cast<unsigned>(l);
+            sr.flags[l] = 0;
+          }
+          if (any == 0) continue;
+          n += any;
+          RTCIntersectContext sctx;
+          rtcInitIntersectContext(&sctx);
+          rtcOccluded16(shadow_valid, scene, &sctx, &sr);
+          for (int l = 0; l < 16; ++l) {
+            if (shadow_valid[l] && sr.tfar[l] >= 0.0f) sum += 1.0;
+          }
+        }
+      }
+    }
+    sums[t] = sum;
+    rays[t] = n;
+  });
+  double total = 0.0;
+  long long total_rays = 0;
+  for (size_t i = 0; i < sums.size(); ++i) {
+    total += sums[i];
+    total_rays += rays[i];
+  }
+  if (rays_out) *rays_out = total_rays;
   return total;
 }
 
@@ -211,6 +321,15 @@ BENCHMARK(BM_RawEmbreePacket16)
     ->MinTime(1.0)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
+
+void BM_RawEmbreeFrame(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  const RenderScene rs(KeyLightScene());
+  long long rays = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(RawFramePass(rs, threads, &rays));
+  state.counters["Mrays/s"] = benchmark::Counter(rays * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_RawEmbreeFrame)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // range(0): threads; range(1): 1 = also write normals.
 void BM_RenderPrimary(benchmark::State& state) {
