@@ -24,17 +24,6 @@ std::vector<std::string> SplitList(const std::string& text) {
   return out;
 }
 
-std::uint64_t ParseSeed(const std::string& text, const std::string& option) {
-  try {
-    size_t used = 0;
-    const unsigned long long v = std::stoull(text, &used);
-    if (used != text.size() || text.empty() || text[0] == '-') throw std::invalid_argument("");
-    return v;
-  } catch (const std::exception&) {
-    throw InputError(option, "", "a non-negative integer, got '" + text + "'");
-  }
-}
-
 }  // namespace
 
 void RegisterAblate(CLI::App& root, CommandList& commands) {
@@ -43,7 +32,7 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
     std::string data;
     std::string categories;
     long long frames = 0;
-    std::string seed = "1";
+    unsigned long long seed = 1;
     int spp = 0;
     std::string grids = "table2,table3,sweeps";
     std::string strategies = "displacement,heatmap,distance,sampling,disp_heatmap";
@@ -75,7 +64,8 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                   "all)")
       ->check(CLI::Range(0LL, 100000LL));
   app->add_option("--data-seed", args->seed, "Seed of the rendered suite (as 'cpsim run --data-seed')")
-      ->default_val(args->seed);
+      ->default_val(args->seed)
+      ->check(NonNegativeInteger());
   app->add_option("--spp", args->spp,
                   "Render with this many samples per pixel (0 = the scenes' own, 4); synthetic and oracle heads read "
                   "no pixels, so only the overlay pictures change")
@@ -106,7 +96,7 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                         o.data = args->data;
                         o.categories = SplitList(args->categories);
                         o.frames = args->frames;
-                        o.seed = ParseSeed(args->seed, "--data-seed");
+                        o.seed = args->seed;
                         o.samples_per_pixel = args->spp;
                         o.infer = args->infer.ToOptions();
                         o.threads = args->infer.threads;
@@ -176,7 +166,7 @@ void RegisterRegress(CLI::App& root, CommandList& commands) {
     std::string description;
     std::string categories = "bike,book,bottle,chair,laptop,mug";
     long long frames = 3;
-    std::string seed = "1";
+    unsigned long long seed = 1;
     int spp = 1;
     std::string protocol = "centerpose";
     InferArgs infer;
@@ -208,7 +198,9 @@ void RegisterRegress(CLI::App& root, CommandList& commands) {
                          ->default_val(args->frames)
                          ->check(CLI::Range(1LL, 100000LL)));
   creation.push_back(
-      app->add_option("--data-seed", args->seed, "New golden file: seed of its suite")->default_val(args->seed));
+      app->add_option("--data-seed", args->seed, "New golden file: seed of its suite")
+          ->default_val(args->seed)
+          ->check(NonNegativeInteger()));
   creation.push_back(app->add_option("--spp", args->spp, "New golden file: samples per pixel of its suite")
                          ->default_val(args->spp)
                          ->check(CLI::Range(1, 4096)));
@@ -256,7 +248,7 @@ void RegisterRegress(CLI::App& root, CommandList& commands) {
                           golden.description = args->description;
                           golden.categories = SplitList(args->categories);
                           golden.frames = args->frames;
-                          golden.seed = ParseSeed(args->seed, "--data-seed");
+                          golden.seed = args->seed;
                           golden.samples_per_pixel = args->spp;
                           if (!args->data.empty()) golden.data = fs::absolute(args->data).string();
                           golden.protocol = ParseProtocol(args->protocol, "--protocol", "");

@@ -102,7 +102,9 @@ void AddInferOptions(CLI::App* app, InferArgs* a, bool with_dump) {
   app->add_option("--resize", a->resize, "Pre-processing: letterbox (CenterPose) or stretch")->default_val(a->resize);
   app->add_option("--synthetic", a->synthetic,
                   "Synthetic-network parameter overrides key=value,... (docs/synthetic-network.md)");
-  app->add_option("--seed", a->seed, "Seed of the synthetic network and of the Sampling strategy")->default_val(0);
+  app->add_option("--seed", a->seed, "Seed of the synthetic network and of the Sampling strategy")
+      ->default_val(0)
+      ->check(NonNegativeInteger());
   app->add_flag("--reference-truncation", a->reference_truncation,
                 "Oracle: truncate keypoints to integers as CenterPose's training targets do (hp_offset = 0)");
   app->add_option("--k", a->k, "Centre peaks kept (top K)")->default_val(a->k)->check(CLI::Range(1, 10000));

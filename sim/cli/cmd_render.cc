@@ -16,6 +16,15 @@ void AddThreadsOption(CLI::App* app, int* threads) {
       ->check(CLI::Range(0, 1024));
 }
 
+CLI::Validator NonNegativeInteger() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        if (!text.empty() && text.find_first_not_of("0123456789") == std::string::npos) return "";
+        return "a non-negative integer, got '" + text + "'";
+      },
+      "");
+}
+
 void RegisterRender(CLI::App& root, CommandList& commands) {
   struct Args {
     std::string scene;

@@ -36,7 +36,9 @@ void RegisterRun(CLI::App& root, CommandList& commands) {
                   "Comma-separated categories (default: all of bike, book, bottle, camera, cereal_box, chair, cup, "
                   "mug, laptop, shoe)");
   app->add_option("--frames", args->frames, "Frames per category")->default_val(args->frames);
-  app->add_option("--data-seed", args->seed, "Seed of the rendered suite")->default_val(args->seed);
+  app->add_option("--data-seed", args->seed, "Seed of the rendered suite")
+      ->default_val(args->seed)
+      ->check(NonNegativeInteger());
   app->add_option("--protocol", args->protocol, "Evaluation protocol: centerpose, objectron, strict")
       ->default_val(args->protocol);
   app->add_option("--progress", args->progress, "Progress output: auto, bar, lines, none")

@@ -35,5 +35,8 @@ int RunCli(int argc, char** argv);
 
 // "--threads" etc. shared option helpers.
 void AddThreadsOption(CLI::App* app, int* threads);
+// Validator for unsigned options: decimal digits only ("-1" would otherwise
+// wrap around to 2^64 - 1). Message: "a non-negative integer, got '...'".
+CLI::Validator NonNegativeInteger();
 
 }  // namespace cpsim::cli

@@ -382,6 +382,10 @@ TEST(BadInput, CommandLineArguments) {
       {"run_unknown_category", NoOp, {"run", "--out", "out", "--categories", "mug,spaceship", "--frames", "1"}, {"spaceship"}},
       {"run_frames_zero", NoOp, {"run", "--out", "out", "--frames", "0"}, {"--frames"}},
       {"run_frames_1e12", NoOp, {"run", "--out", "out", "--frames", "1000000000000"}, {"--frames"}},
+      // Unsigned options: "-1" must not wrap around to 2^64 - 1 (it did for these three).
+      {"run_data_seed_negative", NoOp, {"run", "--out", "out", "--frames", "1", "--data-seed", "-1"}, {"--data-seed"}},
+      {"infer_seed_negative", NoOp, infer({"--seed", "-1"}), {"--seed", "non-negative"}},
+      {"ablate_data_seed_negative", NoOp, {"ablate", "--out", "out", "--frames", "1", "--data-seed", "-3"}, {"--data-seed"}},
       {"show_scale_out_of_range", NoOp, {"show", kFrame, "--scale", "100", "--out", "out"}, {"--scale"}},
       {"show_folder_without_sheet", NoOp, {"show", "ds", "--out", "out"}, {"ds"}},
       {"merge_not_a_dataset", NoOp, {"merge", "ds", "pred", "--out", "out"}, {"pred"}},
