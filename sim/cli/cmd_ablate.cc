@@ -211,7 +211,9 @@ void RegisterRegress(CLI::App& root, CommandList& commands) {
                          ->default_val(args->infer.heads));
   creation.push_back(app->add_option("--synthetic", args->infer.synthetic, "New golden file: synthetic overrides"));
   creation.push_back(
-      app->add_option("--seed", args->infer.seed, "New golden file: head seed")->default_val(args->infer.seed));
+      app->add_option("--seed", args->infer.seed, "New golden file: head seed")
+          ->default_val(args->infer.seed)
+          ->check(NonNegativeInteger()));
   creation.push_back(app->add_option("--strategy", args->infer.strategy, "New golden file: decoding strategy")
                          ->default_val(args->infer.strategy));
   creation.push_back(app->add_option("--dims", args->infer.dims, "New golden file: predicted, gt or lifting")
