@@ -59,15 +59,52 @@ SceneInstance KeyLightScene() {
   return s;
 }
 
+// The camera rays of one 4x4 pixel block as a 16-ray packet (lanes outside
+// the image invalid), offset by (jx, jy) pixels from the pixel centres.
+struct PinholeRays {
+  explicit PinholeRays(const SceneInstance& s)
+      : r(s.cam_from_world.Inverse().RotationMatrix().cast<float>()),
+        o(s.cam_from_world.Inverse().translation.cast<float>()),
+        fx(static_cast<float>(s.intrinsics.fx)),
+        fy(static_cast<float>(s.intrinsics.fy)),
+        cx(static_cast<float>(s.intrinsics.cx)),
+        cy(static_cast<float>(s.intrinsics.cy)),
+        w(s.intrinsics.width),
+        h(s.intrinsics.height) {}
+  void Fill(int bx, int by, float jx, float jy, int* valid, RTCRayHit16& rh) const {
+    for (int l = 0; l < 16; ++l) {
+      const int px = bx + (l & 3), py = by + (l >> 2);
+      valid[l] = (px < w && py < h) ? -1 : 0;
+      const float x = (static_cast<float>(px) + jx - cx) / fx, y = (static_cast<float>(py) + jy - cy) / fy;
+      const Eigen::Vector3f d = r.col(0) * x + r.col(1) * y + r.col(2);
+      rh.ray.org_x[l] = o.x();
+      rh.ray.org_y[l] = o.y();
+      rh.ray.org_z[l] = o.z();
+      rh.ray.dir_x[l] = d.x();
+      rh.ray.dir_y[l] = d.y();
+      rh.ray.dir_z[l] = d.z();
+      rh.ray.tnear[l] = 0.0f;
+      rh.ray.tfar[l] = INFINITY;
+      rh.ray.time[l] = 0.0f;
+      rh.ray.mask[l] = 0xFFFFFFFFu;
+      rh.ray.id[l] = static_cast<unsigned>(l);
+      rh.ray.flags[l] = 0;
+      rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
+    }
+  }
+  Eigen::Matrix3f r;
+  Eigen::Vector3f o;
+  float fx, fy, cx, cy;
+  int w, h;
+};
+
 // The raw Embree loop: no shading, no output but a checksum.
 double RawPacketPass(const RenderScene& rs, int threads) {
   const SceneInstance& s = rs.scene();
   const int w = s.intrinsics.width, h = s.intrinsics.height;
   const int tiles_x = (w + 15) / 16, tiles_y = (h + 15) / 16;
-  const Eigen::Matrix3f r = s.cam_from_world.Inverse().RotationMatrix().cast<float>();
-  const Eigen::Vector3f o = s.cam_from_world.Inverse().translation.cast<float>();
-  const float fx = static_cast<float>(s.intrinsics.fx), fy = static_cast<float>(s.intrinsics.fy);
-  const float cx = static_cast<float>(s.intrinsics.cx), cy = static_cast<float>(s.intrinsics.cy);
+  const PinholeRays camera(s);
   RTCScene scene = rs.EmbreeTopLevelScene();
   std::vector<double> sums(static_cast<size_t>(tiles_x) * tiles_y, 0.0);
   cpsim::ParallelFor(tiles_x * tiles_y, threads, [&](long long t) {
@@ -77,26 +114,7 @@ double RawPacketPass(const RenderScene& rs, int threads) {
       for (int bx = tx0; bx < std::min(w, tx0 + 16); bx += 4) {
         alignas(64) int valid[16];
         alignas(64) RTCRayHit16 rh;
-        for (int l = 0; l < 16; ++l) {
-          const int px = bx + (l & 3), py = by + (l >> 2);
-          valid[l] = (px < w && py < h) ? -1 : 0;
-          const float x = (static_cast<float>(px) - cx) / fx, y = (static_cast<float>(py) - cy) / fy;
-          const Eigen::Vector3f d = r.col(0) * x + r.col(1) * y + r.col(2);
-          rh.ray.org_x[l] = o.x();
-          rh.ray.org_y[l] = o.y();
-          rh.ray.org_z[l] = o.z();
-          rh.ray.dir_x[l] = d.x();
-          rh.ray.dir_y[l] = d.y();
-          rh.ray.dir_z[l] = d.z();
-          rh.ray.tnear[l] = 0.0f;
-          rh.ray.tfar[l] = INFINITY;
-          rh.ray.time[l] = 0.0f;
-          rh.ray.mask[l] = 0xFFFFFFFFu;
-          rh.ray.id[l] = static_cast<unsigned>(l);
-          rh.ray.flags[l] = 0;
-          rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-          rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-        }
+        camera.Fill(bx, by, 0.0f, 0.0f, valid, rh);
         RTCIntersectContext ctx;
         rtcInitIntersectContext(&ctx);
         ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -125,11 +143,8 @@ double RawFramePass(const RenderScene& rs, int threads, long long* rays_out) {
   const int w = s.intrinsics.width, h = s.intrinsics.height;
   const int spp = s.settings.samples_per_pixel;
   const int tiles_x = (w + 15) / 16, tiles_y = (h + 15) / 16;
-  const Eigen::Matrix3f r = s.cam_from_world.Inverse().RotationMatrix().cast<float>();
-  const Eigen::Vector3f o = s.cam_from_world.Inverse().translation.cast<float>();
+  const PinholeRays camera(s);
   const Eigen::Vector3f to_light = (-s.lights.at(0).direction).normalized().cast<float>();
-  const float fx = static_cast<float>(s.intrinsics.fx), fy = static_cast<float>(s.intrinsics.fy);
-  const float cx = static_cast<float>(s.intrinsics.cx), cy = static_cast<float>(s.intrinsics.cy);
   RTCScene scene = rs.EmbreeTopLevelScene();
   std::vector<double> sums(static_cast<size_t>(tiles_x) * tiles_y, 0.0);
   std::vector<long long> rays(sums.size(), 0);
@@ -147,27 +162,8 @@ double RawFramePass(const RenderScene& rs, int threads, long long* rays_out) {
           // pass 0: pixel centres; pass 1..spp: a fixed stratified jitter.
           const float jx = pass == 0 ? 0.0f : ((pass - 1) % 2 - 0.5f) * 0.5f;
           const float jy = pass == 0 ? 0.0f : (((pass - 1) / 2) % 2 - 0.5f) * 0.5f;
-          for (int l = 0; l < 16; ++l) {
-            const int px = bx + (l & 3), py = by + (l >> 2);
-            valid[l] = (px < w && py < h) ? -1 : 0;
-            const float x = (static_cast<float>(px) + jx - cx) / fx, y = (static_cast<float>(py) + jy - cy) / fy;
-            const Eigen::Vector3f d = r.col(0) * x + r.col(1) * y + r.col(2);
-            rh.ray.org_x[l] = o.x();
-            rh.ray.org_y[l] = o.y();
-            rh.ray.org_z[l] = o.z();
-            rh.ray.dir_x[l] = d.x();
-            rh.ray.dir_y[l] = d.y();
-            rh.ray.dir_z[l] = d.z();
-            rh.ray.tnear[l] = 0.0f;
-            rh.ray.tfar[l] = INFINITY;
-            rh.ray.time[l] = 0.0f;
-            rh.ray.mask[l] = 0xFFFFFFFFu;
-            rh.ray.id[l] = static_cast<unsigned>(l);
-            rh.ray.flags[l] = 0;
-            rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-            rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-            n += valid[l] ? 1 : 0;
-          }
+          camera.Fill(bx, by, jx, jy, valid, rh);
+          for (int l = 0; l < 16; ++l) n += valid[l] ? 1 : 0;
           RTCIntersectContext ctx;
           rtcInitIntersectContext(&ctx);
           ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
