@@ -3,8 +3,8 @@
 // boxes (relative dims 0.3..3, 1.5..6 heights away) in the 600x800 Objectron
 // frame, corners projected exactly then perturbed by 1 px Gaussian noise (the
 // heatmap copies independently), cycled through so no result is cached.
-// BM_OpenCvSolvePnpGeneric16 is the bare OpenCV call on the same points, in the
-// same process: the ratio BM_SolvePnp16 / it is cpsim's overhead (input checks,
+// BM_OpenCvSolvePnpGeneric16/method:0 is the bare OpenCV call on the same points, in the
+// same process (methods 1 = EPnP and 8 = SQPnP for comparison): the ratio BM_SolvePnp16 / it is cpsim's overhead (input checks,
 // planarity test, keypoints, reprojection, RMS).
 #include <cmath>
 #include <vector>
@@ -90,6 +90,8 @@ void BM_SolvePnp8(benchmark::State& state) {
 BENCHMARK(BM_SolvePnp8);
 
 #ifdef CPSIM_BENCH_OPENCV_BASELINE
+// range(0): the OpenCV solver flag (SOLVEPNP_ITERATIVE, the SPEC's; EPNP and
+// SQPNP for comparison only: cpsim does not use them for 6+ points).
 void BM_OpenCvSolvePnpGeneric16(benchmark::State& state) {
   const Intrinsics k = Intrinsics::ObjectronPortrait();
   const cv::Matx33d km(k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
@@ -110,11 +112,19 @@ void BM_OpenCvSolvePnpGeneric16(benchmark::State& state) {
     const size_t n = i++ % obj.size();
     std::vector<cv::Mat> rvecs;
     std::vector<cv::Mat> tvecs;
-    const int count = cv::solvePnPGeneric(obj[n], img[n], km, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_ITERATIVE);
+    const int count = cv::solvePnPGeneric(obj[n], img[n], km, cv::noArray(), rvecs, tvecs, false,
+                                          static_cast<cv::SolvePnPMethod>(state.range(0)));
     benchmark::DoNotOptimize(count);
   }
+  state.SetLabel(state.range(0) == cv::SOLVEPNP_ITERATIVE ? "iterative"
+                 : state.range(0) == cv::SOLVEPNP_EPNP    ? "epnp"
+                                                          : "sqpnp");
 }
-BENCHMARK(BM_OpenCvSolvePnpGeneric16);
+BENCHMARK(BM_OpenCvSolvePnpGeneric16)
+    ->ArgName("method")
+    ->Arg(cv::SOLVEPNP_ITERATIVE)
+    ->Arg(cv::SOLVEPNP_EPNP)
+    ->Arg(cv::SOLVEPNP_SQPNP);
 #endif
 
 void BM_SolvePnpFewPoints(benchmark::State& state) {
