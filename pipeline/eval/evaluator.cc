@@ -1,6 +1,8 @@
 #include "pipeline/eval/evaluator.h"
 
 #include <algorithm>
+#include <set>
+#include <tuple>
 #include <cmath>
 #include <numeric>
 
@@ -254,6 +256,7 @@ void Evaluator::AddFrame(const FrameAnnotation& gt, const FramePrediction& pred)
       r.frame_seq = seq;
       r.prediction_index = static_cast<int>(pred_idx[k]);
       r.pose_status = p.pose_status;
+      r.gt_index = nearest[k].gt_index;
       r.scale_ok = p.scale_ok;
       for (int m = 0; m < kNumMetrics; ++m) r.values[m] = o.WorstValue(static_cast<Metric>(m));
       const MatchResult& near = nearest[k];
@@ -296,6 +299,7 @@ void Evaluator::AddFrame(const FrameAnnotation& gt, const FramePrediction& pred)
         j["prediction_index"] = r.prediction_index;
         j["outcome"] = PredictionOutcomeName(r.outcome);
         j["gt_instance_id"] = near.gt_index >= 0 ? gt.objects[gt_idx[near.gt_index]].instance_id : -1;
+        j["gt_index"] = near.gt_index;
         j["match_distance"] = near.gt_index >= 0 ? near.distance : 0.0;
         j["confidence"] = r.confidence;
         j["score"] = p.score;
@@ -364,6 +368,9 @@ CategoryReport ReportCategory(const RecordSet& set, int cidx,
   }
   PredictionCounts& pc = cr.predictions;
   double sum_2d_all = 0.0;
+  // GTs already matched, as (dataset, frame, GT index): the second and later
+  // matches of one GT are shared_gt.
+  std::set<std::tuple<int, long long, int>> matched_gts;
   for (const PredictionRecord* r : ranked) {
     ++pc.evaluated;
     sum_2d_all += r->values[kMetricError2d];
@@ -371,6 +378,9 @@ CategoryReport ReportCategory(const RecordSet& set, int cidx,
       case PredictionOutcome::kMatched:
         ++pc.matched;
         if (!r->scale_ok) ++pc.scale_failed;
+        if (r->gt_index >= 0 && !matched_gts.emplace(r->dataset_idx, r->frame_index, r->gt_index).second) {
+          ++pc.shared_gt;
+        }
         break;
       case PredictionOutcome::kUnmatched:
         ++pc.unmatched;
@@ -447,6 +457,7 @@ void AddCounts(PredictionCounts* a, const PredictionCounts& b) {
   a->matched += b.matched;
   a->unmatched += b.unmatched;
   a->duplicates += b.duplicates;
+  a->shared_gt += b.shared_gt;
   a->pose_failed += b.pose_failed;
   a->invalid += b.invalid;
   a->scale_failed += b.scale_failed;

@@ -62,6 +62,10 @@ struct PredictionCounts {
   long long matched = 0;    // outcome matched (metrics measured)
   long long unmatched = 0;
   long long duplicates = 0;                        // strict protocol
+  // Matched predictions whose GT a higher-ranked matched prediction of the same
+  // frame had already matched: possible only under nearest matching (centerpose,
+  // objectron), where each still counts as a true positive (recall can exceed 1).
+  long long shared_gt = 0;
   long long pose_failed = 0;                       // pose_status != ok
   long long invalid = 0;                           // pose ok but non-finite output
   long long scale_failed = 0;                      // matched with scale_ok false

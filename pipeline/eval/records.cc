@@ -161,6 +161,7 @@ void ReadOne(const fs::path& file, RecordSet* part) {
                "prediction_index",
                "outcome",
                "gt_instance_id",
+               "gt_index",
                "match_distance",
                "confidence",
                "score",
@@ -193,6 +194,10 @@ void ReadOne(const fs::path& file, RecordSet* part) {
     r.category_idx = part->CategoryIndex(GetString(Member(j, "category", at), at / "category"));
     r.prediction_index =
         static_cast<int>(GetInt(Member(j, "prediction_index", at), at / "prediction_index", 0, 1 << 30));
+    // Optional (records written before it existed): without it no match counts as shared.
+    if (j.contains("gt_index")) {
+      r.gt_index = static_cast<int>(GetInt(j["gt_index"], at / "gt_index", -1, 1 << 30));
+    }
     r.outcome = ParsePredictionOutcome(GetString(Member(j, "outcome", at), at / "outcome"), at / "outcome");
     r.pose_status =
         ParsePoseStatus(GetString(Member(j, "pose_status", at), at / "pose_status"), at / "pose_status");

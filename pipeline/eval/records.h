@@ -54,6 +54,9 @@ struct PredictionRecord {
   long long frame_index = 0;
   long long frame_seq = 0;   // position of the frame in evaluation order
   int prediction_index = 0;  // position in FramePrediction::objects
+  // Nearest GT: index among the frame's GT objects of this category (-1 if none).
+  // Identifies the GT a matched prediction took (PredictionCounts::shared_gt).
+  int gt_index = -1;
   PredictionOutcome outcome = PredictionOutcome::kUnmatched;
   PoseStatus pose_status = PoseStatus::kNotRun;
   bool scale_ok = false;

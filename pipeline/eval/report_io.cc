@@ -21,6 +21,7 @@ OrderedJson CategoryJson(const CategoryReport& c) {
   for (const auto& [k, v] : c.predictions.pose_failures) failures[k] = v;
   j["predictions"] = {{"evaluated", c.predictions.evaluated},       {"matched", c.predictions.matched},
                       {"unmatched", c.predictions.unmatched},       {"duplicates", c.predictions.duplicates},
+                      {"shared_gt", c.predictions.shared_gt},
                       {"pose_failed", c.predictions.pose_failed},   {"invalid", c.predictions.invalid},
                       {"scale_failed", c.predictions.scale_failed}, {"pose_failures", failures}};
   j["gt_denominator"] = c.gt_denominator;
@@ -100,6 +101,49 @@ OrderedJson ReportToJson(const EvalReport& report) {
   return j;
 }
 
+std::string ApAboveOneNote(const EvalReport& report) {
+  std::vector<const CategoryReport*> rows;
+  for (const auto& c : report.categories) rows.push_back(&c);
+  rows.push_back(&report.mean);
+  // Where an AP above 1 is: at a threshold that a worst value passes, or not.
+  bool at_worst_threshold = false;
+  bool elsewhere = false;
+  for (const CategoryReport* c : rows) {
+    for (int mi = 0; mi < kNumMetrics; ++mi) {
+      const MetricResult& mr = c->metrics[mi];
+      if (!mr.ap) continue;
+      const Metric m = static_cast<Metric>(mi);
+      const double worst = report.options.WorstValue(m);
+      const bool higher = MetricHigherIsBetter(m);
+      for (int t = 0; t < kNumThresholds; ++t) {
+        if (!((*mr.ap)[t] > 1.0)) continue;
+        const double thr = mr.thresholds[t];
+        const bool worst_hits = higher ? worst >= thr : worst <= thr;
+        (worst_hits ? at_worst_threshold : elsewhere) = true;
+      }
+    }
+  }
+  if (!at_worst_threshold && !elsewhere) return "";
+  const PredictionCounts& p = report.mean.predictions;
+  std::string note = "some AP values exceed 1: more predictions counted as hits than there are GT, which the "
+                     "reference's AP formula allows (recall above 1).";
+  auto predictions = [](long long n, const char* what) {
+    return std::to_string(n) + " " + what + (n == 1 ? " prediction" : " predictions");
+  };
+  if (p.shared_gt > 0) {
+    note += " " + predictions(p.shared_gt, "matched") +
+            " landed on a GT already matched in its frame; nearest matching counts each as a true positive (the "
+            "strict protocol counts them as false positives).";
+  }
+  if (at_worst_threshold && p.evaluated > p.matched) {
+    note += " At the thresholds that a worst value passes (IoU 0, each error metric's largest threshold) the " +
+            predictions(p.evaluated - p.matched, "unmatched, duplicate, failed or invalid") +
+            (p.evaluated - p.matched == 1 ? " counts" : " count") +
+            " as hits with their worst values, under every protocol, as in the reference.";
+  }
+  return note;
+}
+
 std::string ReportToMarkdown(const EvalReport& report) {
   std::ostringstream os;
   const EvalOptions& o = report.options;
@@ -123,21 +167,8 @@ std::string ReportToMarkdown(const EvalReport& report) {
   for (const CategoryReport* c : rows) os << " " << c->category << " " << Fixed(c->mean_error_2d_all) << ";";
   os << "\n\n";
 
-  // AP above 1 happens only when several predictions match one GT and all count.
-  bool above_one = false;
-  for (const CategoryReport* c : rows) {
-    for (const auto& mr : c->metrics) {
-      if (mr.ap) {
-        for (double v : *mr.ap) above_one = above_one || v > 1.0;
-      }
-    }
-  }
-  if (above_one) {
-    os << "**Note:** some AP values exceed 1: several predictions matched the same GT and this protocol "
-          "counts "
-          "them all (recall above 1), as the reference code does. The strict protocol counts duplicates as "
-          "false positives.\n\n";
-  }
+  const std::string above_one = ApAboveOneNote(report);
+  if (!above_one.empty()) os << "**Note:** " << above_one << "\n\n";
   os << "## Further metrics (means over matched predictions with a measured value)\n\n";
   os << "| category | mean 3D IoU | mean azimuth err (°) | mean elevation err (°) | mean rel. dims error | "
         "AP@0.2 rel. dims | mean metric-scale error | AP@0.1 metric scale | mean ADD (m) | AP@0.1 m ADD | "
@@ -156,15 +187,16 @@ std::string ReportToMarkdown(const EvalReport& report) {
   os << "\n## Counts\n\n";
   os << "| category | frames | counted | GT | GT kept | recall denominator | predictions | skipped | "
         "evaluated | "
-        "matched | unmatched | duplicates (strict: FP) | pose failed | invalid | scale failed |\n";
-  os << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "matched | of which on an already matched GT | unmatched | duplicates (strict: FP) | pose failed | invalid | "
+        "scale failed |\n";
+  os << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const CategoryReport* c : rows) {
     const FrameCounts& f = c->frames;
     const PredictionCounts& p = c->predictions;
     os << "| " << c->category << " | " << f.frames << " | " << f.frames_counted << " | " << f.gt_objects
        << " | " << f.gt_kept << " | " << c->gt_denominator << " | " << f.predictions << " | "
-       << f.predictions_skipped << " | " << p.evaluated << " | " << p.matched << " | " << p.unmatched << " | "
-       << p.duplicates << " | " << p.pose_failed << " | " << p.invalid << " | " << p.scale_failed << " |\n";
+       << f.predictions_skipped << " | " << p.evaluated << " | " << p.matched << " | " << p.shared_gt << " | "
+       << p.unmatched << " | " << p.duplicates << " | " << p.pose_failed << " | " << p.invalid << " | " << p.scale_failed << " |\n";
   }
   os << "\nPose failures by status (all categories):";
   if (report.mean.predictions.pose_failures.empty()) os << " none";
@@ -187,7 +219,7 @@ std::string ReportToMarkdown(const EvalReport& report) {
 std::string ReportToCsv(const EvalReport& report) {
   std::ostringstream os;
   os << "category,protocol,frames,frames_counted,gt_objects,gt_kept,gt_denominator,predictions,"
-        "predictions_skipped,evaluated,matched,unmatched,duplicates,pose_failed,invalid,scale_failed,"
+        "predictions_skipped,evaluated,matched,shared_gt,unmatched,duplicates,pose_failed,invalid,scale_failed,"
         "ap_iou_50,mean_error_2d,ap_azimuth_15,ap_elevation_10,mean_error_2d_all";
   for (int m = 0; m < kNumMetrics; ++m) {
     if (m != kMetricError2d)
@@ -210,7 +242,7 @@ std::string ReportToCsv(const EvalReport& report) {
     os << CsvField(c->category) << "," << ProtocolName(report.options.protocol) << "," << f.frames << ","
        << f.frames_counted << "," << f.gt_objects << "," << f.gt_kept << "," << c->gt_denominator << ","
        << f.predictions << "," << f.predictions_skipped << "," << p.evaluated << "," << p.matched << ","
-       << p.unmatched << "," << p.duplicates << "," << p.pose_failed << "," << p.invalid << ","
+       << p.shared_gt << "," << p.unmatched << "," << p.duplicates << "," << p.pose_failed << "," << p.invalid << ","
        << p.scale_failed << "," << Full(c->ApIou50()) << "," << Full(c->MeanError2d()) << ","
        << Full(c->ApAzimuth15()) << "," << Full(c->ApElevation10()) << "," << Full(c->mean_error_2d_all);
     for (int m = 0; m < kNumMetrics; ++m) {

@@ -32,6 +32,13 @@ inline constexpr int kReportVersion = 1;
 OrderedJson ReportToJson(const EvalReport& report);
 std::string ReportToMarkdown(const EvalReport& report);
 std::string ReportToCsv(const EvalReport& report);
+// Empty when no AP of the report exceeds 1; otherwise one sentence saying why
+// it does here (docs/evaluation.md, "Average precision"): matches on an already
+// matched GT under nearest matching (PredictionCounts::shared_gt), and/or
+// predictions without a measured value, whose worst values are hits at the
+// thresholds that admit them (IoU 0, each error metric's largest threshold)
+// under every protocol. Used by the Markdown and HTML reports.
+std::string ApAboveOneNote(const EvalReport& report);
 
 // Writes <dir>/<stem>.md, .json and .csv atomically (dir created).
 void WriteReportFiles(const std::filesystem::path& dir, const EvalReport& report,

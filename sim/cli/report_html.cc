@@ -1,6 +1,7 @@
 #include "sim/cli/report_html.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -10,6 +11,7 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/eval/report_io.h"
 #include "sim/cli/viz.h"
 
 namespace fs = std::filesystem;
@@ -189,21 +191,13 @@ HtmlSection EvalReportSection(const EvalReport& report, const std::string& proto
                        FormatValue(c->ApAzimuth15()), FormatValue(c->ApElevation10())});
   }
   t1.rows.push_back({"paper: CenterPose (Objectron test, mean of 9)", "0.7218", "0.0520", "0.8398", "0.8560"});
-  bool above_one = false;
-  for (const CategoryReport* c : rows) {
-    for (const auto& mr : c->metrics) {
-      if (mr.ap) {
-        for (double v : *mr.ap) above_one = above_one || v > 1.0;
-      }
-    }
-  }
   t1.note =
       "The paper row is the published CenterPose result on real Objectron test images (SPEC §7), shown for scale "
       "only: these numbers come from synthetic frames and the heads named above.";
-  if (above_one) {
-    t1.note +=
-        " Some AP values exceed 1: under this protocol several predictions matched to one GT all count (recall "
-        "above 1), as in the reference code; the strict protocol counts duplicates as false positives.";
+  const std::string above_one = ApAboveOneNote(report);
+  if (!above_one.empty()) {
+    t1.note += " " + std::string(1, static_cast<char>(std::toupper(static_cast<unsigned char>(above_one[0])))) +
+               above_one.substr(1);
   }
   s.tables.push_back(std::move(t1));
 
@@ -224,13 +218,14 @@ HtmlSection EvalReportSection(const EvalReport& report, const std::string& proto
   HtmlTable t3;
   t3.id = "counts";
   t3.caption = "Counts";
-  t3.header = {"category", "frames", "counted", "GT kept", "predictions", "evaluated", "matched", "unmatched",
-               "duplicates (strict: FP)", "pose failed", "scale failed"};
+  t3.header = {"category", "frames", "counted", "GT kept", "predictions", "evaluated", "matched",
+               "of which on an already matched GT", "unmatched", "duplicates (strict: FP)", "pose failed",
+               "scale failed"};
   for (const CategoryReport* c : rows) {
     const FrameCounts& f = c->frames;
     const PredictionCounts& p = c->predictions;
     t3.rows.push_back({c->category, Count(f.frames), Count(f.frames_counted), Count(f.gt_kept), Count(f.predictions),
-                       Count(p.evaluated), Count(p.matched), Count(p.unmatched), Count(p.duplicates),
+                       Count(p.evaluated), Count(p.matched), Count(p.shared_gt), Count(p.unmatched), Count(p.duplicates),
                        Count(p.pose_failed), Count(p.scale_failed)});
   }
   s.tables.push_back(std::move(t3));

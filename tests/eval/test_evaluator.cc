@@ -141,6 +141,10 @@ TEST(Evaluator, StrictCountsDuplicatesAsFalsePositivesCenterPoseDoesNot) {
   EXPECT_NEAR(*cp.categories[0].ApIou50(), 2.0, 1e-12);
   EXPECT_EQ(cp.categories[0].predictions.matched, 2);
   EXPECT_EQ(cp.categories[0].predictions.duplicates, 0);
+  EXPECT_EQ(cp.categories[0].predictions.shared_gt, 1);  // the second match of the one GT
+  EXPECT_EQ(cp.mean.predictions.shared_gt, 1);
+  EXPECT_EQ(Evaluate({g}, {p}, Protocol(Protocol::kObjectron)).categories[0].predictions.shared_gt, 1);
+  EXPECT_EQ(st.categories[0].predictions.shared_gt, 0);  // strict: a duplicate instead
   EXPECT_NEAR(*st.categories[0].ApIou50(), 1.0, 1e-12);
   EXPECT_EQ(st.categories[0].predictions.matched, 1);
   EXPECT_EQ(st.categories[0].predictions.duplicates, 1);
@@ -154,6 +158,41 @@ TEST(Evaluator, StrictCountsDuplicatesAsFalsePositivesCenterPoseDoesNot) {
       MakeFramePrediction(g2, {PerfectPrediction(g2.objects[0], 0.9), PerfectPrediction(g2.objects[1], 0.8)});
   EXPECT_EQ(*Evaluate({g2}, {p2}, Protocol(Protocol::kStrict)).categories[0].ApIou50(),
             *Evaluate({g2}, {p2}, Protocol(Protocol::kCenterPose)).categories[0].ApIou50());
+  EXPECT_EQ(Evaluate({g2}, {p2}, Protocol(Protocol::kCenterPose)).categories[0].predictions.shared_gt, 0);
+  // The same GT in two frames is two GTs.
+  const FrameAnnotation g1 = MakeFrame("s", 1, {Book(1, 0.0)});
+  const FramePrediction p1 = MakeFramePrediction(g1, {PerfectPrediction(g1.objects[0], 0.7)});
+  const FramePrediction p0 = MakeFramePrediction(g, {PerfectPrediction(g.objects[0], 0.9)});
+  EXPECT_EQ(Evaluate({g, g1}, {p0, p1}, Protocol(Protocol::kCenterPose)).categories[0].predictions.shared_gt, 0);
+}
+
+// The AP-above-1 note names the causes that apply, with their counts.
+TEST(ReportWriters, ApAboveOneNoteNamesItsCauses) {
+  const FrameAnnotation g = MakeFrame("s", 0, {Book(1, 0.0)});
+  // One GT, one perfect prediction: no AP above 1, no note.
+  const FramePrediction one = MakeFramePrediction(g, {PerfectPrediction(g.objects[0], 0.9)});
+  EXPECT_EQ(ApAboveOneNote(Evaluate({g}, {one}, Protocol(Protocol::kCenterPose))), "");
+  // Two perfect predictions of it: AP@0.5 = 2 from the shared GT, nothing unmatched.
+  const FramePrediction two =
+      MakeFramePrediction(g, {PerfectPrediction(g.objects[0], 0.9), PerfectPrediction(g.objects[0], 0.8)});
+  const std::string shared = ApAboveOneNote(Evaluate({g}, {two}, Protocol(Protocol::kCenterPose)));
+  EXPECT_NE(shared.find("1 matched prediction landed on a GT already matched"), std::string::npos) << shared;
+  EXPECT_EQ(shared.find("worst value"), std::string::npos) << shared;
+  // A perfect prediction and a failed pose: only at IoU 0 (the worst IoU passes
+  // threshold 0) are there 2 hits for 1 GT, under strict matching too.
+  PredictedObject failed = Shifted(g.objects[0], 0.1, 0.95);
+  failed.pose_status = PoseStatus::kTooFewPoints;
+  const FramePrediction with_failed = MakeFramePrediction(g, {PerfectPrediction(g.objects[0], 0.9), failed});
+  for (cpsim::Protocol proto : {Protocol::kCenterPose, Protocol::kStrict}) {
+    SCOPED_TRACE(ProtocolName(proto));
+    const EvalReport r = Evaluate({g}, {with_failed}, EvalOptions::ForProtocol(proto));
+    EXPECT_GT((*r.categories[0].metrics[kMetricIou].ap)[0], 1.0);
+    EXPECT_LE(*r.categories[0].ApIou50(), 1.0);
+    const std::string note = ApAboveOneNote(r);
+    EXPECT_NE(note.find("the 1 unmatched, duplicate, failed or invalid prediction counts as hits"), std::string::npos)
+        << note;
+    EXPECT_EQ(note.find("already matched"), std::string::npos) << note;
+  }
 }
 
 TEST(Evaluator, UnmatchedAndFailedPredictionsAreCountedAsMisses) {
@@ -398,6 +437,13 @@ TEST(Records, MergedShardsGiveTheSameReportAsOneRun) {
     EXPECT_GT(m.predictions.pose_failed, 0);
     EXPECT_GT(m.predictions.unmatched, 0);
     EXPECT_GT(m.frames.predictions_skipped + m.predictions.scale_failed, 0);
+    // Nearest matching sees GTs matched twice (read back from the records' gt_index).
+    if (proto != Protocol::kStrict) {
+      EXPECT_GT(m.predictions.shared_gt, 0);
+    } else {
+      EXPECT_EQ(m.predictions.shared_gt, 0);
+      EXPECT_GT(m.predictions.duplicates, 0);
+    }
     // Read back in one piece and as merged shards: identical reports.
     EXPECT_EQ(DumpJson(ReportToJson(ComputeReport(ReadRecordsFiles({dir / "all.jsonl"})))), expected);
     EXPECT_EQ(DumpJson(ReportToJson(
@@ -469,7 +515,7 @@ TEST(ReportWriters, TablesAreConsistent) {
     fields.push_back(static_cast<size_t>(std::count(line.begin(), line.end(), ',')) + 1);
   EXPECT_EQ(fields.size(), r.categories.size() + 2);
   for (size_t f : fields) EXPECT_EQ(f, fields[0]);
-  EXPECT_EQ(fields[0], 21u + (kNumMetrics - 1) + kNumMetrics * kNumThresholds);
+  EXPECT_EQ(fields[0], 22u + (kNumMetrics - 1) + kNumMetrics * kNumThresholds);  // 22 headline columns (docs/report.md)
   {
     std::istringstream header(csv.substr(0, csv.find('\n')));
     std::set<std::string> names;
