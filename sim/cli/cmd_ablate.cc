@@ -13,18 +13,6 @@
 namespace fs = std::filesystem;
 
 namespace cpsim::cli {
-namespace {
-
-std::vector<std::string> SplitList(const std::string& text) {
-  std::vector<std::string> out;
-  std::stringstream list(text);
-  for (std::string item; std::getline(list, item, ',');) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
-}  // namespace
 
 void RegisterAblate(CLI::App& root, CommandList& commands) {
   struct Args {
@@ -94,7 +82,7 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                         AblateOptions o;
                         o.out = args->out;
                         o.data = args->data;
-                        o.categories = SplitList(args->categories);
+                        o.categories = SplitNonEmptyList(args->categories, "--categories");
                         o.frames = args->frames;
                         o.seed = args->seed;
                         o.samples_per_pixel = args->spp;
@@ -105,7 +93,7 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                         o.force = args->force;
                         o.html = !args->no_html;
                         o.table2 = o.table3 = o.sweeps = false;
-                        for (const auto& g : SplitList(args->grids)) {
+                        for (const auto& g : SplitNonEmptyList(args->grids, "--grids")) {
                           if (g == "table2") {
                             o.table2 = true;
                           } else if (g == "table3") {
@@ -117,12 +105,12 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                           }
                         }
                         o.strategies.clear();
-                        for (const auto& s : SplitList(args->strategies)) o.strategies.push_back(ParseStrategy(s));
+                        for (const auto& s : SplitNonEmptyList(args->strategies, "--strategies")) o.strategies.push_back(ParseStrategy(s));
                         o.sweep_specs.clear();
                         if (args->sweep_terms == "all") {
                           o.sweep_specs = DefaultSweeps();
                         } else if (args->sweep_terms != "none") {
-                          for (const auto& t : SplitList(args->sweep_terms)) {
+                          for (const auto& t : SplitNonEmptyList(args->sweep_terms, "--sweep-terms")) {
                             const SweepSpec* d = FindDefaultSweep(t);
                             if (d == nullptr) {
                               throw InputError("--sweep-terms", "", "all, none or default sweep terms, got '" + t + "'");
@@ -248,7 +236,7 @@ void RegisterRegress(CLI::App& root, CommandList& commands) {
                                              "an existing golden file (create one with --update)");
                           }
                           golden.description = args->description;
-                          golden.categories = SplitList(args->categories);
+                          golden.categories = SplitNonEmptyList(args->categories, "--categories");
                           golden.frames = args->frames;
                           golden.seed = args->seed;
                           golden.samples_per_pixel = args->spp;

@@ -1,5 +1,6 @@
 // cpsim render / merge / scenes.
 #include <iostream>
+#include <sstream>
 
 #include "pipeline/core/error.h"
 #include "sim/cli/command.h"
@@ -23,6 +24,18 @@ CLI::Validator NonNegativeInteger() {
         return "a non-negative integer, got '" + text + "'";
       },
       "");
+}
+
+std::vector<std::string> SplitNonEmptyList(const std::string& text, const std::string& option) {
+  std::vector<std::string> out;
+  std::stringstream list(text);
+  for (std::string item; std::getline(list, item, ',');) {
+    if (!item.empty()) out.push_back(item);
+  }
+  if (!text.empty() && out.empty()) {
+    throw InputError(option, "", "a comma-separated list with at least one item, got '" + text + "'");
+  }
+  return out;
 }
 
 void RegisterRender(CLI::App& root, CommandList& commands) {

@@ -49,10 +49,7 @@ void RegisterRun(CLI::App& root, CommandList& commands) {
   commands.push_back({app, [args] {
                         RunOptions o;
                         o.out = args->out;
-                        std::stringstream list(args->categories);
-                        for (std::string c; std::getline(list, c, ',');) {
-                          if (!c.empty()) o.categories.push_back(c);
-                        }
+                        o.categories = SplitNonEmptyList(args->categories, "--categories");
                         o.frames = args->frames;
                         o.seed = args->seed;
                         o.infer = args->infer.ToOptions();

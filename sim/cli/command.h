@@ -38,5 +38,8 @@ void AddThreadsOption(CLI::App* app, int* threads);
 // Validator for unsigned options: decimal digits only ("-1" would otherwise
 // wrap around to 2^64 - 1). Message: "a non-negative integer, got '...'".
 CLI::Validator NonNegativeInteger();
+// Splits a comma-separated list, skipping empty items. Throws InputError(option)
+// when `text` is not empty but holds no item (",,," must not mean "the default").
+std::vector<std::string> SplitNonEmptyList(const std::string& text, const std::string& option);
 
 }  // namespace cpsim::cli

@@ -386,6 +386,10 @@ TEST(BadInput, CommandLineArguments) {
       {"run_data_seed_negative", NoOp, {"run", "--out", "out", "--frames", "1", "--data-seed", "-1"}, {"--data-seed"}},
       {"infer_seed_negative", NoOp, infer({"--seed", "-1"}), {"--seed", "non-negative"}},
       {"ablate_data_seed_negative", NoOp, {"ablate", "--out", "out", "--frames", "1", "--data-seed", "-3"}, {"--data-seed"}},
+      // A list of nothing must not mean "the default list" (it ran all 10 categories).
+      {"run_categories_empty", NoOp, {"run", "--out", "out", "--frames", "1", "--categories", ",,,"}, {"--categories"}},
+      {"ablate_categories_empty", NoOp, {"ablate", "--out", "out", "--frames", "1", "--categories", ","}, {"--categories"}},
+      {"ablate_grids_empty", NoOp, {"ablate", "--out", "out", "--frames", "1", "--grids", ","}, {"--grids"}},
       {"show_scale_out_of_range", NoOp, {"show", kFrame, "--scale", "100", "--out", "out"}, {"--scale"}},
       {"show_folder_without_sheet", NoOp, {"show", "ds", "--out", "out"}, {"ds"}},
       {"merge_not_a_dataset", NoOp, {"merge", "ds", "pred", "--out", "out"}, {"pred"}},
