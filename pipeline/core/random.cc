@@ -7,13 +7,6 @@
 
 namespace cpsim {
 
-std::uint64_t Mix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
 std::uint64_t HashString(std::string_view s) {
   std::uint64_t h = 0xcbf29ce484222325ULL;
   for (unsigned char c : s) {
@@ -31,23 +24,7 @@ std::uint64_t SeedFor(std::uint64_t seed, std::string_view purpose,
   return h;
 }
 
-Rng::Rng(std::uint64_t seed, std::uint64_t stream) : Rng(RawTag{}, Mix64(seed), stream) {}
-
-Rng::Rng(RawTag, std::uint64_t initstate, std::uint64_t initseq) : state_(0), inc_((initseq << 1u) | 1u) {
-  NextU32();
-  state_ += initstate;
-  NextU32();
-}
-
 Rng Rng::FromPcgState(std::uint64_t initstate, std::uint64_t initseq) { return Rng(RawTag{}, initstate, initseq); }
-
-std::uint32_t Rng::NextU32() {
-  const std::uint64_t old = state_;
-  state_ = old * 6364136223846793005ULL + inc_;
-  const auto xorshifted = static_cast<std::uint32_t>(((old >> 18u) ^ old) >> 27u);
-  const auto rot = static_cast<std::uint32_t>(old >> 59u);
-  return (xorshifted >> rot) | (xorshifted << ((-rot) & 31u));
-}
 
 double Rng::Uniform() {
   const std::uint64_t hi = NextU32() >> 5;  // 27 bits

@@ -1,9 +1,11 @@
 #include "sim/render/renderer.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <utility>
 
 #include <embree3/rtcore.h>
 
@@ -132,50 +134,19 @@ V3f Normalized(const V3f& v) { return v * (1.0f / std::sqrt(v.squaredNorm())); }
 // Per-pixel seed: SeedFor(seed, purpose, {frame_index}) once per frame, then
 // mixed with the pixel coordinates (Mix64 is a bijective avalanche mix, so
 // distinct pixels get decorrelated streams; ARCHITECTURE.md "Contracts").
-std::uint64_t PixelSeed(std::uint64_t frame_seed, int x, int y) {
+inline std::uint64_t PixelSeed(std::uint64_t frame_seed, int x, int y) {
   const std::uint64_t xy =
       (static_cast<std::uint64_t>(static_cast<std::uint32_t>(y)) << 32) | static_cast<std::uint32_t>(x);
   return Mix64(frame_seed ^ Mix64(xy));
 }
 
-// Mix64 of pipeline/core/random.cc, inline (the same constants and steps).
-inline std::uint64_t InlineMix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
-// The per-pixel generators of one packet: lane l is bit for bit the stream of
-// cpsim::Rng(PixelSeed(frame_seed, x, y)) (PCG32 XSH-RR with the default
-// stream of pipeline/core/random.cc), kept inline and side by side so that the
-// per-lane draws in the shading loops cost no call and no Rng object.
-struct LaneRngs {
-  static constexpr std::uint64_t kMult = 6364136223846793005ULL;
-  static constexpr std::uint64_t kInc = (0x853c49e6748fea9bULL << 1u) | 1u;
-  std::uint64_t state[kLanes];
-
-  // Rng(seed): state 0, one step, += Mix64(seed), one step.
-  void Seed(int l, std::uint64_t seed) { state[l] = (kInc + InlineMix64(seed)) * kMult + kInc; }
-  std::uint32_t Next(int l) {
-    const std::uint64_t old = state[l];
-    state[l] = old * kMult + kInc;
-    const auto xorshifted = static_cast<std::uint32_t>(((old >> 18u) ^ old) >> 27u);
-    const auto rot = static_cast<std::uint32_t>(old >> 59u);
-    return (xorshifted >> rot) | (xorshifted << ((-rot) & 31u));
-  }
-  // UniformPair of sim/render/sampling.h on lane l.
-  void Pair(int l, float* u1, float* u2) {
-    const std::uint32_t bits = Next(l);
-    *u1 = static_cast<float>(bits >> 16) * (1.0f / 65536.0f);
-    *u2 = static_cast<float>(bits & 0xFFFFu) * (1.0f / 65536.0f);
-  }
-};
-
-inline std::uint64_t InlinePixelSeed(std::uint64_t frame_seed, int x, int y) {
-  const std::uint64_t xy =
-      (static_cast<std::uint64_t>(static_cast<std::uint32_t>(y)) << 32) | static_cast<std::uint32_t>(x);
-  return InlineMix64(frame_seed ^ InlineMix64(xy));
+// The per-pixel generators of one packet: lane l draws from
+// Rng(PixelSeed(frame_seed, x, y)), side by side on the stack (Rng's seeding
+// and NextU32 are inline, so the per-lane draws cost no call).
+using LaneRngs = std::array<Rng, kLanes>;
+template <size_t... I>
+LaneRngs UnseededLaneRngs(std::index_sequence<I...>) {
+  return {{((void)I, Rng(0))...}};  // placeholders: every lane is seeded before use
 }
 
 }  // namespace
@@ -889,7 +860,7 @@ void RenderScene::Impl::ShadeSample(const int* valid, const RTCRayHit16& rh, Lan
       for (int l = 0; l < kLanes; ++l) {
         ls.u1[l] = ls.u2[l] = 0.0f;
         if (light.soft && st.hit[l] > 0.0f) {
-          rngs.Pair(l, &ls.u1[l], &ls.u2[l]);
+          UniformPair(rngs[l], &ls.u1[l], &ls.u2[l]);
         }
       }
       SampleLight(light, st, ls);
@@ -901,7 +872,7 @@ void RenderScene::Impl::ShadeSample(const int* valid, const RTCRayHit16& rh, Lan
       for (int l = 0; l < kLanes; ++l) {
         ls.u1[l] = ls.u2[l] = 0.0f;
         if (st.hit[l] > 0.0f) {
-          rngs.Pair(l, &ls.u1[l], &ls.u2[l]);
+          UniformPair(rngs[l], &ls.u1[l], &ls.u2[l]);
         }
       }
       SampleEnvironment(st, ls);
@@ -975,7 +946,7 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
   // (Not needed by a geometry-only pass: no allocation there.)
   std::vector<float> pattern(options.geometry_only ? 0 : static_cast<size_t>(kLanes) * 2 * spp);
   const float inv_fx = 1.0f / fx, inv_fy = 1.0f / fy;
-  LaneRngs rngs;
+  LaneRngs rngs = UnseededLaneRngs(std::make_index_sequence<kLanes>());
   RenderStats stats;  // local: no shared cache line while the tile runs
   // Visible-pixel counters, local for the same reason (neighbouring tiles'
   // counters share cache lines), copied out at the end.
@@ -1039,9 +1010,9 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
       // Camera samples: each pixel's own Rng picks one multi-jittered pattern.
       // Stored sample-major: pattern[(2 s) * 16 + l] = x, pattern[(2 s + 1) * 16 + l] = y.
       for (int l = 0; l < kLanes; ++l) {
-        rngs.Seed(l, valid[l] ? InlinePixelSeed(frame_seed, px[l], py[l]) : 0);
+        rngs[l] = Rng(valid[l] ? PixelSeed(frame_seed, px[l], py[l]) : 0);
         const float* one =
-            valid[l] ? &patterns.xy[static_cast<size_t>(rngs.Next(l) >> (32 - patterns.bits)) * 2 * spp]
+            valid[l] ? &patterns.xy[static_cast<size_t>(rngs[l].NextU32() >> (32 - patterns.bits)) * 2 * spp]
                      : patterns.xy.data();
         for (int s = 0; s < spp; ++s) {
           pattern[static_cast<size_t>(2 * s) * kLanes + l] = one[2 * s];
