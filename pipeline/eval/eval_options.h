@@ -52,6 +52,10 @@ enum Metric : int {
 const char* MetricName(Metric m);
 // True for IoU (hit iff value >= threshold); false for errors (hit iff value <= threshold).
 bool MetricHigherIsBetter(Metric m);
+// Whether `value` is a hit at `threshold` (higher_is_better = MetricHigherIsBetter(m)).
+inline bool IsHit(double value, double threshold, bool higher_is_better) {
+  return higher_is_better ? value >= threshold : value <= threshold;
+}
 
 // Symmetric-object rule (SPEC §5): the predicted box is swept about its up axis
 // for IoU and viewpoint, the GT about its up axis for the 2D error.

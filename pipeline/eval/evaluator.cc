@@ -337,10 +337,6 @@ void Evaluator::AddFrame(const FrameAnnotation& gt, const FramePrediction& pred)
 
 namespace {
 
-bool Hit(double value, double threshold, bool higher_is_better) {
-  return higher_is_better ? value >= threshold : value <= threshold;
-}
-
 CategoryReport ReportCategory(const RecordSet& set, int cidx,
                               const std::vector<const PredictionRecord*>& recs) {
   const EvalOptions& o = set.options;
@@ -425,7 +421,7 @@ CategoryReport ReportCategory(const RecordSet& set, int cidx,
             per_frame.emplace_back(0, 0);
             current = r->frame_seq;
           }
-          if (Hit(r->values[mi], thr, higher)) {
+          if (IsHit(r->values[mi], thr, higher)) {
             ++per_frame.back().first;
           } else {
             ++per_frame.back().second;
@@ -434,7 +430,7 @@ CategoryReport ReportCategory(const RecordSet& set, int cidx,
         ap[t] = FrameOrderAveragePrecision(per_frame, num_gt);
       } else {
         std::vector<char> hits(ranked.size());
-        for (size_t k = 0; k < ranked.size(); ++k) hits[k] = Hit(ranked[k]->values[mi], thr, higher) ? 1 : 0;
+        for (size_t k = 0; k < ranked.size(); ++k) hits[k] = IsHit(ranked[k]->values[mi], thr, higher) ? 1 : 0;
         ap[t] = RankedAveragePrecision(hits, num_gt);
       }
     }

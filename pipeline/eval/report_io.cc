@@ -105,9 +105,9 @@ std::string ApAboveOneNote(const EvalReport& report) {
   std::vector<const CategoryReport*> rows;
   for (const auto& c : report.categories) rows.push_back(&c);
   rows.push_back(&report.mean);
-  // Where an AP above 1 is: at a threshold that a worst value passes, or not.
+  // Whether an AP exceeds 1, and whether one does at a threshold that a worst value passes.
+  bool any = false;
   bool at_worst_threshold = false;
-  bool elsewhere = false;
   for (const CategoryReport* c : rows) {
     for (int mi = 0; mi < kNumMetrics; ++mi) {
       const MetricResult& mr = c->metrics[mi];
@@ -117,13 +117,12 @@ std::string ApAboveOneNote(const EvalReport& report) {
       const bool higher = MetricHigherIsBetter(m);
       for (int t = 0; t < kNumThresholds; ++t) {
         if (!((*mr.ap)[t] > 1.0)) continue;
-        const double thr = mr.thresholds[t];
-        const bool worst_hits = higher ? worst >= thr : worst <= thr;
-        (worst_hits ? at_worst_threshold : elsewhere) = true;
+        any = true;
+        at_worst_threshold = at_worst_threshold || IsHit(worst, mr.thresholds[t], higher);
       }
     }
   }
-  if (!at_worst_threshold && !elsewhere) return "";
+  if (!any) return "";
   const PredictionCounts& p = report.mean.predictions;
   std::string note = "some AP values exceed 1: more predictions counted as hits than there are GT, which the "
                      "reference's AP formula allows (recall above 1).";
