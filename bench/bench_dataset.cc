@@ -25,7 +25,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <map>
 #include <string>
 #include <vector>
 
@@ -33,6 +32,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "bench/median_reporter.h"
 #include "pipeline/core/annotation.h"
 #include "pipeline/core/exr_io.h"
 #include "sim/dataset/ground_truth.h"
@@ -211,58 +211,32 @@ void BM_WriteAnnotation(benchmark::State& state) {
 }
 BENCHMARK(BM_WriteAnnotation)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
-// Records the median (or the only) real time of every benchmark, in ms.
-class SummaryReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& run : runs) {
-      const bool median = run.run_type == Run::RT_Aggregate && run.aggregate_name == "median";
-      const bool single = run.run_type == Run::RT_Iteration && run.repetitions <= 1;
-      if (median || single) {
-        const double to_ms = 1e3 / benchmark::GetTimeUnitMultiplier(run.time_unit);
-        times_[run.run_name.str()] = run.GetAdjustedRealTime() * to_ms;
-      }
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  // Median time of the benchmark whose name starts with `prefix` (NaN if none).
-  double Get(const std::string& prefix) const {
-    double found = NAN;
-    for (const auto& [name, t] : times_) {
-      if (name.rfind(prefix, 0) == 0) found = t;
-    }
-    return found;
-  }
-
- private:
-  std::map<std::string, double> times_;
-};
 
 }  // namespace
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  SummaryReporter reporter;
+  cpsim::bench::MedianReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
   std::printf("\nDataset frame (medians of this run; ms):\n");
   std::printf("  frame + ground truth + files, 2 threads: %8.2f  (target <= 40)\n",
-              reporter.Get("BM_FrameWithGroundTruth/threads:2/zip:1/real_time"));
+              reporter.Ms("BM_FrameWithGroundTruth/threads:2/zip:1/real_time"));
   std::printf("  the same, depth EXR uncompressed:        %8.2f\n",
-              reporter.Get("BM_FrameWithGroundTruth/threads:2/zip:0/real_time"));
+              reporter.Ms("BM_FrameWithGroundTruth/threads:2/zip:0/real_time"));
   std::printf("  frame + ground truth + files, 1 thread:  %8.2f\n",
-              reporter.Get("BM_FrameWithGroundTruth/threads:1/zip:1/real_time"));
-  std::printf("  of which render (build + Render), 2 thr: %8.2f\n", reporter.Get("BM_RenderOnly/threads:2/real_time"));
-  std::printf("  ground truth, 2 threads:                 %8.2f\n", reporter.Get("BM_GroundTruth/threads:2/real_time"));
-  std::printf("  files (WriteFrame), 1 / 2 threads:       %8.2f %8.2f\n", reporter.Get("BM_WriteFrame/threads:1/real_time"),
-              reporter.Get("BM_WriteFrame/threads:2/real_time"));
+              reporter.Ms("BM_FrameWithGroundTruth/threads:1/zip:1/real_time"));
+  std::printf("  of which render (build + Render), 2 thr: %8.2f\n", reporter.Ms("BM_RenderOnly/threads:2/real_time"));
+  std::printf("  ground truth, 2 threads:                 %8.2f\n", reporter.Ms("BM_GroundTruth/threads:2/real_time"));
+  std::printf("  files (WriteFrame), 1 / 2 threads:       %8.2f %8.2f\n", reporter.Ms("BM_WriteFrame/threads:1/real_time"),
+              reporter.Ms("BM_WriteFrame/threads:2/real_time"));
   std::printf("  PNG fast / level 1 / 3 / 6:              %8.2f %8.2f %8.2f %8.2f\n",
-              reporter.Get("BM_EncodePng/level:-1/real_time"), reporter.Get("BM_EncodePng/level:1/real_time"),
-              reporter.Get("BM_EncodePng/level:3/real_time"), reporter.Get("BM_EncodePng/level:6/real_time"));
+              reporter.Ms("BM_EncodePng/level:-1/real_time"), reporter.Ms("BM_EncodePng/level:1/real_time"),
+              reporter.Ms("BM_EncodePng/level:3/real_time"), reporter.Ms("BM_EncodePng/level:6/real_time"));
   std::printf("  depth EXR zip / none, id EXR, JSON:      %8.2f %8.2f %8.2f %8.3f\n",
-              reporter.Get("BM_WriteExrDepth/zip:1/real_time"), reporter.Get("BM_WriteExrDepth/zip:0/real_time"),
-              reporter.Get("BM_WriteExrId/real_time"), reporter.Get("BM_WriteAnnotation/real_time"));
+              reporter.Ms("BM_WriteExrDepth/zip:1/real_time"), reporter.Ms("BM_WriteExrDepth/zip:0/real_time"),
+              reporter.Ms("BM_WriteExrId/real_time"), reporter.Ms("BM_WriteAnnotation/real_time"));
   std::error_code ec;
   fs::remove_all(Scratch(), ec);
   return 0;

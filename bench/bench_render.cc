@@ -32,13 +32,13 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <map>
 #include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
 #include <embree3/rtcore.h>
 
+#include "bench/median_reporter.h"
 #include "pipeline/core/parallel.h"
 #include "sim/render/demo_scene.h"
 #include "sim/render/renderer.h"
@@ -286,37 +286,23 @@ double RawStreamPass(const RenderScene& rs, int threads) {
   return total;
 }
 
-void BM_RawEmbreeStream(benchmark::State& state) {
+// One raw pass per iteration; Mrays/s of the 640x480 primary rays.
+void RunRawPass(benchmark::State& state, double (*pass)(const RenderScene&, int)) {
   const int threads = static_cast<int>(state.range(0));
   const RenderScene rs(KeyLightScene());
-  for (auto _ : state) benchmark::DoNotOptimize(RawStreamPass(rs, threads));
-  state.counters["Mrays/s"] =
-      benchmark::Counter(640.0 * 480.0 * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
-}
-BENCHMARK(BM_RawEmbreeStream)
-    ->Arg(1)
-    ->Arg(2)
-    ->ArgName("threads")
-    ->MinTime(1.0)
-    ->UseRealTime()
-    ->Unit(benchmark::kMillisecond);
-
-void BM_RawEmbreePacket16(benchmark::State& state) {
-  const int threads = static_cast<int>(state.range(0));
-  const RenderScene rs(KeyLightScene());
-  for (auto _ : state) benchmark::DoNotOptimize(RawPacketPass(rs, threads));
+  for (auto _ : state) benchmark::DoNotOptimize(pass(rs, threads));
   state.counters["Mrays/s"] =
       benchmark::Counter(640.0 * 480.0 * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
 }
 // Short (4-8 ms) passes: run each repetition for at least 1 s so that the
 // medians are stable on a shared machine.
-BENCHMARK(BM_RawEmbreePacket16)
-    ->Arg(1)
-    ->Arg(2)
-    ->ArgName("threads")
-    ->MinTime(1.0)
-    ->UseRealTime()
-    ->Unit(benchmark::kMillisecond);
+void RawPassArgs(benchmark::internal::Benchmark* b) {
+  b->Arg(1)->Arg(2)->ArgName("threads")->MinTime(1.0)->UseRealTime()->Unit(benchmark::kMillisecond);
+}
+void BM_RawEmbreeStream(benchmark::State& state) { RunRawPass(state, RawStreamPass); }
+BENCHMARK(BM_RawEmbreeStream)->Apply(RawPassArgs);
+void BM_RawEmbreePacket16(benchmark::State& state) { RunRawPass(state, RawPacketPass); }
+BENCHMARK(BM_RawEmbreePacket16)->Apply(RawPassArgs);
 
 void BM_RawEmbreeFrame(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
@@ -412,30 +398,6 @@ BENCHMARK(BM_CategoryFrame)
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
 
-// Records the median (or the only) real time of every benchmark.
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& run : runs) {
-      const bool median = run.run_type == Run::RT_Aggregate && run.aggregate_name == "median";
-      const bool single = run.run_type == Run::RT_Iteration && run.repetitions <= 1;
-      if (median || single) times_[run.run_name.str()] = run.GetAdjustedRealTime();
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  // Median time of the one benchmark whose name starts with `prefix` (NaN if none).
-  double Get(const std::string& prefix) const {
-    double found = NAN;
-    for (const auto& [name, t] : times_) {
-      if (name.rfind(prefix, 0) == 0) found = t;
-    }
-    return found;
-  }
-  const std::map<std::string, double>& times() const { return times_; }
-
- private:
-  std::map<std::string, double> times_;
-};
 
 }  // namespace
 
@@ -489,24 +451,26 @@ int main(int argc, char** argv) {
   if (argc == 2 && std::string(argv[1]) == "--checksum") return Checksums();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  RatioReporter reporter;
+  cpsim::bench::MedianReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
-  const double raw2 = reporter.Get("BM_RawEmbreePacket16/threads:2/");
-  const double prim2 = reporter.Get("BM_RenderPrimary/threads:2/normals:0/");
-  const double prim2n = reporter.Get("BM_RenderPrimary/threads:2/normals:1/");
-  const double f1 = reporter.Get("BM_RenderFrame/threads:1/packets:1/lights:1/");
-  const double f2 = reporter.Get("BM_RenderFrame/threads:2/packets:1/lights:1/");
-  const double f2s = reporter.Get("BM_RenderFrame/threads:2/packets:0/lights:1/");
-  const double g1 = reporter.Get("BM_RenderFrame/threads:1/packets:1/lights:3/");
-  const double g2 = reporter.Get("BM_RenderFrame/threads:2/packets:1/lights:3/");
+  const double raw2 = reporter.Ms("BM_RawEmbreePacket16/threads:2/");
+  const double prim2 = reporter.Ms("BM_RenderPrimary/threads:2/normals:0/");
+  const double prim2n = reporter.Ms("BM_RenderPrimary/threads:2/normals:1/");
+  const double f1 = reporter.Ms("BM_RenderFrame/threads:1/packets:1/lights:1/");
+  const double f2 = reporter.Ms("BM_RenderFrame/threads:2/packets:1/lights:1/");
+  const double f2s = reporter.Ms("BM_RenderFrame/threads:2/packets:0/lights:1/");
+  const double g1 = reporter.Ms("BM_RenderFrame/threads:1/packets:1/lights:3/");
+  const double g2 = reporter.Ms("BM_RenderFrame/threads:2/packets:1/lights:3/");
   const double rays = 640.0 * 480.0;
   std::printf("\nTargets (medians of this run; times in ms):\n");
   std::printf("  raw rtcIntersect16, 2 threads:      %8.2f ms  %7.1f Mrays/s\n", raw2, rays / raw2 * 1e-3);
   std::printf("  renderer primary pass, 2 threads:   %8.2f ms  %7.1f Mrays/s\n", prim2, rays / prim2 * 1e-3);
   std::printf("  primary-ray throughput ratio:       %8.3f  (target >= 0.70)\n", raw2 / prim2);
   std::printf("  ... with normals:                   %8.2f ms  ratio %.3f\n", prim2n, raw2 / prim2n);
-  std::printf("  640x480 4 spp key light, 2 threads: %8.2f ms  (target <= 40 ms)\n", f2);
+  std::printf("  640x480 4 spp key light, 2 threads: %8.2f ms  (Render() alone; the 40 ms target adds ground "
+              "truth and files: bench_dataset)\n",
+              f2);
   std::printf("  speed-up 2 vs 1 thread (key light): %8.3f  (target >= 1.8)\n", f1 / f2);
   std::printf("  speed-up 2 vs 1 thread (3 lights):  %8.3f\n", g1 / g2);
   std::printf("  packets vs single rays (key light): %8.3f  (single / packet time)\n", f2s / f2);
