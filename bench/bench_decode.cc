@@ -100,7 +100,7 @@ BENCHMARK(BM_DecodeSampling_10Objects_Typical);
 // The reference fixture with background noise on every heatmap (numpy data).
 void BM_DecodeDispHeatmap_FixtureTwoOverlapNoise(benchmark::State& state) {
   static const Heads heads =
-      ReadHeadsNpy(std::string(CPSIM_SOURCE_DIR) + "/../shared/reference/decode/two_overlap_noise",
+      ReadHeadsNpy(std::string(CPSIM_TEST_DATA_DIR) + "/reference/decode/two_overlap_noise",
                    LetterboxTransform::CenterPose(512, 512));
   RunDecode(state, heads, Strategy::kDispHeatmap);
 }

@@ -37,8 +37,9 @@ endfunction()
 
 # cpsim_add_test(NAME SOURCES ... DEPS ... [LABELS ...])
 # One GoogleTest executable, its tests registered individually with ctest.
-# Tests run from the build directory; CPSIM_SOURCE_DIR and CPSIM_SHARED_DIR
-# are passed as compile definitions for fixture lookup.
+# Tests run from the build directory; CPSIM_SOURCE_DIR and CPSIM_TEST_DATA_DIR
+# (tests/data: the reference fixtures and probe models) are passed as compile
+# definitions for fixture lookup.
 function(cpsim_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -46,7 +47,7 @@ function(cpsim_add_test name)
                         cpsim_warnings cpsim_opt)
   target_compile_definitions(${name} PRIVATE
     CPSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    CPSIM_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
+    CPSIM_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
     CPSIM_BINARY_DIR="${CMAKE_BINARY_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   if(NOT ARG_TIMEOUT)

@@ -1,4 +1,4 @@
-// The reference fixtures (/work/shared/reference/decode): CenterPose's
+// The reference fixtures (tests/data/reference/decode, tests/data/README.md): CenterPose's
 // object_pose_decode output for 4 head sets and rep_modes 0, 1, 3, 4, computed
 // by the reference implementation itself (PyTorch 1.1 mask semantics).
 // Compared: detections with score > 0.05 in top-K order, grid units, before
@@ -17,7 +17,7 @@
 namespace cpsim {
 namespace {
 
-const std::filesystem::path kRoot = std::filesystem::path(CPSIM_SHARED_DIR) / "reference" / "decode";
+const std::filesystem::path kRoot = std::filesystem::path(CPSIM_TEST_DATA_DIR) / "reference" / "decode";
 constexpr double kTol = 1e-4;
 
 Strategy StrategyOfRepMode(int m) {

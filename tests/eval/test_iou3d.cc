@@ -240,7 +240,7 @@ TEST(Iou3d, IsInvariantUnderACommonRigidMotion) {
 TEST(Iou3d, ReproducesObjectronReferencePairs) {
   // 67 pairs with the IoU of Objectron's own iou.py. Keypoints are stored with 12
   // decimals, so boxes are exact to ~1e-12 and the IoU to ~1e-11; tolerance 1e-9.
-  const Json j = ReadJsonFile(std::string(CPSIM_SHARED_DIR) + "/reference/iou_pairs.json");
+  const Json j = ReadJsonFile(std::string(CPSIM_TEST_DATA_DIR) + "/reference/iou_pairs.json");
   const Json& pairs = j.at("pairs");
   ASSERT_EQ(pairs.size(), 67u);
   const JsonPath at("iou_pairs.json");

@@ -15,7 +15,7 @@ namespace cpsim {
 namespace {
 
 namespace fs = std::filesystem;
-const fs::path kRef = fs::path(CPSIM_SHARED_DIR) / "reference" / "decode";
+const fs::path kRef = fs::path(CPSIM_TEST_DATA_DIR) / "reference" / "decode";
 
 // Expects an InputError whose message contains every needle.
 template <typename F>
