@@ -76,7 +76,8 @@ TEST(Cli, HelpExitsZeroForEverySubcommand) {
 }
 
 TEST(Cli, UnknownOptionIsOneLineAndExitTwo) {
-  const Output o = RunCpsim("render --scene mug --frames 1 --out /tmp/x --bogus");
+  // The --out folder is never written: the option error comes first.
+  const Output o = RunCpsim("render --scene mug --frames 1 --out /tmp/x --bogus");  // path-check: allow
   EXPECT_EQ(o.code, 2);
   EXPECT_EQ(Lines(o.stderr_text), 1u) << o.stderr_text;
   EXPECT_NE(o.stderr_text.find("--bogus"), std::string::npos) << o.stderr_text;
