@@ -90,7 +90,7 @@ void BM_SolvePnp8(benchmark::State& state) {
 BENCHMARK(BM_SolvePnp8);
 
 #ifdef CPSIM_BENCH_OPENCV_BASELINE
-// range(0): the OpenCV solver flag (SOLVEPNP_ITERATIVE, the SPEC's; EPNP and
+// range(0): the OpenCV solver flag (SOLVEPNP_ITERATIVE, the reference's; EPNP and
 // SQPNP for comparison only: cpsim does not use them for 6+ points).
 void BM_OpenCvSolvePnpGeneric16(benchmark::State& state) {
   const Intrinsics k = Intrinsics::ObjectronPortrait();

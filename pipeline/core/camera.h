@@ -21,7 +21,7 @@ struct Intrinsics {
   int width = 0;  // image size, pixels
   int height = 0;
 
-  // The CenterPose/Objectron 600x800 portrait frame (SPEC §6).
+  // The CenterPose/Objectron 600x800 portrait frame (docs/reference.md#annotation-format).
   static Intrinsics ObjectronPortrait();
 
   // Pixel coordinate of a camera-frame point; requires p.z() > 0 for meaning.

@@ -1,4 +1,4 @@
-// The Objectron cuboid (SPEC §1.1).
+// The Objectron cuboid (docs/reference.md#keypoint-order).
 //
 // Object frame: +y up (gravity), +z front, +x completes a right-handed frame; the
 // box centre is the origin. Keypoint 0 is the centre; corner keypoint
@@ -46,7 +46,7 @@ Keypoints3 CuboidKeypoints(const Vec3& dims);
 // Keypoints of the unit cube (dims 1, 1, 1).
 Keypoints3 UnitCuboidKeypoints();
 
-// Relative dims (x/y, 1, z/y) of metric dims (SPEC §1.3). Requires dims.y() > 0.
+// Relative dims (x/y, 1, z/y) of metric dims (docs/reference.md#relative-dims). Requires dims.y() > 0.
 Vec3 RelativeDims(const Vec3& dims);
 
 // An oriented 3D box: pose of its frame in some target frame, and its dims.
@@ -68,7 +68,7 @@ Keypoints3 TransformKeypoints(const Rigid3& target_from_source, const Keypoints3
 struct Intrinsics;
 Keypoints2 ProjectKeypoints(const Intrinsics& intrinsics, const Keypoints3& kps_cam);
 
-// Fits a box to 9 keypoints (Objectron's rule, SPEC §5): the size along each axis
+// Fits a box to 9 keypoints (Objectron's rule, docs/reference.md#iou3d): the size along each axis
 // is the mean length of that axis's 4 edges; the pose is the least-squares
 // rigid fit (Kabsch) of the sized canonical box to the 9 points. Exact for
 // keypoints of a true box.

@@ -1,6 +1,6 @@
 // Conversions between cpsim's internal OpenCV camera frame (x right, y down,
 // z forward) and the OpenGL/ARKit frame of the landscape sensor that Objectron
-// and CenterPose's JSON use (SPEC §1.2). This is the only place they happen.
+// and CenterPose's JSON use (docs/reference.md#camera-frames). This is the only place they happen.
 //
 // CenterPose maps an OpenCV pose to its JSON frame with
 //   M = [[0,1,0],[1,0,0],[0,0,-1]],  t_gl = M t_cv = (t_y, t_x, -t_z),  R_gl = M R_cv,
@@ -33,7 +33,7 @@ Rigid3 CvFromGlPose(const Rigid3& cam_from_object_gl);
 Mat4 CenterPoseProjectionMatrix(const Intrinsics& intrinsics, double near_m = 0.01,
                                 double far_m = 100.0);
 
-// CenterPose's projection rule (SPEC §1.2) of an OpenGL-frame point.
+// CenterPose's projection rule (docs/reference.md#camera-frames) of an OpenGL-frame point.
 Vec2 CenterPoseProject(const Mat4& projection, const Vec3& p_gl, int width, int height);
 
 // Intrinsics recovered from a projection matrix made by CenterPoseProjectionMatrix

@@ -23,7 +23,7 @@
 namespace cpsim {
 
 inline constexpr int kPredictionVersion = 1;
-// CenterPose's marker for an invalid heatmap keypoint (SPEC §3 rule 7); kept
+// CenterPose's marker for an invalid heatmap keypoint (docs/reference.md, Decoding rule 7); kept
 // unchanged through the mapping back to image pixels.
 inline constexpr double kInvalidKeypoint = -10000.0;
 
@@ -33,7 +33,7 @@ enum class PoseStatus {
   kTooFewPoints,   // fewer than 4 points for PnP
   kSolverFailed,   // the solver returned no solution or a non-finite one
   kBehindCamera,   // t_z < 0
-  kPostCheck,      // rejected by the reference's post-checks (SPEC §4)
+  kPostCheck,      // rejected by the reference's post-checks (docs/reference.md#post-checks)
   kNotRun,         // pose estimation disabled
 };
 std::string PoseStatusName(PoseStatus s);

@@ -13,7 +13,7 @@ using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
 using Mat4 = Eigen::Matrix4d;
 
-// Objectron keypoints: index 0 is the box centre, 1..8 the corners (SPEC §1.1).
+// Objectron keypoints: index 0 is the box centre, 1..8 the corners (docs/reference.md#keypoint-order).
 inline constexpr int kNumKeypoints = 9;
 // Cuboid corners ("vertices" j = 0..7, keypoint i = j + 1).
 inline constexpr int kNumVertices = 8;

@@ -1,4 +1,4 @@
-// CenterPose keypoint decoding (SPEC §3; the reference's object_pose_decode and
+// CenterPose keypoint decoding (docs/reference.md#decoding; the reference's object_pose_decode and
 // post-processing), from Heads to detections with the 2D points PnP uses.
 //
 // Steps, per head set (grid units until step 8):
@@ -44,7 +44,7 @@
 // reference leaves it at the sentinel otherwise).
 //
 // Sampling (cpsim's seeded version; the reference's is unseeded, uses
-// coordinate values as variances and swaps x and y, SPEC §8.4): for vertex j
+// coordinate values as variances and swaps x and y, docs/reference.md, Defects item 4): for vertex j
 // with displacement point d and rule-7 heatmap point h, each sample comes with
 // probability w = sampling_heatmap_weight (0 when h is invalid) from the
 // isotropic Gaussian N(h, s_h^2) and otherwise from N(d, s_d^2), where
@@ -98,7 +98,7 @@ struct DecodeOptions {
   double mean_box_low = 0.8;                                    // kReferenceAbsolute: lower factor, > 0
   double mean_box_high = 1.2;                                   // kReferenceAbsolute: upper factor, > 0
   double relative_box_margin = 0.2;  // kRelative: margin as a fraction of box width/height, [0, 10]
-  // SPEC §8.1: on PyTorch >= 1.2 the reference's 7-mask sum is a logical or and
+  // docs/reference.md, Defects item 1: on PyTorch >= 1.2 the reference's 7-mask sum is a logical or and
   // "== 7" never holds, so every rule-7 point is rejected and Disp.+Heatmap
   // silently becomes Displacement. true reproduces that defect; false (default)
   // does the intended thing (the PyTorch 1.1 semantics the fixtures use).

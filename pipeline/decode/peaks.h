@@ -1,4 +1,4 @@
-// Heatmap peak extraction (SPEC §3 steps 1 and 4): CenterNet's 3x3 max-pool
+// Heatmap peak extraction (docs/reference.md, Decoding rules 1 and 4): CenterNet's 3x3 max-pool
 // NMS followed by top-K.
 //
 // A cell is a peak iff its value equals the maximum of its 3x3 neighbourhood

@@ -1,5 +1,5 @@
 // Gaussian soft-NMS (Bodla et al., ICCV 2017) exactly as CenterNet's Cython
-// soft_nms(boxes, sigma, Nt, threshold, method=2) that CenterPose calls (SPEC §3
+// soft_nms(boxes, sigma, Nt, threshold, method=2) that CenterPose calls (docs/reference.md#decoding
 // step 9):
 //   for i in 0..N-1: move the highest-scoring remaining box to position i;
 //     for every later box: if it overlaps box i (intersection width and height,
@@ -8,7 +8,7 @@
 //     score falls below `threshold` is removed (swapped with the last box, N--).
 // The outer index advances on every iteration and N only shrinks, so it
 // terminates for any input (NVIDIA's C++ port does not advance when two boxes
-// do not overlap and hangs, SPEC §8.6). Boxes are in pixels.
+// do not overlap and hangs, docs/reference.md, Defects item 6). Boxes are in pixels.
 #pragma once
 
 #include <vector>

@@ -1,4 +1,4 @@
-// Average precision as the Objectron/CenterPose evaluations define it (SPEC §5;
+// Average precision as the Objectron/CenterPose evaluations define it (docs/reference.md#ap;
 // formulas in docs/evaluation.md).
 //
 // Given a sequence of cumulative true/false positive counts (TP_k, FP_k), k = 1..n,

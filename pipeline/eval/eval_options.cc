@@ -86,7 +86,7 @@ EvalOptions EvalOptions::ForProtocol(Protocol p) {
     case Protocol::kCenterPose:
       break;
     case Protocol::kObjectron:
-      o.max_error_2d = 20.0;  // its _MAX_PIXEL_ERROR (SPEC §8.7)
+      o.max_error_2d = 20.0;  // its _MAX_PIXEL_ERROR (docs/reference.md, Defects item 7)
       o.symmetry.enabled = false;
       o.unmatched_confidence_zero = false;  // no ranking: confidence unused
       break;

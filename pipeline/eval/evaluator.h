@@ -1,4 +1,4 @@
-// The streaming evaluator (SPEC §5; docs/evaluation.md).
+// The streaming evaluator (docs/reference.md#evaluation; docs/evaluation.md).
 //
 //   Evaluator ev(EvalOptions::ForProtocol(Protocol::kCenterPose));
 //   for each frame: ev.AddFrame(ground_truth, predictions);

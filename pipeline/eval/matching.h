@@ -1,4 +1,4 @@
-// Matching predictions to ground truth within one frame and category (SPEC §5).
+// Matching predictions to ground truth within one frame and category (docs/reference.md#matching).
 //
 // Distance: Frobenius norm of the 8x2 difference of normalised projected corners
 // (CornerDistance). Each prediction looks at every GT target of its category; if

@@ -1,4 +1,4 @@
-// Per-prediction error metrics of the Objectron protocol (SPEC §5).
+// Per-prediction error metrics of the Objectron protocol (docs/reference.md#metrics).
 //
 // Frames and units: 2D quantities in normalised image coordinates (x / W, y / H)
 // of pixel coordinates with the convention of pipeline/core/camera.h (the
@@ -31,7 +31,7 @@ double CornerDistance(const Keypoints2& a_norm, const Keypoints2& b_norm);
 // axis (coincident corners) leaves the keypoints unchanged.
 Keypoints3 RotateKeypointsAboutUp(const Keypoints3& kps, double angle_rad);
 
-// Symmetric 2D error (SPEC §5): the minimum over i = 0..rotations-1 of Error2d
+// Symmetric 2D error (docs/reference.md#symmetric): the minimum over i = 0..rotations-1 of Error2d
 // against the GT rotated about its up axis by 2 pi i / rotations and projected
 // with `intrinsics`; i = 0 uses gt_norm as given. Rotations that put a corner
 // behind the camera (z <= 0) are skipped.
@@ -43,7 +43,7 @@ SymmetricError2d MinError2dOverGtRotations(const Keypoints2& pred_norm, const Ke
                                            const Keypoints3& gt_cam, const Intrinsics& intrinsics,
                                            int rotations);
 
-// Viewpoint of a box (SPEC §5; Objectron compute_viewpoint): the camera position
+// Viewpoint of a box (docs/reference.md#metrics; Objectron compute_viewpoint): the camera position
 // (x, y, z) in the box frame (metric, +y up, +z front), azimuth = atan2(z, x),
 // elevation = atan2(y, hypot(x, z)), degrees. `cam_from_box` maps box to camera
 // coordinates (camera at the origin). The convention of the camera axes does not
@@ -65,7 +65,7 @@ struct ViewpointError {
 };
 ViewpointError ComputeViewpointError(const Rigid3& pred_cam_from_box, const Rigid3& gt_cam_from_box);
 
-// Relative dimension error (SPEC §5, paper Table III): sum over the three axes of
+// Relative dimension error (docs/reference.md#metrics, paper Table III): sum over the three axes of
 // |r_pred - r_gt| / r_gt with r = dims / dims_y. Requires positive dims.
 double RelativeDimsError(const Vec3& pred_dims, const Vec3& gt_dims);
 

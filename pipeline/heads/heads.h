@@ -1,5 +1,5 @@
-// Heads: the seven output maps of a CenterPose network for one image (SPEC §2.1),
-// together with the LetterboxTransform that produced them (SPEC §2.2).
+// Heads: the seven output maps of a CenterPose network for one image (docs/reference.md#heads),
+// together with the LetterboxTransform that produced them (docs/reference.md#letterbox).
 //
 // | head      | channels          | content (grid units)                                   |
 // |-----------|-------------------|--------------------------------------------------------|

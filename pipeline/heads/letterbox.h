@@ -1,5 +1,5 @@
 // LetterboxTransform: the map between image pixels, network-input pixels and
-// output-grid cells (SPEC §2.2), carried with every head set so that a decoder
+// output-grid cells (docs/reference.md#letterbox), carried with every head set so that a decoder
 // can never assume a letterbox while the image was stretched (or vice versa).
 //
 // Coordinates follow pipeline/core/camera.h: the CENTRE of pixel (0, 0) is at

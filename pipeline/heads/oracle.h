@@ -1,4 +1,4 @@
-// Oracle encoder: the exact CenterPose training targets of a frame (SPEC §2.3),
+// Oracle encoder: the exact CenterPose training targets of a frame (docs/reference.md#training-targets),
 // i.e. what a perfect network outputs. Also the painting stage that the
 // synthetic network (synthetic_network.h) reuses: ground truth -> ObjectTarget
 // list -> (perturbation) -> PaintTargets -> Heads.
@@ -19,7 +19,7 @@
 //    then hps[2j..2j+1] = pt - ct_int, a Gaussian of the same radius on
 //    hm_hp[j] at floor(pt), and hp_offset = pt - floor(pt) at floor(pt) (the
 //    TRUE fraction; OracleOptions::reference_truncation reproduces CenterPose's
-//    integer truncation, which makes hp_offset 0, SPEC §8.2);
+//    integer truncation, which makes hp_offset 0, docs/reference.md, Defects item 2);
 //  - scale = RelativeDims(dims) = (x/y, 1, z/y).
 //
 // What the oracle writes away from those cells (the training targets leave them
@@ -51,7 +51,7 @@ namespace cpsim {
 
 struct OracleOptions {
   // Reproduce CenterPose's targets: keypoints truncated to integers before
-  // encoding, so hp_offset = 0 and hps = int(pt) - ct_int (SPEC §8.2).
+  // encoding, so hp_offset = 0 and hps = int(pt) - ct_int (docs/reference.md, Defects item 2).
   bool reference_truncation = false;
   // CenterNet's gaussian_radius min_overlap, in (0, 1).
   double min_overlap = 0.7;

@@ -1,13 +1,13 @@
 // Keypoint lifting: the "no dim. pred." ablation of CenterPose's Table III, i.e.
-// MobilePose/Objectron's EPnP with 4 FIXED control points (SPEC §4). No dims are
+// MobilePose/Objectron's EPnP with 4 FIXED control points (docs/reference.md#lifting). No dims are
 // given: the 8 projected corners determine a parallelepiped up to one scale factor.
 //
-// Algorithm, exactly as SPEC §4 writes it (docs/pose.md, "Keypoint lifting"):
+// Algorithm, exactly as docs/reference.md#lifting writes it (docs/pose.md, "Keypoint lifting"):
 //   - NDC intrinsics from the OpenGL projection P of the landscape sensor
 //     (core CenterPoseProjectionMatrix): fx = P(0,0), fy = P(1,1), cx = P(0,2),
 //     cy = P(1,2) (other entries unused, as in the reference);
 //   - the NDC (u, v) of a pixel is the inverse of CenterPose's projection rule
-//     (SPEC §1.2, note the swap): u = ndc_x = 2 row / H - 1, v = ndc_y = 2 col / W - 1
+//     (docs/reference.md#camera-frames, note the swap): u = ndc_x = 2 row / H - 1, v = ndc_y = 2 col / W - 1
 //     (CenterPoseNdcFromPixel);
 //   - control points C (4x3, OpenGL camera frame): C_0 = box centre, C_1..C_3 =
 //     centre + half the box's x, y, z edge vectors; corner j = sum_k alpha[j][k] C_k
@@ -58,7 +58,7 @@ struct LiftingResult {
   // The 9 lifted points themselves (centre = C_0, then alpha C), OpenCV camera
   // frame, divided by the fitted box's height (not exactly a box under noise).
   Keypoints3 lifted_cam = ZeroKeypoints3();
-  // The raw solution as SPEC writes it: OpenGL camera frame, the unit-norm
+  // The raw solution as docs/reference.md#lifting writes it: OpenGL camera frame, the unit-norm
   // eigenvector's scale (zero on early failure).
   Keypoints3 lifted_gl = ZeroKeypoints3();
   // The two smallest eigenvalues of m^T m (ascending); 0 and > 0 for exact input.
@@ -66,11 +66,11 @@ struct LiftingResult {
   double second_eigenvalue = 0.0;
 };
 
-// The barycentric weights alpha (8 vertices x 4 control points), SPEC §4.
+// The barycentric weights alpha (8 vertices x 4 control points), docs/reference.md#lifting.
 const std::array<std::array<double, 4>, kNumVertices>& LiftingAlphas();
 
 // NDC (ndc_x, ndc_y) of a pixel coordinate under CenterPose's projection rule
-// (SPEC §1.2): the exact inverse of core CenterPoseProject, i.e.
+// (docs/reference.md#camera-frames): the exact inverse of core CenterPoseProject, i.e.
 // ndc_x = 2 px.y / height - 1, ndc_y = 2 px.x / width - 1.
 Vec2 CenterPoseNdcFromPixel(const Vec2& px, int width, int height);
 

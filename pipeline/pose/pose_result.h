@@ -2,7 +2,7 @@
 // shared by every stage of pipeline/pose (docs/pose.md).
 //
 // Frames and units: cam_from_object maps the Objectron object (cuboid) frame
-// (SPEC §1.1: +y up, +z front, centre at the origin) into the OpenCV camera frame
+// (docs/reference.md#keypoint-order: +y up, +z front, centre at the origin) into the OpenCV camera frame
 // (x right, y down, z forward). Lengths are in "model units" times scale_factor:
 // before scale recovery the model is the unit-HEIGHT cuboid (dims = relative dims
 // (x/y, 1, z/y), scale_factor = 1); ApplyScale (scale.h) multiplies translation,
@@ -50,7 +50,7 @@ struct PoseResult {
   Keypoints3 keypoints_cam = ZeroKeypoints3();
   // Their projections, pixels; keypoint 0 is the projection of the 3D box centre.
   Keypoints2 keypoints_px = ZeroKeypoints2();
-  // CenterPose's 2D "centre": the mean of the 8 projected corners (SPEC §4). It
+  // CenterPose's 2D "centre": the mean of the 8 projected corners (docs/reference.md#pnp). It
   // differs from keypoints_px[0] under perspective; the reference post-checks use it.
   Vec2 reference_center_px = Vec2::Zero();
   // sqrt(mean_i |project(vertex(i)) - p_i|^2) over the solver's points, pixels
@@ -92,7 +92,7 @@ struct PreparedPoints {
 // Validates and filters solver input, in this order:
 //   1. points_px.size() != vertex_indices.size(), or a vertex index outside 0..7:
 //      InputError("<caller>", "vertex_indices[i]", ...) (a caller bug, not data);
-//   2. points with a coordinate equal to kInvalidKeypoint (-10000, SPEC §3 rule 7)
+//   2. points with a coordinate equal to kInvalidKeypoint (-10000, docs/reference.md, Decoding rule 7)
 //      are dropped (the decoder's "missing" marker);
 //   3. a non-finite coordinate, or |coordinate| > max_abs_coordinate_px: kSolverFailed;
 //   4. fewer than `min_points` points or fewer than `min_distinct_vertices`

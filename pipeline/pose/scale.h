@@ -1,4 +1,4 @@
-// Scale recovery (SPEC §4): a monocular pose of a box with known RELATIVE dims is
+// Scale recovery (docs/reference.md#scale): a monocular pose of a box with known RELATIVE dims is
 // known up to one factor s > 0. Scaling about the camera centre (translation,
 // 3D keypoints and dims all times s, rotation unchanged) keeps every 2D projection
 // (s X projects like X), so the images cannot tell s; each method below fixes it
@@ -54,7 +54,7 @@ struct PlaneScaleOptions {
   void Check() const;
 };
 
-// Scale from the supporting plane (Objectron's evaluation; SPEC §4): with plane
+// Scale from the supporting plane (Objectron's evaluation; docs/reference.md#scale): with plane
 // point p and unit normal n in the camera frame, and v_k the pose's 8 corners in
 // the camera frame (current units), take the 4 corners with the smallest v_k . n
 // (the bottom face when n points up) and average s_k = (p . n) / (v_k . n)

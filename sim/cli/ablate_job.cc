@@ -102,7 +102,7 @@ std::string DimsTitle(DimsSource d) {
   return "?";
 }
 
-// Paper values (SPEC §7).
+// Paper values (docs/reference.md#published-numbers).
 std::optional<double> PaperTable2(Strategy s) {
   switch (s) {
     case Strategy::kDisplacement: return 0.7134;
@@ -796,7 +796,7 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
       t.rows.push_back(std::move(row));
     }
     t.note = r.protocol_line + ". Rows: decoding strategies; dims " + DimsSourceName(r.table2.front().dims) +
-             ". Paper mean: CenterPose Table II on Objectron (SPEC §7).";
+             ". Paper mean: CenterPose Table II on Objectron (arXiv 2109.06161).";
     if (AnyApAboveOne(r.table2)) t.note += kApAboveOneNote;
     tables.push_back(std::move(t));
 
@@ -836,7 +836,7 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
     t.note = r.protocol_line + ". Rows: dims sources; strategy " + StrategyName(r.table3.front().strategy) +
              ". Dim. error: mean relative-dims error over matched predictions (sum over axes of |r_pred - r_gt| / "
              "r_gt). Others: mean over the categories present other than book and laptop; mean: over all present. "
-             "Paper rows: CenterPose Table III on Objectron (SPEC §7).";
+             "Paper rows: CenterPose Table III on Objectron (arXiv 2109.06161).";
     if (AnyApAboveOne(r.table3)) t.note += kApAboveOneNote;
     tables.push_back(std::move(t));
 

@@ -84,7 +84,7 @@ std::string ProtocolLine(const EvalOptions& eval, const InferOptions& infer, con
 std::string FormatValue(const std::optional<double>& v, int digits = 4);
 
 // Table I layout (id "table-i": per category, mean, and the paper's CenterPose
-// row from SPEC §7), further metrics ("further-metrics") and counts ("counts")
+// row from docs/reference.md#published-numbers), further metrics ("further-metrics") and counts ("counts")
 // of `report`, with `protocol_line` as the section's first paragraph.
 HtmlSection EvalReportSection(const EvalReport& report, const std::string& protocol_line);
 // AP at every IoU threshold (0..1, 21 points) per category and mean.

@@ -1,7 +1,7 @@
 // Exporters of cpsim's ground truth to the layouts other training code reads
 // (docs/formats.md, "Exports").
 //
-// CenterPose layout (SPEC §6): one JSON per image, in the OpenGL/ARKit camera
+// CenterPose layout (docs/reference.md#annotation-format): one JSON per image, in the OpenGL/ARKit camera
 // frame of the landscape sensor (core/frames.h), with its projection matrix, so
 // that CenterPose's own loader reads a cpsim dataset unchanged:
 //   camera_data {width, height, camera_view_matrix (cam_gl_from_world, 4x4),

@@ -2,7 +2,7 @@
 //
 // Each category is built from the primitives of scene_instance.h (or, for the
 // shoe, a triangle mesh asset) with shape parameters drawn from ranges. The
-// object frame is the Objectron cuboid frame (SPEC §1.1): +y up, +z front, +x
+// object frame is the Objectron cuboid frame (docs/reference.md#keypoint-order): +y up, +z front, +x
 // completing a right-handed frame, the cuboid centre at the origin. The cuboid
 // dims are never entered by hand: BuildCategoryObject places the parts, takes
 // the union of their exact bounds (geometry.h) and translates the parts so that
@@ -76,7 +76,7 @@ struct CategoryInfo {
   std::vector<ShapeParamInfo> params;  // in sampling order
   std::vector<MaterialSlot> material_slots;
   Symmetry symmetry;                            // evaluation symmetry and training rotations
-  std::optional<Vec3> published_relative_dims;  // SPEC §1.3 example, if any
+  std::optional<Vec3> published_relative_dims;  // docs/reference.md#relative-dims example, if any
   std::string default_mesh;                     // mesh asset name (shoe), else empty
 
   const ShapeParamInfo* FindParam(const std::string& name) const;

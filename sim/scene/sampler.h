@@ -31,7 +31,7 @@
 //    horizontal circumscribed circles `gap` apart (so they never intersect), and
 //    shifted along the view direction by depth_offset;
 //  - the camera looks at the primary target's cuboid centre from azimuth/elevation
-//    (in that target's frame, SPEC §5 viewpoint convention), rotated so that centre
+//    (in that target's frame, the viewpoint convention of docs/reference.md#metrics), rotated so that centre
 //    projects at the image centre plus a jitter, at the distance where the projected
 //    cuboid's height (max - min row of the 8 projected corners) is height_fraction of
 //    the image height (bisection on the distance, relative tolerance 1e-12);
@@ -62,7 +62,7 @@ struct SampleReport {
   int distractors_placed = 0;  // < requested when placements were rejected `attempts` times
   bool camera_exact = true;    // false if the requested height fraction was unreachable (the camera
                                // then sits at the closest allowed distance)
-  double azimuth_deg = 0.0;    // viewpoint of the primary target (SPEC §5 convention)
+  double azimuth_deg = 0.0;    // viewpoint of the primary target (docs/reference.md#metrics convention)
   double elevation_deg = 0.0;
   double height_fraction = 0.0;  // achieved projected height / image height of the primary target
   double requested_height_fraction = 0.0;
@@ -91,7 +91,7 @@ double ProjectedHeightFraction(const Intrinsics& intrinsics, const Rigid3& cam_f
 // inspection and determinism checks; not a format cpsim reads back.
 OrderedJson SceneInstanceToJson(const SceneInstance& scene);
 
-// Viewpoint of a camera centre in a box frame (SPEC §5): azimuth atan2(z, x) and
+// Viewpoint of a camera centre in a box frame (docs/reference.md#metrics): azimuth atan2(z, x) and
 // elevation atan2(y, hypot(x, z)) of the camera position in the box frame, degrees.
 Vec2 ViewpointDegrees(const Rigid3& cam_from_world, const Rigid3& world_from_box);
 

@@ -4,7 +4,7 @@
 //
 // Frames and units: metres; world frame y up with the ground/table plane at
 // y = 0; object frames are the objects' cuboid frames (Objectron: +y up, +z
-// front, centre of the cuboid at the origin, SPEC §1.1); the camera is OpenCV
+// front, centre of the cuboid at the origin, docs/reference.md#keypoint-order); the camera is OpenCV
 // (x right, y down, z forward).
 #pragma once
 

@@ -102,7 +102,7 @@ std::vector<DatasetIndex> UntruncatedFrames() {
 
 // With oracle heads the keypoints are exact up to two properties of the heads
 // themselves: (1) float32 storage; (2) hp_offset is ONE 2-channel map shared by
-// the 8 vertex heatmaps (SPEC §2.1), filled around each vertex cell, so where
+// the 8 vertex heatmaps (docs/reference.md#heads), filled around each vertex cell, so where
 // two corners of an object land in the same or neighbouring cells (a thin or
 // edge-on object) one corner's heatmap point carries the other's sub-cell
 // offset: off by up to one grid cell (6.25 px here). Displacement does not read
@@ -362,7 +362,7 @@ TEST(AblateTerms, RelativeDimsErrorHurtsPredictedDimsOnly) {
 
 TEST(AblateTerms, FalsePositivesLowerAp) {
   // Strict protocol: a false positive is a false positive (under centerpose a
-  // duplicate near a true object can count as a true positive, SPEC §5).
+  // duplicate near a true object can count as a true positive, docs/reference.md#matching).
   AblateOptions o = SweepOnly("fp_rate", {0.0, 4.0}, SweepSeries::kBase);
   o.eval = EvalOptions::ForProtocol(Protocol::kStrict);
   const AblationResult r = RunGrid(o);

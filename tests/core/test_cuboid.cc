@@ -9,7 +9,7 @@
 namespace cpsim {
 namespace {
 
-// The table of SPEC §1.1, written out independently of the index formula.
+// The table of docs/reference.md#keypoint-order, written out independently of the index formula.
 const int kSigns[9][3] = {{0, 0, 0},   {-1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {-1, 1, 1},
                           {1, -1, -1}, {1, -1, 1},   {1, 1, -1},  {1, 1, 1}};
 
@@ -56,7 +56,7 @@ TEST(Cuboid, FacesLieOnTheirPlanesAndAreCyclic) {
       EXPECT_DOUBLE_EQ(d.cwiseAbs().sum(), 1.0) << "face " << f;
     }
   }
-  // Top face {3,7,8,4} per SPEC.
+  // Top face {3,7,8,4} (docs/reference.md, Keypoint order item 4).
   EXPECT_EQ(kCuboidFaces[2], (std::array<int, 4>{3, 7, 8, 4}));
 }
 

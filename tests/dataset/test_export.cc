@@ -47,7 +47,7 @@ TEST(CenterPoseExport, ProjectionRuleRecoversProjectedCuboid) {
     const Keypoints3 kps = GetKeypoints3(o["keypoints_3d"], at / "keypoints_3d");
     const Keypoints2 projected = GetKeypoints2(o["projected_cuboid"], at / "projected_cuboid");
     for (int i = 0; i < 9; ++i) {
-      // CenterPose's rule (SPEC §1.2) applied to its own fields.
+      // CenterPose's rule (docs/reference.md#camera-frames) applied to its own fields.
       const Vec2 uv = CenterPoseProject(p, kps[i], w, h);
       EXPECT_TRUE(testing::VecNear(uv, projected[i], 1e-3)) << "object " << n << " keypoint " << i;
       EXPECT_TRUE(testing::VecNear(projected[i], f.objects[n].keypoints_2d[i], 1e-9));

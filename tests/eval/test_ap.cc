@@ -39,7 +39,7 @@ TEST(RankedAveragePrecision, SortedHitsWithPaddingAndMonotonePrecision) {
 }
 
 TEST(FrameOrderAveragePrecision, DependsOnFrameOrder) {
-  // SPEC §5: one frame with a hit and one with a miss, one GT each (G = 2).
+  // docs/reference.md#ap: one frame with a hit and one with a miss, one GT each (G = 2).
   EXPECT_DOUBLE_EQ(FrameOrderAveragePrecision({{1, 0}, {0, 1}}, 2.0), 0.50);
   EXPECT_DOUBLE_EQ(FrameOrderAveragePrecision({{0, 1}, {1, 0}}, 2.0), 0.25);
   // A frame with no predictions first: tp + fp = 0 -> precision 0, no recall change.

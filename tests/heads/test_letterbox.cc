@@ -24,7 +24,7 @@ TEST(Letterbox, CenterPoseFormulaLandscape) {
   EXPECT_TRUE(VecNear(t.ImageToInput(Vec2(320, 240)), Vec2(256, 256), 1e-12));
   EXPECT_TRUE(VecNear(t.ImageToGrid(Vec2(320, 240)), Vec2(64, 64), 1e-12));
   EXPECT_TRUE(VecNear(t.ImageToGrid(Vec2(100, 50)), Vec2(20, 26), 1e-12));  // (0.8*(100-320)+256)/4
-  // SPEC §2.2 inverse for the grid: x = c_x + (x' - 64) s / 128.
+  // docs/reference.md#letterbox inverse for the grid: x = c_x + (x' - 64) s / 128.
   Rng rng(1);
   for (int i = 0; i < 100; ++i) {
     const Vec2 g(rng.Uniform(-10, 140), rng.Uniform(-10, 140));

@@ -1,14 +1,14 @@
 // Oracle heads -> decoder -> PoseSolver, end to end without the renderer
 // (issue 4, "Must show": every strategy recovers the ground-truth pose from
 // oracle heads, Sampling within its sampling noise, on square and non-square
-// images with letterbox and stretch pre-processing; SPEC §2.2-§4).
+// images with letterbox and stretch pre-processing; docs/reference.md, Letterbox to PnP).
 //
 // Ground truth: hand-made boxes (tests/heads/annotation_builder.h) with exact
-// projections; the oracle encodes SPEC §2.3's targets with the true sub-pixel
+// projections; the oracle encodes the training targets (docs/reference.md#training-targets) with the true sub-pixel
 // offsets, so the decoded keypoints equal the projections up to float32
 // (tests/decode OracleRoundTrip checks 1e-4 grid px). PnP on the unit-height
 // cuboid then gives the ground-truth rotation, and the ground-truth translation
-// divided by the box's metric height (SPEC §4: the model is the unit-height
+// divided by the box's metric height (docs/reference.md#pnp: the model is the unit-height
 // cuboid with dims scale / scale[1]).
 #include <gtest/gtest.h>
 
@@ -198,7 +198,7 @@ INSTANTIATE_TEST_SUITE_P(ImagesAndPreprocessing, OraclePose, ::testing::ValuesIn
                          [](const auto& info) { return CaseName(info.param); });
 
 // The oracle pose is not the trivial answer: decoding stretched heads as if
-// letterboxed (the NVIDIA port's defect, SPEC §8.6) moves the keypoints and the
+// letterboxed (the NVIDIA port's defect, docs/reference.md, Defects item 6) moves the keypoints and the
 // solved pose away from the ground truth.
 TEST(OraclePoseNegative, WrongTransformGivesAWrongPose) {
   const ImageCase c{640, 480, 512, 512, ResizeMode::kStretch};

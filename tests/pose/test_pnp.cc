@@ -1,4 +1,4 @@
-// PnP (SPEC §4): exact recovery, solver branches, failures, post-checks.
+// PnP (docs/reference.md#pnp): exact recovery, solver branches, failures, post-checks.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -58,7 +58,7 @@ void Accumulate(const PoseResult& r, const SyntheticBox& s, PoseErrors* e) {
 
 TEST(Pnp, ExactCornersRecoverPoseForManyRandomPoses) {
   // 8 displacement points and the 16-point interleaved list, 200 poses each, two
-  // cameras; SPEC tolerance: rotation 1e-6 rad, translation 1e-6 relative.
+  // cameras; required tolerance: rotation 1e-6 rad, translation 1e-6 relative.
   Intrinsics landscape;
   landscape.fx = 900;
   landscape.fy = 880;
@@ -110,7 +110,7 @@ TEST(Pnp, RelativeDimsAreDividedByTheirY) {
   // Any positive multiple of the relative dims describes the same unit-height model.
   Rng rng(SeedFor(2, "test_pnp_dims_y"));
   const Intrinsics k = Intrinsics::ObjectronPortrait();
-  const Vec3 rel(0.75, 1.0, 0.25);  // cereal box, SPEC §1.3
+  const Vec3 rel(0.75, 1.0, 0.25);  // cereal box, docs/reference.md#relative-dims
   const SyntheticBox s = RandomBox(rng, k, rel, 0.3);
   const PoseResult a = SolvePnp(CornerPoints(s.kps_px), ListVertexIndices(8), rel, k);
   const PoseResult b = SolvePnp(CornerPoints(s.kps_px), ListVertexIndices(8), 3.7 * rel, k);
@@ -291,7 +291,7 @@ TEST(Pnp, LevenbergMarquardtRefinementConvergesAndAgreesWithOpenCv) {
 
 TEST(Pnp, CoplanarSubsetsUseIterativeBecauseEpnpFailsThere) {
   // 4 corners of one face, or of a diagonal plane: ITERATIVE's homography branch
-  // is exact; the literal SPEC rule (EPnP below 6 points) is not (shown here).
+  // is exact; the reference's literal rule (EPnP below 6 points) is not (shown here).
   const Intrinsics k = Intrinsics::ObjectronPortrait();
   const std::vector<std::vector<int>> planar = {{0, 1, 2, 3}, {2, 3, 6, 7}, {0, 1, 6, 7}, {1, 3, 5, 7}};
   PnpOptions literal;
@@ -482,7 +482,7 @@ TEST(Pnp, RandomGarbageNeverThrowsNorGivesNaN) {
 }
 
 TEST(Pnp, IdentityRotationIsExactAndFinite) {
-  // A zero rotation vector (SPEC §8.6: NVIDIA's port divides by its norm).
+  // A zero rotation vector (docs/reference.md, Defects item 6: NVIDIA's port divides by its norm).
   const Intrinsics k = Intrinsics::ObjectronPortrait();
   const Vec3 rel(0.82, 1.0, 0.82);
   const Box3 box{Rigid3(Eigen::Quaterniond::Identity(), Vec3(0.1, -0.05, 4.0)), rel};
@@ -540,7 +540,7 @@ TEST(Pnp, ReprojectionErrorMatchesLeastSquaresTheoryUnderNoise) {
   std::printf("noise sigma %.2f px: mean rms^2 %.4f, theory %.4f (ratio %.4f)\n", sigma, mean, expected, mean / expected);
 }
 
-TEST(Pnp, ListVertexIndicesFollowTheSpecRule) {
+TEST(Pnp, ListVertexIndicesFollowTheReferenceRule) {
   EXPECT_EQ(ListVertexIndices(8), (std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7}));
   EXPECT_EQ(ListVertexIndices(16), (std::vector<int>{0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7}));
   const std::vector<int> s160 = ListVertexIndices(160);  // Sampling strategy: 20 per vertex
@@ -610,7 +610,7 @@ TEST(Pnp, DeterministicAcrossThreads) {
   }
 }
 
-// ---- Reference post-checks (SPEC §4), hand-made cases ----
+// ---- Reference post-checks (docs/reference.md#post-checks), hand-made cases ----
 
 std::array<Vec2, kNumVertices> CornersWithOutside(int outside, int w, int h) {
   std::array<Vec2, kNumVertices> c;

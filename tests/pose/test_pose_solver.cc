@@ -14,7 +14,7 @@ namespace {
 TEST(PoseSolver, DimsSourcesSelectTheModel) {
   const Intrinsics k = Intrinsics::ObjectronPortrait();
   Rng rng(SeedFor(50, "test_pose_solver"));
-  const Vec3 rel(0.47, 1.0, 0.57);  // chair, SPEC §1.3
+  const Vec3 rel(0.47, 1.0, 0.57);  // chair, docs/reference.md#relative-dims
   const testing::SyntheticBox s = testing::RandomBox(rng, k, rel, 0.9);
   PoseInput in;
   in.points_px = testing::InterleavedPoints(s.kps_px);

@@ -1,4 +1,4 @@
-// Scale recovery (SPEC §4): height, ground plane, depth, ground truth; failures;
+// Scale recovery (docs/reference.md#scale): height, ground plane, depth, ground truth; failures;
 // ApplyScale keeps every projection.
 #include <algorithm>
 #include <cmath>

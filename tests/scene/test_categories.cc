@@ -1,5 +1,5 @@
 // Category models (sim/scene/categories.h): exact cuboids, the laptop's closed
-// form, relative dims against SPEC §1.3, symmetry and attributes.
+// form, relative dims against docs/reference.md#relative-dims, symmetry and attributes.
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -121,7 +121,7 @@ RelStats RelativeDimsStats(const std::string& name, const ShapeRanges& ranges, c
 }
 
 // With the ranges of each builtin scene, the sampled relative dims (x/y, 1, z/y)
-// cover the published example of SPEC §1.3 on each axis, and some sample lies
+// cover the published example of docs/reference.md#relative-dims on each axis, and some sample lies
 // within 10% of it on both axes at once. (Bottle and cup are round, so x = z
 // while the examples differ by 15% and 0%: 10% joint still holds.) Books are
 // checked lying flat, as in the example; mugs have no published example.

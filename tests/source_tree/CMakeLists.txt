@@ -6,7 +6,11 @@ if(Python3_Interpreter_FOUND)
            COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_paths.py ${CMAKE_SOURCE_DIR})
   add_test(NAME SourceTree.CheckReportsPlantedPaths
            COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_paths.py --self-test)
+  # docs/reference.md names existing tests, and every cited anchor exists.
+  add_test(NAME SourceTree.ReferenceDocCitesRealTestsAndAnchors
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_reference_doc.py ${CMAKE_SOURCE_DIR})
   set_tests_properties(SourceTree.NamesNoPathOutsideIt SourceTree.CheckReportsPlantedPaths
+                       SourceTree.ReferenceDocCitesRealTestsAndAnchors
                        PROPERTIES LABELS source_tree TIMEOUT 60)
 else()
   # Without an interpreter the check cannot run: say so as a failing test
