@@ -19,8 +19,8 @@ namespace cpsim {
 inline constexpr int kAnnotationVersion = 1;
 
 // Rotational symmetry of a category about its object y (up) axis, as used in
-// evaluation (SPEC §5), plus the number of rotated copies CenterPose's training
-// loss uses (SPEC §2.3: bottle and cup 12, chair 4, others 1).
+// evaluation (docs/reference.md#evaluation), plus the number of rotated copies CenterPose's training
+// loss uses (docs/reference.md#training-targets: bottle and cup 12, chair 4, others 1).
 struct Symmetry {
   enum class Type { kNone, kContinuousY, kDiscreteY };
   Type type = Type::kNone;
@@ -57,7 +57,8 @@ struct ObjectAnnotation {
   long long visible_pixels = 0;      // pixels whose instance id is this object
   Box2 bbox_modal;        // bounds of the visible pixels (empty box if none)
   Box2 bbox_amodal;       // bounds of the object rendered alone, clipped to the image
-  Box2 bbox_centerpose;   // SPEC §2.3: bounds of the 8 projected corners clipped to the image
+  Box2 bbox_centerpose;   // bounds of the 8 projected corners clipped to the image
+                          // (docs/reference.md#training-targets)
   Plane supporting_plane; // plane the object rests on, camera frame
   OrderedJson attributes = OrderedJson::object();  // category-specific (hinge angle, mug, ...)
 };

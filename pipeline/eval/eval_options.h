@@ -1,4 +1,5 @@
-// Evaluation protocols, metrics and options (SPEC §5, §8.7-8.8; docs/evaluation.md).
+// Evaluation protocols, metrics and options (docs/reference.md#evaluation and
+// Defects items 7 and 8; docs/evaluation.md).
 //
 // Every report states its protocol; the options below are written into each
 // report and records file, and records merge only when they agree.
@@ -57,20 +58,20 @@ inline bool IsHit(double value, double threshold, bool higher_is_better) {
   return higher_is_better ? value >= threshold : value <= threshold;
 }
 
-// Symmetric-object rule (SPEC §5): the predicted box is swept about its up axis
+// Symmetric-object rule (docs/reference.md#symmetric): the predicted box is swept about its up axis
 // for IoU and viewpoint, the GT about its up axis for the 2D error.
 struct SymmetryOptions {
   // Apply the rule at all (the objectron preset turns it off, as its code has none).
   bool enabled = true;
   // Categories always treated as continuously symmetric about y.
   std::vector<std::string> categories = {"bottle", "cup"};
-  // Mugs too ("for a fair comparison", SPEC §5): category "mug", or "cup" whose
+  // Mugs too ("for a fair comparison", docs/reference.md#symmetric): category "mug", or "cup" whose
   // attributes say "mug": true.
   bool mugs = true;
   // Also use the GT's own Symmetry: continuous_y -> `rotations` steps,
   // discrete_y -> `order` steps of 2 pi / order.
   bool use_annotation = true;
-  // N of the continuous sweep: angles 2 pi i / N, i = 0..N-1 (SPEC §8.8). >= 1.
+  // N of the continuous sweep: angles 2 pi i / N, i = 0..N-1 (docs/reference.md, Defects item 8). >= 1.
   int rotations = 100;
 
   void Check() const;
@@ -85,7 +86,7 @@ struct EvalOptions {
   // A GT is kept (can be matched, counts in recall) iff visible_fraction > this.
   double visibility_threshold = 0.1;
   // AP threshold ranges: linspace(0, max, 21) each. The 2D range is 0.1
-  // (normalised units) for centerpose/strict and 20 for objectron (SPEC §8.7).
+  // (normalised units) for centerpose/strict and 20 for objectron (docs/reference.md, Defects item 7).
   double max_error_2d = 0.1;
   double max_azimuth_deg = 30.0;
   double max_elevation_deg = 20.0;

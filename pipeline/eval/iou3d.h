@@ -1,7 +1,7 @@
-// 3D intersection over union of oriented boxes (SPEC §5; Objectron's iou.py,
+// 3D intersection over union of oriented boxes (docs/reference.md#iou3d; Objectron's iou.py,
 // which CenterPose's evaluation calls).
 //
-// Algorithm (SPEC §5). For each box in turn as the "source": express the other
+// Algorithm (docs/reference.md#iou3d). For each box in turn as the "source": express the other
 // box in the source's axis-aligned frame and clip each of its 6 faces against the
 // source's 6 slab planes with Sutherland-Hodgman; the clipped pieces of both
 // boxes' faces are exactly the boundary of the intersection polytope A n B.
@@ -12,7 +12,7 @@
 //    (faces are stored inward-oriented, hence the sign) with one common origin o
 //    (the first box's centre). This is the volume of the convex hull of the kept
 //    points without building the hull; it is exact up to rounding. Clipping is
-//    exact (sign tests, intersection placed on the plane). The SPEC's plane
+//    exact (sign tests, intersection placed on the plane). Objectron's plane
 //    thickness (1e-6, box units) is used where exact signs are unreliable: a face
 //    of one box whose 4 corners all lie within the thickness of a slab plane of the
 //    other is "coplanar" with it. Same outward direction: the shared region is
@@ -54,7 +54,7 @@ enum class IouVolumeMethod {
 std::string IouVolumeMethodName(IouVolumeMethod m);  // "closed_form", "qhull"
 
 struct Iou3dOptions {
-  // Plane thickness of the Sutherland-Hodgman classification (SPEC §5, Objectron
+  // Plane thickness of the Sutherland-Hodgman classification (docs/reference.md#iou3d, Objectron
   // _PLANE_THICKNESS_EPSILON), in box units. Must be in [0, 1e-2].
   double plane_thickness = 1e-6;
   // How the intersection volume is computed (see the file comment).
@@ -107,7 +107,7 @@ bool QhullVolume(const std::vector<Vec3>& points, double* volume);
 // axis, direction keypoint 3 - keypoint 1) through its centre. Dims unchanged.
 Box3 RotateBoxAboutUp(const Box3& box, double angle_rad);
 
-// Symmetric IoU (SPEC §5, §8.8): the predicted box is rotated about its own up
+// Symmetric IoU (docs/reference.md#symmetric, Defects item 8): the predicted box is rotated about its own up
 // axis by 2 pi i / rotations, i = 0 .. rotations-1 (not linspace(0, 2 pi, N),
 // whose endpoint repeats angle 0), and the best IoU is kept. Ties: a box with a
 // square cross-section reaches the same IoU at four rotations (equal up to

@@ -1,10 +1,10 @@
-// Perspective-n-Point for a cuboid of known relative dims (SPEC §4; CenterPose,
+// Perspective-n-Point for a cuboid of known relative dims (docs/reference.md#pnp; CenterPose,
 // Lin et al. ICRA 2022, Sec. III-C), and CenterPose's reference post-checks.
 //
 // Model: the unit-HEIGHT cuboid with dims relative_dims / relative_dims.y(), in
 // Objectron order (core CuboidKeypoints); point i of the input observes corner
 // vertex vertex_indices[i] (keypoint vertex + 1). The caller gives explicit vertex
-// indices; for the decoder's lists they follow SPEC's rule "list index i observes
+// indices; for the decoder's lists they follow the reference's rule "list index i observes
 // vertex floor(i / (N/8))" (8 displacement points: vertex i; the interleaved
 // 16-point list [d0, h0, d1, h1, ...]: vertex i/2).
 //
@@ -20,7 +20,7 @@
 //     (the centred scatter's smallest/middle eigenvalue < 1e-3) it uses a
 //     homography, which needs only 4, and then runs LM. EPnP (Lepetit et al.,
 //     IJCV 2009) expresses the points in 4 control points and works from 4 points,
-//     hence SPEC's rule "EPnP when fewer than 6 points" (CenterPose's reference).
+//     hence the reference's rule "EPnP when fewer than 6 points" (docs/reference.md#pnp).
 //     cpsim counts DISTINCT vertices (the DLT is rank-deficient on repeated 3D
 //     points; for the reference's lists the two counts agree), and keeps coplanar
 //     sets (4 corners of a face or of a diagonal plane) on ITERATIVE because EPnP
@@ -40,11 +40,11 @@
 //         lowest RMS reprojection error (all points in front) wins. On the same
 //         3000 exact cases: no failure, max relative translation error 2e-15;
 //         with 1 px noise max 3.2%. method says which candidate won (kEpnp or kAp3p).
-//   - a solution with t_z <= 0 is rejected (kBehindCamera; SPEC §8.6: NVIDIA's port
+//   - a solution with t_z <= 0 is rejected (kBehindCamera; docs/reference.md, Defects item 6: NVIDIA's port
 //     never checks); so is one with a corner at z <= 0 (PnpOptions);
 //   - any cv::Exception or non-finite value is kSolverFailed (never NaN, never a
 //     throw). The rotation vector is converted with a series expansion near zero
-//     (SPEC §8.6: NVIDIA's port divides by its zero norm).
+//     (docs/reference.md, Defects item 6: NVIDIA's port divides by its zero norm).
 #pragma once
 
 #include <array>
@@ -66,9 +66,9 @@ enum class FewPointsSolver {
 struct PnpOptions {
   // Point sets with fewer than 6 distinct vertices that are coplanar go to
   // ITERATIVE's homography initialisation instead of EPnP (which fails on them).
-  // false = SPEC's literal rule (EPnP whenever fewer than 6 points).
+  // false = the reference's literal rule (EPnP whenever fewer than 6 points).
   bool planar_uses_iterative = true;
-  // Solver of the few-points branch (kReferenceEpnp = SPEC's literal rule).
+  // Solver of the few-points branch (kReferenceEpnp = the reference's literal rule).
   FewPointsSolver few_points = FewPointsSolver::kRefinedEpnp;
   // Reject solutions with any corner at z <= 0 (not only the centre, t_z <= 0).
   bool require_corners_in_front = true;
@@ -97,15 +97,15 @@ PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& 
                     const Vec3& relative_dims, const Intrinsics& intrinsics, const PnpOptions& options = {},
                     const std::string& category = "");
 
-// Vertex indices of SPEC's list rule: point i of an N-point list (N a multiple of
-// 8) observes vertex floor(i / (N/8)). Throws InputError if N is not 8k, k >= 1.
+// Vertex indices of the reference's list rule (docs/reference.md, PnP item 3):
+// point i of an N-point list (N a multiple of 8) observes vertex floor(i / (N/8)). Throws InputError if N is not 8k, k >= 1.
 std::vector<int> ListVertexIndices(int num_points);
 // Vertex indices of the interleaved 16-point list [d0, h0, d1, h1, ...] after
 // dropping the invalid heatmap points (heatmap_valid[j] false): the decoder's
-// Disp.+Heatmap output (SPEC §3). Equals ListVertexIndices(16) when all are valid.
+// Disp.+Heatmap output (docs/reference.md#decoding). Equals ListVertexIndices(16) when all are valid.
 std::vector<int> InterleavedVertexIndices(const std::array<bool, kNumVertices>& heatmap_valid);
 
-// ---- CenterPose's reference post-checks (SPEC §4) ----
+// ---- CenterPose's reference post-checks (docs/reference.md#post-checks) ----
 
 struct PostCheckResult {
   bool passed = true;

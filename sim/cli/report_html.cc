@@ -192,8 +192,8 @@ HtmlSection EvalReportSection(const EvalReport& report, const std::string& proto
   }
   t1.rows.push_back({"paper: CenterPose (Objectron test, mean of 9)", "0.7218", "0.0520", "0.8398", "0.8560"});
   t1.note =
-      "The paper row is the published CenterPose result on real Objectron test images (SPEC §7), shown for scale "
-      "only: these numbers come from synthetic frames and the heads named above.";
+      "The paper row is the published CenterPose result on real Objectron test images (arXiv 2109.06161, "
+      "Table I), shown for scale only: these numbers come from synthetic frames and the heads named above.";
   const std::string above_one = ApAboveOneNote(report);
   if (!above_one.empty()) {
     t1.note += " " + std::string(1, static_cast<char>(std::toupper(static_cast<unsigned char>(above_one[0])))) +

@@ -54,7 +54,8 @@ struct ImageOptions {
   double fx = 663.03;  // focal lengths, pixels (> 0). In a file, defaults scale with the
   double fy = 663.03;  //   image size: fx = fy = 663.03 * height / 800
   double cx = 300.28;  // principal point, pixels; in a file default 300.28 * width / 600
-  double cy = 395.00;  //   and 395.00 * height / 800 (CenterPose/Objectron portrait frame, SPEC §6)
+  double cy = 395.00;  //   and 395.00 * height / 800 (CenterPose/Objectron portrait frame,
+                       //   docs/reference.md#annotation-format)
   Intrinsics ToIntrinsics() const;
   bool operator==(const ImageOptions&) const = default;
   // Throws InputError(source, "key 'image.<field>'", ...) naming the violated option.
@@ -79,7 +80,8 @@ struct CameraOptions {
   };
   Mode mode = Mode::kOrbit;
   Range azimuth_deg{0.0,
-                    360.0};  // viewpoint azimuth atan2(z, x) in the target's frame (SPEC §5), [-360, 720]
+                    360.0};  // viewpoint azimuth atan2(z, x) in the target's frame, [-360, 720]
+                             // (docs/reference.md#metrics)
   Range elevation_deg{10.0, 70.0};  // viewpoint elevation above the target's horizontal, in [1, 89]
   Range height_fraction{0.2, 0.6};  // target's projected cuboid height / image height, in [0.02, 1.5]
   double center_jitter = 0.1;       // max offset of the target centre's projection from the image
@@ -125,7 +127,7 @@ struct TargetOptions {
   // Secondary targets only where every camera of the frame (all frames of a
   // sequence) sees them in front, with the projected centre and at least 5 of the
   // 8 projected corners inside the image (CenterPose's training targets skip
-  // objects with the centre outside and <= 4 corners inside, SPEC §2.3; such an
+  // objects with the centre outside and <= 4 corners inside, docs/reference.md#training-targets; such an
   // object is then undetectable even for a perfect network).
   bool in_view = true;
   bool operator==(const TargetOptions&) const = default;

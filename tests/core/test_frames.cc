@@ -13,8 +13,8 @@ TEST(Frames, AxisSwapIsAProperInvolution) {
   EXPECT_TRUE(testing::VecNear((m * m).reshaped(), Mat3::Identity().reshaped(), 0.0));
 }
 
-TEST(Frames, PointConversionMatchesSpec) {
-  // SPEC §1.2: t_gl = (t_y, t_x, -t_z).
+TEST(Frames, PointConversionMatchesCenterPoseRule) {
+  // docs/reference.md#camera-frames: t_gl = (t_y, t_x, -t_z).
   EXPECT_TRUE(testing::VecNear(GlFromCvPoint(Vec3(1, 2, 3)), Vec3(2, 1, -3), 0.0));
   const Vec3 p(0.3, -0.7, 2.5);
   EXPECT_TRUE(testing::VecNear(CvFromGlPoint(GlFromCvPoint(p)), p, 0.0));
@@ -51,7 +51,7 @@ TEST(Frames, CenterPoseProjectionReproducesPixels) {
 }
 
 TEST(Frames, CenterPoseProjectionSwapsRowsAndColumns) {
-  // Image column u follows ndc_y and row v follows ndc_x (SPEC §1.2): a point
+  // Image column u follows ndc_y and row v follows ndc_x (docs/reference.md#camera-frames): a point
   // to the camera's right (x_cv > 0) moves u, not v.
   const Intrinsics k{500, 600, 300, 400, 600, 800};
   const Mat4 p = CenterPoseProjectionMatrix(k);

@@ -1,4 +1,4 @@
-// 3D IoU (pipeline/eval/iou3d.h): SPEC §5 reference values, Objectron's own
+// 3D IoU (pipeline/eval/iou3d.h): docs/reference.md#iou3d reference values, Objectron's own
 // numbers (reference/iou_pairs.json), an independent Monte-Carlo estimate, the
 // Qhull path as a second implementation, and degenerate inputs.
 #include <gtest/gtest.h>
@@ -40,7 +40,7 @@ Iou3dOptions With(IouVolumeMethod m) {
   return o;
 }
 
-TEST(Iou3d, SpecReferenceValues) {
+TEST(Iou3d, PublishedReferenceValues) {
   for (IouVolumeMethod m : kMethods) {
     SCOPED_TRACE(IouVolumeMethodName(m));
     const Iou3dOptions o = With(m);
@@ -366,7 +366,7 @@ TEST(SymmetricIou3d, CylinderLikeBoxRecoversAnyRotationWithinTheStep) {
 }
 
 TEST(SymmetricIou3d, UsesTwoPiOverNNotLinspace) {
-  // SPEC §8.8: with N = 4 the angles are 0, 90, 180, 270 degrees (linspace(0, 2pi, 4)
+  // docs/reference.md, Defects item 8: with N = 4 the angles are 0, 90, 180, 270 degrees (linspace(0, 2pi, 4)
   // would give 0, 120, 240, 360). A cube-like box with square cross-section rotated
   // by 90 degrees is recovered exactly only with 2 pi i / N.
   const Box3 gt = MakeBox(Vec3(0.5, 1.0, 2.0));

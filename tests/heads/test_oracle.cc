@@ -16,7 +16,7 @@ using testing::MakeIntrinsics;
 using testing::MakeObject;
 using testing::OneBoxFrame;
 
-// SPEC §2.2 written out independently of LetterboxTransform: CenterPose's
+// docs/reference.md#letterbox written out independently of LetterboxTransform: CenterPose's
 // 512 letterbox mapped onto the 128 grid.
 Vec2 SpecGrid(const Vec2& px, int W, int H) {
   const double s = std::max(W, H);
@@ -61,7 +61,8 @@ TEST(Oracle, TrainingTargetsOfOneBox) {
   const Heads h = EncodeOracle(f, tr);
   h.Check("oracle");
   const ObjectAnnotation& o = f.objects[0];
-  // Box from the projected corners (independent SPEC formula).
+  // Box from the projected corners (docs/reference.md#training-targets, written
+  // out independently).
   double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
   for (int i = 1; i <= 8; ++i) {
     const Vec2 g = SpecGrid(o.keypoints_2d[static_cast<size_t>(i)], 640, 480);

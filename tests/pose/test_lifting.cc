@@ -1,4 +1,4 @@
-// Keypoint lifting (SPEC §4, "no dim. pred."): NDC convention, exact recovery up
+// Keypoint lifting (docs/reference.md#lifting, "no dim. pred."): NDC convention, exact recovery up
 // to scale, cross-check with PnP, failures.
 #include <algorithm>
 #include <cmath>
@@ -44,7 +44,7 @@ double ScaledRelativeError(const Keypoints3& a, const Keypoints3& b) {
 TEST(Lifting, AlphaRowsAreTheBoxParametrisation) {
   // Independent derivation: with C_0 the centre and C_k = C_0 + half edge vector
   // k (x, y, z), corner (sx, sy, sz) = C_0 + sum_k s_k (C_k - C_0), i.e.
-  // alpha = [1 - sx - sy - sz, sx, sy, sz]; the vertex order is SPEC §1.1's.
+  // alpha = [1 - sx - sy - sz, sx, sy, sz]; the vertex order is docs/reference.md#keypoint-order.
   for (int xs = 0; xs < 2; ++xs) {
     for (int ys = 0; ys < 2; ++ys) {
       for (int zs = 0; zs < 2; ++zs) {
@@ -106,8 +106,9 @@ TEST(Lifting, ExactKeypointsRecoverTheCuboidUpToScale) {
     max_angle = std::max(max_angle, RotationAngle(r.pose.cam_from_object.rotation, s.box.target_from_box.rotation));
     max_t = std::max(max_t, testing::RelativeError(r.pose.cam_from_object.translation,
                                                    s.box.target_from_box.translation / height));
-    // SPEC's sign rule: the raw solution's centre has z < 0 (OpenGL), and the
-    // OpenCV points are the raw ones converted and rescaled.
+    // The sign rule (docs/reference.md, Keypoint lifting item 3): the raw solution's
+    // centre has z < 0 (OpenGL), and the OpenCV points are the raw ones converted
+    // and rescaled.
     EXPECT_LT(r.lifted_gl[0].z(), 0.0);
     EXPECT_GT(r.smallest_eigenvalue / r.second_eigenvalue, -1e-12);
     EXPECT_LT(r.smallest_eigenvalue, 1e-12 * r.second_eigenvalue);
@@ -147,7 +148,7 @@ TEST(Lifting, ProjectionMatrixOverloadWithAnObjectronStyleMatrix) {
   const int h = 800;
   const Intrinsics k = IntrinsicsFromCenterPoseProjection(p, w, h);
   Rng rng(SeedFor(23, "test_lifting_projection"));
-  const Vec3 rel(1.67, 1.0, 1.19);  // laptop, SPEC §1.3
+  const Vec3 rel(1.67, 1.0, 1.19);  // laptop, docs/reference.md#relative-dims
   const SyntheticBox s = RandomBox(rng, k, rel, 0.25);
   const LiftingResult r = LiftKeypoints(CornerPoints(s.kps_px), ListVertexIndices(8), p, w, h);
   ASSERT_TRUE(r.pose.ok()) << r.pose.ToString();
@@ -223,7 +224,7 @@ TEST(Lifting, NoisyKeypointsDegradeGracefully) {
   // Seeded statistical check with 0.5 px noise on the 8 corners of 200 boxes at
   // 1.5..3 heights away: every result is finite; lifting is known to be fragile
   // (CenterPose Table III), so the bound is loose: the median relative-dims error
-  // (SPEC §5: sum over axes of |r - r_gt| / r_gt) below 0.05 (about 8 times the
+  // (docs/reference.md#metrics: sum over axes of |r - r_gt| / r_gt) below 0.05 (about 8 times the
   // 0.006 observed), and PnP with the true dims (6 unknowns instead of 11) has a
   // lower median rotation error than lifting.
   const Intrinsics k = Intrinsics::ObjectronPortrait();
