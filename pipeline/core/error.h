@@ -1,4 +1,4 @@
-// Error channels (ARCHITECTURE.md, "Contracts"):
+// Error channels (docs/reliability.md, "Bad input"):
 //  - a broken invariant is a bug: CPSIM_CHECK aborts with file:line and a message;
 //  - bad input is an InputError carrying where (file, line or key) and what was
 //    expected; the CLI prints its what() as one line and exits with code 2;

@@ -3,7 +3,7 @@
 // Why: libpng and libjpeg print their own warnings straight to stderr when a
 // file is truncated or corrupt ("libpng error: Read Error", "Premature end of
 // JPEG file"), before OpenCV returns an empty image. cpsim promises exactly one
-// line on stderr per bad input (ARCHITECTURE.md, error channels), so a reader
+// line on stderr per bad input (docs/reliability.md, "Bad input"), so a reader
 // checks the bytes first and throws an InputError naming the file and the byte
 // offset; the decoder then only sees structurally complete files.
 //

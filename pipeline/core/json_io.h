@@ -1,5 +1,5 @@
 // Strict reading of JSON documents with errors that name file and key
-// (ARCHITECTURE.md "Contracts"). Built on nlohmann::json.
+// (docs/reliability.md, "Bad input"). Built on nlohmann::json.
 #pragma once
 
 #include <filesystem>

@@ -1,6 +1,6 @@
 // Deterministic parallel loops: work items are claimed dynamically, but each
 // item writes only its own outputs, so results never depend on the thread count
-// or the schedule (ARCHITECTURE.md "Contracts").
+// or the schedule (docs/reliability.md, "Determinism").
 #pragma once
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Explicit, reproducible randomness (ARCHITECTURE.md "Contracts"; pbrt-v4 style).
+// Explicit, reproducible randomness (docs/reliability.md, "Determinism"; pbrt-v4 style).
 //
 // Every random draw comes from an Rng seeded by hashing (scene seed, frame index,
 // purpose, id...). There is no global RNG and no clock seed. The generator and

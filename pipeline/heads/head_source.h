@@ -1,5 +1,5 @@
-// Where heads come from, for the CLI and the pipeline (ARCHITECTURE.md
-// "HeadSource"): a spec string, parsed strictly, names one of
+// Where heads come from, for the CLI and the pipeline (docs/heads.md,
+// "Head sources"): a spec string, parsed strictly, names one of
 //   "oracle"            exact training targets (oracle.h)
 //   "synthetic"         the synthetic network, preset "typical" (synthetic_network.h)
 //   "synthetic:PRESET"  ... with PRESET in oracle, clean, typical, hard

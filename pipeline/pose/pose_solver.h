@@ -1,4 +1,4 @@
-// PoseSolver stage (ARCHITECTURE.md: Decoder -> PoseSolver(dims source) ->
+// PoseSolver stage (data flow: Decoder -> PoseSolver(dims source) ->
 // ScaleRecovery -> Prediction): chooses where the cuboid's relative dims come
 // from and runs PnP (pnp.h) or keypoint lifting (lifting.h); FillPrediction
 // writes the outcome into core's PredictedObject. docs/pose.md.

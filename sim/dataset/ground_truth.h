@@ -1,4 +1,4 @@
-// Ground truth of one rendered frame (ARCHITECTURE.md: sim GroundTruth ->
+// Ground truth of one rendered frame (data flow: sim GroundTruth ->
 // core::FrameAnnotation), exact by construction: the cuboid comes from the
 // primitives' analytic bounds (sim/scene), every flag and fraction from rays
 // traced against the same Embree scene that made the image.

@@ -1,4 +1,4 @@
-// The process-wide Embree 3 device (Embree 3.13 tutorials/minimal; STYLE.md).
+// The process-wide Embree 3 device (Embree 3.13 tutorials/minimal).
 //
 // cpsim creates exactly one RTCDevice per process, lazily, on the first call
 // to EmbreeDevice(); creation is thread-safe. The device carries an error

@@ -133,7 +133,7 @@ V3f Normalized(const V3f& v) { return v * (1.0f / std::sqrt(v.squaredNorm())); }
 
 // Per-pixel seed: SeedFor(seed, purpose, {frame_index}) once per frame, then
 // mixed with the pixel coordinates (Mix64 is a bijective avalanche mix, so
-// distinct pixels get decorrelated streams; ARCHITECTURE.md "Contracts").
+// distinct pixels get decorrelated streams; docs/reliability.md, "Determinism").
 inline std::uint64_t PixelSeed(std::uint64_t frame_seed, int x, int y) {
   const std::uint64_t xy =
       (static_cast<std::uint64_t>(static_cast<std::uint32_t>(y)) << 32) | static_cast<std::uint32_t>(x);

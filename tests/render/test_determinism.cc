@@ -1,4 +1,4 @@
-// Determinism (STYLE.md, ARCHITECTURE.md "Contracts"): equal inputs give equal
+// Determinism (docs/reliability.md, "Determinism"): equal inputs give equal
 // bytes whatever the thread count, on a second render, and from a second
 // RenderScene built from the same instance. The scene exercises every
 // primitive, texture, light, soft shadows, environment shadows, an environment
