@@ -49,9 +49,10 @@ MACHINE_PATTERNS = [
      "the folder beside the checkout where the tree was developed; a clone has "
      "nothing beside it, so whatever is read from there fails (the reference "
      "fixtures live in tests/data/)"),
-    ("development workspace", re.compile(r"/work/"),
-     "the absolute path of the development machine's workspace; no other "
-     "machine has it"),
+    ("development workspace", re.compile(r"/work/(main|shared|briefs)\b"),
+     "the development machine's checkout and the folders beside it; no other "
+     "machine has them (other paths under /work, such as a pod's volume in a "
+     "Kubernetes job file, are not the development machine's)"),
     ("old shared-dir definition", re.compile(r"CPSIM_SHARED"),
      "the compile definition that pointed tests at the sibling shared folder; "
      "tests use CPSIM_TEST_DATA_DIR (tests/data) instead"),
@@ -60,13 +61,15 @@ CODE_PATTERNS = [
     ("home folder", re.compile(r"(?<![\w.])(/home/|/root/|~/|\$HOME\b|\$\{HOME\})"),
      "a file in someone's home folder is on their machine only; data must come "
      "from the tree or from an argument"),
-    ("/tmp as data", re.compile(r"(?<![\w.$}])/tmp/"),
+    ("/tmp as data", re.compile(r"(?<![\w.$}:-])/tmp/(?![\w.-]*XXX)"),
      "a fixed /tmp path is another run's leftover at best and absent on a clean "
-     "machine; tests make their own temporary folders"),
+     "machine; tests make their own temporary folders (a mktemp template "
+     "/tmp/name.XXXXXX and a ${TMPDIR:-/tmp} default are not fixed paths)"),
     ("climb from the root", re.compile(
-        r"(SOURCE_DIR|TEST_DATA_DIR|\$\{?here\}?|\$\{?root\}?)[)}\"'\s+/]*\.\.(?=[/\"'\s)]|$)"),
+        r"(SOURCE_DIR|TEST_DATA_DIR)[)}\"'\s+/]*\.\.(?=[/\"'\s)]|$)"),
      "a path that starts at the source root (CMAKE_SOURCE_DIR, CPSIM_SOURCE_DIR, "
-     "a script's $here or $root) and then goes up leaves the tree"),
+     "CPSIM_TEST_DATA_DIR is inside it) and then goes up leaves the tree; a "
+     "script's own folder variable is covered by the depth rule below"),
 ]
 # A run of "../" longer than the file's own depth climbs above the root when
 # read relative to the file (tests/x/y.cc may go up 2, tools/z up 1).
@@ -151,6 +154,8 @@ def self_test():
     planted = {
         "tests/a/plant_shared.cc": f'const char* k = CPSIM_SOURCE_DIR "/{sh}/reference";\n',
         "tests/a/plant_work.cc": f'ReadJsonFile("{wk}shared/reference/x.json");\n',
+        "tools/plant_main": f'#!/bin/sh\ncp {wk}main/tests/data/x .\n',
+        "tools/cluster/plant_climb": '#!/bin/sh\ncat "$(dirname "$0")/../../../data/x"\n',
         "cmake/plant_define.cmake": "add_compile_definitions(CPSIM_" "SHARED_DIR=x)\n",
         "bench/plant_home.cc": 'ReadHeadsNpy("/home/alice/heads");\n',
         "tools/plant_tmp": '#!/bin/sh\ncat /tmp/fixture.json\n',
@@ -164,6 +169,9 @@ def self_test():
                             'auto t = fs::temp_directory_path() / "cpsim-test";\n',
         "tools/clean": '#!/bin/sh\nhere=$(cd "$(dirname "$0")/.." && pwd)\n"$here/build/cpsim" run\n',
         "tools/allowed": '#!/bin/sh\necho > /tmp/log  # path-check: allow (a log written, never read)\n',
+        "tools/cluster/job": '#!/bin/sh\nhere=$(cd "$(dirname "$0")" && pwd)\ncpsim="$here/../../build/cpsim"\n'
+                             'tmp=$(mktemp -d /tmp/cpsim-job.XXXXXX)\nlog=${TMPDIR:-/tmp}/job.log\n',
+        "tools/cluster/job.yaml": "# pod I renders into /work/shards/render-I (the pod's volume)\n",
         "docs/clean.md": "cpsim render --out /tmp/x  (docs may show output paths)\n",
         "tests/data/reference/data.json": f'{{"note": "{wk}"}}\n',
     }
