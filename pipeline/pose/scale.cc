@@ -236,6 +236,25 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
   return Success(r, factor);
 }
 
+std::string ScaleMethodName(ScaleMethod m) {
+  switch (m) {
+    case ScaleMethod::kPlane: return "plane";
+    case ScaleMethod::kHeight: return "height";
+    case ScaleMethod::kDepth: return "depth";
+    case ScaleMethod::kGroundTruth: return "gt";
+    case ScaleMethod::kNone: return "none";
+  }
+  return "none";
+}
+
+ScaleMethod ParseScaleMethod(const std::string& name, const std::string& source) {
+  for (ScaleMethod m : {ScaleMethod::kPlane, ScaleMethod::kHeight, ScaleMethod::kDepth, ScaleMethod::kGroundTruth,
+                        ScaleMethod::kNone}) {
+    if (ScaleMethodName(m) == name) return m;
+  }
+  throw InputError(source, "", "one of plane, height, depth, gt, none, got '" + name + "'");
+}
+
 std::string GtScaleModeName(GtScaleMode mode) {
   return mode == GtScaleMode::kHeight ? "gt_height" : "gt_centre_depth";
 }

@@ -21,6 +21,18 @@
 
 namespace cpsim {
 
+// Which scale recovery the pipeline runs on each pose (the methods below):
+//   kPlane        ScaleFromGroundPlane with the frame's ground plane (Objectron);
+//   kHeight       ScaleFromHeight with a known object height;
+//   kDepth        ScaleFromDepth with the frame's depth image;
+//   kGroundTruth  ScaleFromGroundTruth with the ground-truth object (oracle ablation);
+//   kNone         no recovery: the pose stays in unit-height model units.
+enum class ScaleMethod { kPlane, kHeight, kDepth, kGroundTruth, kNone };
+// "plane", "height", "depth", "gt", "none".
+std::string ScaleMethodName(ScaleMethod m);
+// Inverse of ScaleMethodName; throws InputError(source, "", ...) for anything else.
+ScaleMethod ParseScaleMethod(const std::string& name, const std::string& source = "--scale");
+
 struct ScaleResult {
   bool ok = false;
   // Multiply the pose by this (metres per current unit); 1 on failure.

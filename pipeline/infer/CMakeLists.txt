@@ -1,0 +1,12 @@
+# pipeline/infer: one frame end to end, heads -> decode -> PnP/lifting -> scale
+# -> FramePrediction (docs/architecture.md). No simulator dependency: no Embree,
+# no assimp.
+cpsim_add_library(cpsim_infer
+  SOURCES
+    frame_infer.cc
+  PUBLIC_DEPS
+    cpsim_decode
+    cpsim_heads
+    cpsim_pose
+    cpsim_core
+)
