@@ -1,0 +1,23 @@
+# Training code (train/, docs/training.md): registered only where Debian's
+# python3 has PyTorch and OpenCV (tools/quickstart test installs python3-torch
+# and python3-opencv).
+set(CPSIM_TRAIN_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and cv2 for the training tests")
+execute_process(COMMAND ${CPSIM_TRAIN_PYTHON} -c "import torch, cv2, numpy, onnx"
+                RESULT_VARIABLE cpsim_train_python_rc OUTPUT_QUIET ERROR_QUIET)
+if(cpsim_train_python_rc EQUAL 0)
+  # train --quick on a tiny dataset rendered in the test: the loss falls by the
+  # stated factor, a resumed run repeats the uninterrupted one, the ONNX export
+  # runs in OpenCV dnn like PyTorch.
+  add_test(NAME Train.QuickRunLossFallsAndResumes
+           COMMAND ${CPSIM_TRAIN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_train_quick.py
+                   --cpsim $<TARGET_FILE:cpsim> --work ${CMAKE_CURRENT_BINARY_DIR}/quick)
+  # The training pre-processing equals cpsim's ONNX source on rendered frames.
+  add_test(NAME Train.PreprocessingMatchesCpsim
+           COMMAND ${CPSIM_TRAIN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_preprocess.py
+                   --cpsim $<TARGET_FILE:cpsim> --work ${CMAKE_CURRENT_BINARY_DIR}/preprocess)
+  set_tests_properties(Train.QuickRunLossFallsAndResumes PROPERTIES LABELS train TIMEOUT 600)
+  set_tests_properties(Train.PreprocessingMatchesCpsim PROPERTIES LABELS train TIMEOUT 120)
+else()
+  message(STATUS "${CPSIM_TRAIN_PYTHON} lacks torch, cv2 or onnx: the training tests are not registered "
+                 "(apt-get install python3-torch python3-opencv python3-onnx)")
+endif()
