@@ -187,6 +187,12 @@ def load_recipe(path, quick=False):
     return r
 
 
+def data_digest(r):
+    """What the packed data depends on (the cache is reused across training settings)."""
+    keep = {k: r[k] for k in ("category", "scene", "train_data", "val_data", "input")}
+    return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def recipe_digest(r):
     keep = {k: v for k, v in r.items() if k not in ("quick", "comment", "log_every", "checkpoint_every",
                                                      "val_every", "threads")}
@@ -337,7 +343,7 @@ def cmd_data(args, r):
         print("data: %s: %d frames, %d spp: render %.1f s, targets %.1f s, pack %.1f s" %
               (name, frames, spp, t_render, t_dump, time.time() - t0), flush=True)
     with open(os.path.join(work, "cache", "recipe.json"), "w") as f:
-        json.dump({"digest": recipe_digest(r), "sets": [s[0] for s in sets]}, f)
+        json.dump({"digest": data_digest(r), "sets": [s[0] for s in sets]}, f)
 
 
 # ----------------------------------------------------------------------------
@@ -548,8 +554,9 @@ def load_cache(work, r, which):
     import torch
     with open(os.path.join(work, "cache", "recipe.json")) as f:
         meta = json.load(f)
-    if meta["digest"] != recipe_digest(r):
-        fail("%s: expected data made from this recipe (run 'data' again with it)" %
+    if meta["digest"] != data_digest(r):
+        fail("%s: expected data made with this recipe's category, scene, train_data, val_data and input "
+             "(run 'data' again with it)" %
              os.path.join(work, "cache", "recipe.json"))
     names = [n for n in meta["sets"] if n.startswith(which + "-")]
     imgs = [np.load(os.path.join(work, "cache", n + ".images.npy")) for n in names]
@@ -641,6 +648,7 @@ def cmd_train(args, r):
     acc = {h: 0.0 for h in HEADS}
     acc_total, acc_n = 0.0, 0
     t_int = time.time()
+    cpu_int = time.process_time()
     t_start = time.time()
     for step in range(start, r["steps"]):
         lr = lr_at(step, r)
@@ -665,8 +673,9 @@ def cmd_train(args, r):
             dt = time.time() - t_int
             row = {"step": s, "lr": lr, "loss": acc_total / acc_n}
             row.update({h: acc[h] / acc_n for h in HEADS})
+            cpu = time.process_time()
             row.update({"s_per_step": dt / acc_n, "images_per_s": acc_n * r["batch"] / dt,
-                        "elapsed_s": time.time() - t_start})
+                        "cpu_s_per_step": (cpu - cpu_int) / acc_n, "elapsed_s": time.time() - t_start})
             if s % r["val_every"] == 0 or s == r["steps"]:
                 vt, vl = evaluate_loss(model, vimgs, vtgts, r)
                 row["val_loss"] = vt
@@ -683,11 +692,13 @@ def cmd_train(args, r):
             acc = {h: 0.0 for h in HEADS}
             acc_total, acc_n = 0.0, 0
             t_int = time.time()
+            cpu_int = time.process_time()
         if s % r["checkpoint_every"] == 0 or s == r["steps"]:
             save_checkpoint(os.path.join(ckdir, "step_%06d.pt" % s), model, opt, s, r, history)
             shutil.copyfile(os.path.join(ckdir, "step_%06d.pt" % s), latest + ".tmp")
             os.replace(latest + ".tmp", latest)
-    cols = ["step", "lr", "loss"] + HEADS + ["s_per_step", "images_per_s", "elapsed_s", "val_loss"] + \
+    cols = ["step", "lr", "loss"] + HEADS + ["s_per_step", "images_per_s", "cpu_s_per_step", "elapsed_s",
+                                             "val_loss"] + \
         ["val_" + h for h in HEADS]
     with open(csv_path, "w", newline="") as f:
         wr = csv.DictWriter(f, fieldnames=cols)
@@ -758,8 +769,14 @@ def cmd_evaluate(args, r):
                  "--strategy", strat, "--out", pred, "--force", "--threads", str(r["threads"])], log)
         run_cmd([args.cpsim, "eval", "--data", ds, "--pred", pred, "--out", rep, "--force"], log)
         with open(os.path.join(rep, "report.md")) as f:
-            res[strat] = f.read()
-        print("== %s (%s)\n%s" % (strat, rep, res[strat]), flush=True)
+            text = f.read()
+        # The Table I section (AP@0.5 3D IoU, mean 2D error, AP@15 azimuth, AP@10 elevation).
+        table = text.split("## Table I layout", 1)[1].split("\n## ", 1)[0].strip()
+        res[strat] = table
+        print("== %s (%s, %s)\n%s" % (strat, model, rep, table), flush=True)
+    with open(os.path.join(args.work, "eval", "summary.md"), "w") as f:
+        for strat, table in res.items():
+            f.write("%s\n\n%s\n\n" % (strat, table))
 
 
 # ----------------------------------------------------------------------------

@@ -10,7 +10,8 @@
    same threads);
 4. `export --quick`: the ONNX model (opset 11) runs in OpenCV dnn with outputs
    within 1e-4 of PyTorch's (checked by the export itself), with the declared
-   input shape 1x3xHxW of the recipe;
+   input shape 1x3xHxW of the recipe; `evaluate --quick` runs it through
+   `cpsim infer --heads onnx:` and `cpsim eval`;
 5. a recipe with a bad key is refused with one line naming the file and key,
    exit status 2.
 """
@@ -107,6 +108,11 @@ def main():
         print("ONNX input %s, outputs %s, opset %d" % (dims, outs, m.opset_import[0].version))
         if dims != [1, 3, 128, 96] or outs != ["hm", "wh", "hps", "reg", "hm_hp", "hp_offset", "scale"]:
             bad.append("unexpected ONNX input shape or output names")
+        # cpsim runs the exported model on the validation frames (infer + eval).
+        q = run(["evaluate", "--work", work, "--strategies", "displacement"] + common)
+        print(q.stdout + q.stderr)
+        if q.returncode != 0 or "| mug |" not in q.stdout:
+            bad.append("evaluate: expected cpsim infer --heads onnx: + cpsim eval to report a mug row")
 
     # Bad recipe: one line naming the file and the key, exit 2.
     with open(RECIPE) as f:
