@@ -10,8 +10,10 @@ cpsim_add_library(cpsim_core
     fs_util.cc
     json_io.cc
     prediction.cc
+    prediction_shards.cc
     random.cc
     rigid3.cc
+    shard.cc
   PUBLIC_DEPS
     Eigen3::Eigen
     nlohmann_json::nlohmann_json

@@ -29,6 +29,7 @@ cpsim_add_library(cpsim_cli
     cmd_render.cc
     cmd_run.cc
     cmd_show.cc
+    shard_option.cc
   PUBLIC_DEPS
     cpsim_app
     CLI11::CLI11

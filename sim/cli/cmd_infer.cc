@@ -10,6 +10,7 @@
 #include "sim/cli/command.h"
 #include "sim/cli/infer_args.h"
 #include "sim/cli/infer_job.h"
+#include "sim/cli/shard_option.h"
 
 namespace cpsim::cli {
 namespace {
@@ -134,6 +135,8 @@ void RegisterInfer(CLI::App& root, CommandList& commands) {
   auto data = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
   auto force = std::make_shared<bool>(false);
+  auto shard = std::make_shared<std::string>("0/1");
+  auto shard_count = std::make_shared<int>(0);
   CLI::App* app = root.add_subcommand(
       "infer",
       "Run the CenterPose pipeline (heads, decoding, PnP, scale recovery) on a dataset and write per-frame "
@@ -142,8 +145,15 @@ void RegisterInfer(CLI::App& root, CommandList& commands) {
   app->add_option("--out", *out, "Prediction folder to write (meta.json, predictions.jsonl)")->required();
   app->add_flag("--force", *force, "Replace a non-empty --out");
   AddInferOptions(app, args.get(), true);
-  commands.push_back({app, [args, data, out, force] {
-                        const InferOptions o = args->ToOptions();
+  app->add_option("--shard", *shard,
+                  "Infer only shard I of N (the frames n % N == I, n counting the frames of every dataset in "
+                  "order), e.g. 3/8, or auto (from a Slurm array task or a Kubernetes Indexed Job); 'cpsim merge' "
+                  "joins the prediction shards (docs/cluster.md)")
+      ->default_val("0/1");
+  AddShardCountOption(app, shard_count.get());
+  commands.push_back({app, [args, data, out, force, shard, shard_count] {
+                        InferOptions o = args->ToOptions();
+                        o.shard = ResolveShardOption(*shard, *shard_count, "infer");
                         const InferSummary s = RunInference(*data, *out, o, *force);
                         std::cout << "cpsim infer: " << s.frames << " frames, " << s.detections << " detections";
                         for (const auto& [status, n] : s.pose_status) std::cout << ", " << status << " " << n;

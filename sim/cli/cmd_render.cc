@@ -3,7 +3,9 @@
 #include <sstream>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/prediction_shards.h"
 #include "sim/cli/command.h"
+#include "sim/cli/shard_option.h"
 #include "sim/dataset/render_job.h"
 #include "sim/scene/categories.h"
 #include "sim/scene/scene_spec.h"
@@ -46,6 +48,7 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
     std::string out;
     int threads = 0;
     std::string shard = "0/1";
+    int shard_count = 0;
     bool resume = false;
     bool force = false;
     std::string format = "cpsim";
@@ -69,8 +72,10 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
   AddThreadsOption(app, &args->threads);
   app->add_option("--shard", args->shard,
                   "Render only shard I of N (frames with index % N == I), e.g. 3/8; shards merge with 'cpsim merge' "
-                  "or fill one shared folder")
+                  "or fill one shared folder. auto: I and N from a Slurm array task or a Kubernetes Indexed Job "
+                  "(docs/cluster.md)")
       ->default_val("0/1");
+  AddShardCountOption(app, &args->shard_count);
   app->add_flag("--resume", args->resume,
                 "Keep the complete frames of an interrupted run in --out and render the missing ones");
   app->add_flag("--force", args->force, "Replace the content of a non-empty --out");
@@ -106,7 +111,7 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
                           }
                         }
                         o.threads = args->threads;
-                        o.shard = sim::Shard::Parse(args->shard);
+                        o.shard = ResolveShardOption(args->shard, args->shard_count, "render");
                         o.resume = args->resume;
                         o.force = args->force;
                         o.write.format = sim::ParseExportFormat(args->format);
@@ -127,13 +132,20 @@ void RegisterMerge(CLI::App& root, CommandList& commands) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
-      "merge", "Merge shard folders of one dataset (same manifest) into one folder, checking every frame is present");
-  app->add_option("shards", args->shards, "Shard dataset folders")->required();
-  app->add_option("--out", args->out, "Merged dataset folder")->required();
+      "merge",
+      "Merge shard folders of one dataset (same manifest) into one folder, checking every frame is present; or "
+      "merge the prediction folders of 'cpsim infer --shard' into the folder one machine would have written");
+  app->add_option("shards", args->shards, "Shard dataset folders, or prediction shard folders (any order)")
+      ->required();
+  app->add_option("--out", args->out, "Merged dataset (or prediction) folder")->required();
   app->add_flag("--force", args->force, "Replace the content of a non-empty --out");
   commands.push_back({app, [args] {
                         std::vector<std::filesystem::path> shards(args->shards.begin(), args->shards.end());
-                        sim::MergeDatasets(shards, args->out, args->force);
+                        if (IsPredictionFolder(shards.front())) {
+                          MergePredictionShards(shards, args->out, args->force);
+                        } else {
+                          sim::MergeDatasets(shards, args->out, args->force);
+                        }
                         std::cout << "cpsim merge: " << shards.size() << " shards merged into " << args->out << "\n";
                         return 0;
                       }});

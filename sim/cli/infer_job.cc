@@ -9,6 +9,7 @@
 #include "pipeline/core/fs_util.h"
 #include "pipeline/core/image_file_check.h"
 #include "pipeline/core/parallel.h"
+#include "pipeline/core/prediction_shards.h"
 #include "pipeline/heads/npy_io.h"
 
 namespace fs = std::filesystem;
@@ -191,8 +192,11 @@ std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& data
 std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets, const HeadSource& source,
                                            const InferOptions& options, InferSummary* summary) {
   std::vector<FrameJob> jobs;
+  long long job_number = 0;  // position in (dataset, frame) order: what --shard splits
   for (const auto& ds : datasets) {
-    for (long long i : ds.frames) jobs.push_back({&ds, i});
+    for (long long i : ds.frames) {
+      if (options.shard.Owns(job_number++)) jobs.push_back({&ds, i});
+    }
   }
   std::vector<FramePrediction> out(jobs.size());
   std::mutex summary_mutex;
@@ -221,6 +225,7 @@ InferSummary RunInference(const fs::path& data, const fs::path& out, const Infer
     PredictionMeta meta;
     meta.info = options.ToJson();
     meta.info["data"] = data.string();
+    if (options.shard.count > 1) meta.info["shard"] = PredictionShardJson(options.shard, CountFrames(datasets));
     WritePredictions(out, meta, predictions);
   } catch (...) {
     if (!dump_existed && !options.dump_heads.empty()) fs::remove_all(options.dump_heads, ec);

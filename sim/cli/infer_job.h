@@ -10,6 +10,7 @@
 
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/prediction.h"
+#include "pipeline/core/shard.h"
 #include "pipeline/decode/decoder.h"
 #include "pipeline/heads/head_source.h"
 #include "pipeline/pose/pose_solver.h"
@@ -34,6 +35,7 @@ struct InferOptions {
   DepthScaleOptions depth;
   std::filesystem::path dump_heads;  // --dump-heads: write every frame's heads as .npy
   int threads = 0;                   // frames in parallel (0 = all); output does not depend on it
+  Shard shard;                       // --shard: only the (dataset, frame) jobs n with n % N == I (docs/cluster.md)
 
   void Check() const;
   OrderedJson ToJson() const;  // written into the predictions' meta.json

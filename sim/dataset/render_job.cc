@@ -20,26 +20,6 @@ namespace fs = std::filesystem;
 
 namespace cpsim::sim {
 
-Shard Shard::Parse(const std::string& text, const std::string& source) {
-  const auto slash = text.find('/');
-  Shard s;
-  try {
-    if (slash == std::string::npos) throw std::invalid_argument("no slash");
-    size_t used = 0;
-    s.index = std::stoi(text.substr(0, slash), &used);
-    if (used != slash) throw std::invalid_argument("index");
-    const std::string n = text.substr(slash + 1);
-    s.count = std::stoi(n, &used);
-    if (used != n.size()) throw std::invalid_argument("count");
-  } catch (const std::exception&) {
-    throw InputError(source, "", "a shard I/N (for example 0/4), got '" + text + "'");
-  }
-  if (s.count < 1 || s.count > 100000 || s.index < 0 || s.index >= s.count) {
-    throw InputError(source, "", "a shard I/N with 0 <= I < N <= 100000, got '" + text + "'");
-  }
-  return s;
-}
-
 ProgressMode ParseProgressMode(const std::string& name, const std::string& source) {
   if (name == "auto") return ProgressMode::kAuto;
   if (name == "bar") return ProgressMode::kBar;

@@ -12,20 +12,15 @@
 #include <vector>
 
 #include "pipeline/core/dataset_index.h"
+#include "pipeline/core/shard.h"
 #include "sim/dataset/ground_truth.h"
 #include "sim/dataset/writer.h"
 #include "sim/scene/scene_spec.h"
 
 namespace cpsim::sim {
 
-// Shard I of N owns the frames with index % N == I.
-struct Shard {
-  int index = 0;
-  int count = 1;
-  // "I/N" with 0 <= I < N <= 100000; throws InputError(source, ...) otherwise.
-  static Shard Parse(const std::string& text, const std::string& source = "--shard");
-  bool Owns(long long frame_index) const { return frame_index % count == index; }
-};
+// Shard I of N owns the frames with index % N == I (pipeline/core/shard.h).
+using ::cpsim::Shard;
 
 enum class ProgressMode {
   kAuto,   // a bar on a terminal, plain lines otherwise

@@ -9,5 +9,7 @@ cpsim_add_test(test_core
     test_rigid3.cc
     test_exr_io.cc
     test_prediction.cc
+    test_prediction_shards.cc
+    test_shard.cc
   DEPS cpsim_core
   LABELS core)
