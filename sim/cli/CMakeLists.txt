@@ -13,6 +13,7 @@ cpsim_add_library(cpsim_app
     cpsim_decode
     cpsim_eval
     cpsim_heads
+    cpsim_infer
     cpsim_pose
     cpsim_core
     opencv_core

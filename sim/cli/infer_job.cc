@@ -16,25 +16,6 @@ namespace fs = std::filesystem;
 
 namespace cpsim::cli {
 
-std::string ScaleMethodName(ScaleMethod m) {
-  switch (m) {
-    case ScaleMethod::kPlane: return "plane";
-    case ScaleMethod::kHeight: return "height";
-    case ScaleMethod::kDepth: return "depth";
-    case ScaleMethod::kGroundTruth: return "gt";
-    case ScaleMethod::kNone: return "none";
-  }
-  return "none";
-}
-
-ScaleMethod ParseScaleMethod(const std::string& name, const std::string& source) {
-  for (ScaleMethod m : {ScaleMethod::kPlane, ScaleMethod::kHeight, ScaleMethod::kDepth, ScaleMethod::kGroundTruth,
-                        ScaleMethod::kNone}) {
-    if (ScaleMethodName(m) == name) return m;
-  }
-  throw InputError(source, "", "one of plane, height, depth, gt, none, got '" + name + "'");
-}
-
 void InferOptions::Check() const {
   head_options.Check();
   decode.Check();
@@ -44,6 +25,7 @@ void InferOptions::Check() const {
   if (scale == ScaleMethod::kHeight && !(known_height_m > 0.0 && std::isfinite(known_height_m))) {
     throw InputError("--height", "", "a positive object height in metres with --scale height");
   }
+  FrameInferOptions::Check();
   if (threads < 0 || threads > 1024) throw InputError("--threads", "", "a thread count in [0, 1024]");
 }
 
@@ -54,32 +36,9 @@ OrderedJson InferOptions::ToJson() const {
   j["resize"] = ResizeModeName(head_options.resize);
   j["synthetic_overrides"] = head_options.synthetic_overrides;
   j["seed"] = head_options.seed;
-  j["strategy"] = StrategyName(decode.strategy);
-  j["decode"] = decode.ToJson();
-  j["dims"] = DimsSourceName(pose.dims_source);
-  j["post_checks"] = pose.pnp.reference_post_checks;
-  j["scale"] = ScaleMethodName(scale);
-  if (scale == ScaleMethod::kHeight) j["height_m"] = known_height_m;
-  if (scale == ScaleMethod::kGroundTruth) j["gt_scale"] = GtScaleModeName(gt_scale);
+  const OrderedJson frame_options = FrameInferOptions::ToJson();
+  for (const auto& [key, value] : frame_options.items()) j[key] = value;
   return j;
-}
-
-const ObjectAnnotation* NearestTarget(const FrameAnnotation& gt, const PredictedObject& detection) {
-  const ObjectAnnotation* best = nullptr;
-  double best_d = 0.0;
-  const Intrinsics& k = gt.intrinsics;
-  for (const auto& o : gt.objects) {
-    if (!o.is_target) continue;
-    double d = 0.0;
-    for (int j = 0; j < kNumVertices; ++j) {
-      d += (k.Normalize(detection.kps_displacement_mean[j]) - k.Normalize(o.keypoints_2d[j + 1])).squaredNorm();
-    }
-    if (best == nullptr || d < best_d) {
-      best = &o;
-      best_d = d;
-    }
-  }
-  return best;
 }
 
 namespace {
@@ -89,8 +48,10 @@ struct FrameJob {
   long long frame_index;
 };
 
-FramePrediction InferFrame(const FrameJob& job, const HeadSource& source, const InferOptions& options,
-                           InferSummary* summary, std::mutex* summary_mutex) {
+// Reads one frame (annotation, image if the source needs it), produces and
+// optionally dumps its heads, and runs the per-frame pipeline (InferFrame).
+FramePrediction InferDatasetFrame(const FrameJob& job, const HeadSource& source, const InferOptions& options,
+                                  InferSummary* summary, std::mutex* summary_mutex) {
   const DatasetIndex& ds = *job.dataset;
   const FrameAnnotation gt = ds.ReadFrame(job.frame_index);
   HeadRequest request;
@@ -112,70 +73,24 @@ FramePrediction InferFrame(const FrameJob& job, const HeadSource& source, const 
   if (!options.dump_heads.empty()) {
     WriteHeadsNpy(HeadsDumpDir(options.dump_heads, ds.manifest.scene, job.frame_index), heads);
   }
-  Decoder decoder(options.decode);
-  const DecodeResult decoded = decoder.Decode(heads, static_cast<std::uint64_t>(job.frame_index));
-
+  FrameInput input;
+  input.dataset = ds.manifest.scene;
+  input.frame_index = job.frame_index;
   std::vector<float> depth;
-  DepthImageView depth_view;
-  if (options.scale == ScaleMethod::kDepth && !decoded.detections.empty()) {
+  input.load_depth = [&]() {
     if (gt.depth_file.empty()) {
       throw InputError(ds.AnnotationPath(job.frame_index).string(), "key 'image.depth'",
                        "a depth image for --scale depth (the dataset has none)");
     }
     int w = 0, h = 0;
     depth = ReadExrFloatChannel(ds.root / "frames" / gt.depth_file, "Z", &w, &h);
-    depth_view = DepthImageView{w, h, depth.data()};
-  }
-
-  FramePrediction out;
-  out.dataset = ds.manifest.scene;
-  out.frame_index = job.frame_index;
-  for (const Detection& d : decoded.detections) {
-    PredictedObject p;
-    p.category = gt.category;
-    FillPredictedObject(d, &p);
-    PoseInput input;
-    input.points_px = d.points;
-    input.vertex_indices = d.point_vertex;
-    input.predicted_relative_dims = d.obj_scale;
-    input.category = gt.category;
-    const ObjectAnnotation* nearest = NearestTarget(gt, p);
-    if (nearest != nullptr) input.gt_relative_dims = nearest->relative_dims;
-    PoseResult pose;
-    if (options.pose.dims_source == DimsSource::kGroundTruth && nearest == nullptr) {
-      pose.status = PoseStatus::kNotRun;
-      pose.message = "no ground-truth target for the oracle dims";
-    } else {
-      pose = EstimatePose(input, gt.intrinsics, options.pose);
-    }
-    ScaleResult scale;
-    const ScaleResult* scale_ptr = nullptr;
-    if (pose.ok() && options.scale != ScaleMethod::kNone) {
-      switch (options.scale) {
-        case ScaleMethod::kPlane: scale = ScaleFromGroundPlane(pose, gt.ground_plane, options.plane); break;
-        case ScaleMethod::kHeight: scale = ScaleFromHeight(pose, options.known_height_m); break;
-        case ScaleMethod::kDepth: scale = ScaleFromDepth(pose, gt.intrinsics, depth_view, options.depth); break;
-        case ScaleMethod::kGroundTruth:
-          if (nearest != nullptr) {
-            scale = ScaleFromGroundTruth(pose, *nearest, options.gt_scale);
-          } else {
-            scale.status = "no ground-truth target";
-          }
-          break;
-        case ScaleMethod::kNone: break;
-      }
-      scale_ptr = &scale;
-      pose = ApplyScale(pose, scale);
-    }
-    FillPrediction(pose, scale_ptr, &p);
-    p.scale_method = ScaleMethodName(options.scale);
-    if (summary != nullptr) {
-      std::lock_guard<std::mutex> lock(*summary_mutex);
-      ++summary->detections;
-      ++summary->pose_status[PoseStatusName(pose.status)];
-      if (scale_ptr != nullptr) ++summary->scale_status[scale.ok ? std::string("ok") : scale.method + ": failed"];
-    }
-    out.objects.push_back(std::move(p));
+    return DepthImageView{w, h, depth.data()};
+  };
+  InferSummary frame_summary;
+  FramePrediction out = InferFrame(heads, gt, options, input, &frame_summary);
+  if (summary != nullptr) {
+    std::lock_guard<std::mutex> lock(*summary_mutex);
+    summary->Add(frame_summary);
   }
   return out;
 }
@@ -201,9 +116,9 @@ std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& data
   std::vector<FramePrediction> out(jobs.size());
   std::mutex summary_mutex;
   ParallelFor(static_cast<long long>(jobs.size()), options.threads, [&](long long n) {
-    out[static_cast<size_t>(n)] = InferFrame(jobs[static_cast<size_t>(n)], source, options, summary, &summary_mutex);
+    out[static_cast<size_t>(n)] =
+        InferDatasetFrame(jobs[static_cast<size_t>(n)], source, options, summary, &summary_mutex);
   });
-  if (summary != nullptr) summary->frames += static_cast<long long>(jobs.size());
   return out;
 }
 
