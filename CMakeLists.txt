@@ -29,6 +29,7 @@ option(CPSIM_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(CPSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CPSIM_FUZZ "Build libFuzzer targets (requires clang)" OFF)
 option(CPSIM_WERROR "Treat warnings as errors" OFF)
+option(CPSIM_PYTHON "Build the cpsim Python module when Python 3 (with NumPy) and pybind11 are found" ON)
 
 # The built executable lands at <build>/cpsim.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
@@ -74,6 +75,9 @@ add_subdirectory(sim/scene)
 add_subdirectory(sim/render)
 add_subdirectory(sim/dataset)
 add_subdirectory(sim/cli)
+if(CPSIM_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(CPSIM_BUILD_TESTS)
   add_subdirectory(tests)
