@@ -44,8 +44,13 @@ foreach(root pipeline sim python)
 endforeach()
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/link_graph.txt "${graph}")
 
+# The Python module is optional (no pybind11, sanitizer builds).
+set(not_built "")
+if(NOT TARGET cpsim_python)
+  set(not_built --not-built cpsim_python)
+endif()
 add_test(NAME Architecture.LinkGraphMatchesDocs
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_link_graph.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_link_graph.py ${not_built}
                  ${CMAKE_CURRENT_BINARY_DIR}/link_graph.txt ${CMAKE_SOURCE_DIR}/docs/architecture.md)
 set_tests_properties(Architecture.LinkGraphMatchesDocs PROPERTIES LABELS architecture TIMEOUT 60)
 add_test(NAME Architecture.CheckerFindsPlantedErrors

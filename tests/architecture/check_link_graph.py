@@ -1,6 +1,6 @@
 """Checks docs/architecture.md against the build's library link graph.
 
-usage: check_link_graph.py [--self-test] LINK_GRAPH_TXT ARCHITECTURE_MD
+usage: check_link_graph.py [--self-test] [--not-built NAME]... LINK_GRAPH_TXT ARCHITECTURE_MD
 
 LINK_GRAPH_TXT (written by tests/architecture/CMakeLists.txt at configure time)
 has one line per cpsim library: "name: dep dep ...", its direct link
@@ -10,6 +10,8 @@ dependencies (PUBLIC and PRIVATE alike; the policy targets cpsim_warnings and
 cpsim_opt and pybind11's / Python's own targets are left out); no cycle; and
 the pipeline libraries and the Python module do not reach the simulator,
 Embree or assimp. Exit 0 when all hold, 1 with one line per difference.
+--not-built NAME: a library the doc lists that this build leaves out (the Python
+module without pybind11, or in sanitizer builds) is not an error.
 --self-test plants errors in a table that matches the graph, and in the graph,
 and exits 0 iff each is found.
 """
@@ -66,12 +68,12 @@ def reach(graph, start):
     return seen
 
 
-def check(graph, table):
+def check(graph, table, not_built=()):
     errors = []
     for lib in sorted(set(graph) - set(table)):
         errors.append("docs/architecture.md: library %s is missing from the table (links %s)"
                       % (lib, ", ".join(sorted(graph[lib])) or "nothing"))
-    for lib in sorted(set(table) - set(graph)):
+    for lib in sorted(set(table) - set(graph) - set(not_built)):
         errors.append("docs/architecture.md: the table lists %s, which the build does not define" % lib)
     for lib in sorted(set(graph) & set(table)):
         missing, extra = graph[lib] - table[lib], table[lib] - graph[lib]
@@ -126,6 +128,10 @@ def main(argv):
     selftest = bool(args) and args[0] == "--self-test"
     if selftest:
         args = args[1:]
+    not_built = []
+    while len(args) >= 2 and args[0] == "--not-built":
+        not_built.append(args[1])
+        args = args[2:]
     if len(args) != 2:
         sys.exit(__doc__)
     with open(args[0]) as f:
@@ -134,7 +140,7 @@ def main(argv):
         doc_text = f.read()
     if selftest:
         return 0 if self_test(graph_text, doc_text) else 1
-    errors = check(parse_graph(graph_text), parse_doc(doc_text))
+    errors = check(parse_graph(graph_text), parse_doc(doc_text), not_built)
     for e in errors:
         print(e)
     if not errors:
