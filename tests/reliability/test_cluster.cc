@@ -165,7 +165,7 @@ TEST(Cluster, ShardAutoOutsideASchedulerIsOneClearError) {
     ExpectRefused({"infer", "--data", "nowhere", "--out", "p", "--shard", "auto"}, base, {"SLURM_ARRAY_TASK_ID"});
   }
   {
-    SchedulerEnvironment job({{"SLURM_JOB_ID", "12"}});
+    SchedulerEnvironment job(std::map<std::string, std::string>{{"SLURM_JOB_ID", "12"}});
     ExpectRefused(Render({"--out", "r", "--shard", "auto"}), base, {"not an array", "--array"});
   }
   {
@@ -173,7 +173,7 @@ TEST(Cluster, ShardAutoOutsideASchedulerIsOneClearError) {
     ExpectRefused(Render({"--out", "r", "--shard", "auto"}), base, {"SLURM_ARRAY_TASK_COUNT", "--shard-count"});
   }
   {
-    SchedulerEnvironment k8s({{"JOB_COMPLETION_INDEX", "1"}});
+    SchedulerEnvironment k8s(std::map<std::string, std::string>{{"JOB_COMPLETION_INDEX", "1"}});
     ExpectRefused(Render({"--out", "r", "--shard", "auto"}), base, {"--shard-count", "CPSIM_SHARD_COUNT"});
   }
   EXPECT_FALSE(fs::exists(base / "r"));
