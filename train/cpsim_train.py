@@ -750,6 +750,19 @@ def cmd_export(args, r):
     os.replace(tmp, out)
     print("export: %s (step %d, %.2f MB, input 1x3x%dx%d); OpenCV dnn vs PyTorch max |diff| %.2e" %
           (out, ck["step"], os.path.getsize(out) / 1e6, h, w, worst), flush=True)
+    if args.reference:
+        # Two validation frames' network inputs (letterboxed 8-bit BGR, lossless PNG) and
+        # PyTorch's raw heads on them, for tests/train/test_model_parity.py.
+        os.makedirs(args.reference, exist_ok=True)
+        vimgs, _ = load_cache(args.work, r, "val")
+        for k in range(2):
+            u8 = vimgs[k:k + 1]
+            cv2.imwrite(os.path.join(args.reference, "input_%d.png" % k), u8[0].numpy().transpose(1, 2, 0))
+            with torch.no_grad():
+                ref = model(to_network_input(u8))
+            np.savez_compressed(os.path.join(args.reference, "torch_%d.npz" % k),
+                                **{hd: t.numpy()[0] for hd, t in zip(HEADS, ref)})
+        print("export: reference inputs and PyTorch heads in %s" % args.reference, flush=True)
 
 
 # ----------------------------------------------------------------------------
@@ -812,6 +825,7 @@ def main(argv=None):
     common(sp)
     sp.add_argument("--checkpoint", help="checkpoint (default WORK/checkpoints/latest.pt)")
     sp.add_argument("--out", help="ONNX file (default WORK/model.onnx)")
+    sp.add_argument("--reference", help="also write two validation inputs and PyTorch's heads on them here")
     sp = sub.add_parser("evaluate", help="cpsim infer --heads onnx + cpsim eval on the held-out dataset")
     common(sp)
     sp.add_argument("--model", help="ONNX model (default WORK/model.onnx)")

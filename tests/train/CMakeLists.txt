@@ -17,7 +17,22 @@ if(cpsim_train_python_rc EQUAL 0)
                    --cpsim $<TARGET_FILE:cpsim> --work ${CMAKE_CURRENT_BINARY_DIR}/preprocess)
   set_tests_properties(Train.QuickRunLossFallsAndResumes PROPERTIES LABELS train TIMEOUT 600)
   set_tests_properties(Train.PreprocessingMatchesCpsim PROPERTIES LABELS train TIMEOUT 120)
-else()
+endif()
+# The committed models: OpenCV dnn reproduces PyTorch's heads on two stored inputs
+# to 1e-4 (tests/data/models/<model>/, written by `cpsim_train.py export --reference`).
+execute_process(COMMAND ${CPSIM_TRAIN_PYTHON} -c "import cv2, numpy"
+                RESULT_VARIABLE cpsim_parity_python_rc OUTPUT_QUIET ERROR_QUIET)
+file(GLOB cpsim_models RELATIVE ${CMAKE_SOURCE_DIR}/assets/models ${CMAKE_SOURCE_DIR}/assets/models/*.onnx)
+foreach(model_file ${cpsim_models})
+  get_filename_component(model ${model_file} NAME_WE)
+  if(cpsim_parity_python_rc EQUAL 0 AND EXISTS ${CMAKE_SOURCE_DIR}/tests/data/models/${model})
+    add_test(NAME Train.ModelParity.${model}
+             COMMAND ${CPSIM_TRAIN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_model_parity.py
+                     ${CMAKE_SOURCE_DIR}/assets/models/${model_file} ${CMAKE_SOURCE_DIR}/tests/data/models/${model})
+    set_tests_properties(Train.ModelParity.${model} PROPERTIES LABELS train TIMEOUT 60)
+  endif()
+endforeach()
+if(NOT cpsim_train_python_rc EQUAL 0)
   message(STATUS "${CPSIM_TRAIN_PYTHON} lacks torch, cv2 or onnx: the training tests are not registered "
                  "(apt-get install python3-torch python3-opencv python3-onnx)")
 endif()
