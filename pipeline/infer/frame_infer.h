@@ -2,7 +2,7 @@
 // of one image -> Decoder (pipeline/decode) -> PoseSolver, i.e. PnP or keypoint
 // lifting (pipeline/pose) -> scale recovery -> one FramePrediction
 // (pipeline/core/prediction.h). What `cpsim infer`, `cpsim run` and
-// `cpsim ablate` run on every frame, and what the Python module's decode and
+// `cpsim ablate` run on every frame, and what the Python module's infer_frame and
 // solve_pose wrap. Where the heads come from (oracle, synthetic network, .npy
 // files, ONNX model: pipeline/heads/head_source.h) and the loop over a dataset's
 // frames are the caller's.
