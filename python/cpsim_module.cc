@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -46,39 +47,60 @@ fs::path FramesFile(const DatasetIndex& ds, const std::string& name, const Frame
   return ds.root / "frames" / name;
 }
 
+// The readers below read and decode without the GIL (threads of a data loader
+// run in parallel), then copy into a new numpy array.
+
 py::array RgbImage(const DatasetIndex& ds, long long frame_index) {
-  const FrameAnnotation a = ds.ReadFrame(frame_index);
-  const fs::path file = FramesFile(ds, a.rgb_file, a, "rgb");
-  // Checked before decoding (as `cpsim infer` reads it): libpng would print its own line for a truncated file.
-  const std::string bytes = ReadFileBytes(file);
-  CheckEncodedImage(bytes, file.string());
-  const cv::Mat bgr = cv::imdecode(
-      cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())), cv::IMREAD_COLOR);
-  if (bgr.empty()) throw InputError(file.string(), "", "a readable image (the frame's rgb file)");
-  if (bgr.cols != a.intrinsics.width || bgr.rows != a.intrinsics.height) {
-    throw InputError(file.string(), "", "an image of the annotation's size " + std::to_string(a.intrinsics.width) +
-                                            "x" + std::to_string(a.intrinsics.height));
+  cv::Mat rgb;
+  {
+    py::gil_scoped_release release;
+    const FrameAnnotation a = ds.ReadFrame(frame_index);
+    const fs::path file = FramesFile(ds, a.rgb_file, a, "rgb");
+    // Checked before decoding (as `cpsim infer` reads it): libpng would print its own line for a truncated file.
+    const std::string bytes = ReadFileBytes(file);
+    CheckEncodedImage(bytes, file.string());
+    const cv::Mat bgr = cv::imdecode(
+        cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())), cv::IMREAD_COLOR);
+    if (bgr.empty()) throw InputError(file.string(), "", "a readable image (the frame's rgb file)");
+    if (bgr.cols != a.intrinsics.width || bgr.rows != a.intrinsics.height) {
+      throw InputError(file.string(), "", "an image of the annotation's size " +
+                                              std::to_string(a.intrinsics.width) + "x" +
+                                              std::to_string(a.intrinsics.height));
+    }
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   }
-  py::array_t<std::uint8_t> out({static_cast<py::ssize_t>(bgr.rows), static_cast<py::ssize_t>(bgr.cols),
+  py::array_t<std::uint8_t> out({static_cast<py::ssize_t>(rgb.rows), static_cast<py::ssize_t>(rgb.cols),
                                  py::ssize_t{3}});
-  cv::Mat rgb(bgr.rows, bgr.cols, CV_8UC3, out.mutable_data());
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  for (int r = 0; r < rgb.rows; ++r) {
+    std::memcpy(out.mutable_data(r), rgb.ptr<std::uint8_t>(r), static_cast<size_t>(rgb.cols) * 3);
+  }
   return out;
 }
 
 py::array DepthImage(const DatasetIndex& ds, long long frame_index) {
-  const FrameAnnotation a = ds.ReadFrame(frame_index);
   int w = 0, h = 0;
-  std::vector<float> z = ReadExrFloatChannel(FramesFile(ds, a.depth_file, a, "depth"), "Z", &w, &h);
+  std::vector<float> z;
+  {
+    py::gil_scoped_release release;
+    const FrameAnnotation a = ds.ReadFrame(frame_index);
+    z = ReadExrFloatChannel(FramesFile(ds, a.depth_file, a, "depth"), "Z", &w, &h);
+  }
   py::array_t<float> out({static_cast<py::ssize_t>(h), static_cast<py::ssize_t>(w)});
   std::copy(z.begin(), z.end(), out.mutable_data());
   return out;
 }
 
-py::array InstanceImage(const DatasetIndex& ds, long long frame_index) {
+// A frame's EXR image (instance ids, normals), read without the GIL.
+ExrImage FrameExr(const DatasetIndex& ds, long long frame_index, bool normals, fs::path* file) {
+  py::gil_scoped_release release;
   const FrameAnnotation a = ds.ReadFrame(frame_index);
-  const fs::path file = FramesFile(ds, a.instance_file, a, "instance");
-  const ExrImage image = ReadExr(file);
+  *file = normals ? FramesFile(ds, a.normals_file, a, "normals") : FramesFile(ds, a.instance_file, a, "instance");
+  return ReadExr(*file);
+}
+
+py::array InstanceImage(const DatasetIndex& ds, long long frame_index) {
+  fs::path file;
+  const ExrImage image = FrameExr(ds, frame_index, false, &file);
   const ExrChannel* c = image.Find("id");
   if (c == nullptr || c->type != ExrChannel::Type::kUint) throw InputError(file.string(), "channel 'id'", "a uint32 channel");
   py::array_t<std::uint32_t> out({static_cast<py::ssize_t>(image.height), static_cast<py::ssize_t>(image.width)});
@@ -87,9 +109,8 @@ py::array InstanceImage(const DatasetIndex& ds, long long frame_index) {
 }
 
 py::array NormalsImage(const DatasetIndex& ds, long long frame_index) {
-  const FrameAnnotation a = ds.ReadFrame(frame_index);
-  const fs::path file = FramesFile(ds, a.normals_file, a, "normals");
-  const ExrImage image = ReadExr(file);
+  fs::path file;
+  const ExrImage image = FrameExr(ds, frame_index, true, &file);
   py::array_t<float> out({static_cast<py::ssize_t>(image.height), static_cast<py::ssize_t>(image.width),
                           py::ssize_t{3}});
   float* o = out.mutable_data();
