@@ -8,6 +8,7 @@ cpsim_add_library(cpsim_core
     exr_io.cc
     frames.cc
     fs_util.cc
+    image_io.cc
     json_io.cc
     prediction.cc
     prediction_shards.cc
@@ -17,6 +18,8 @@ cpsim_add_library(cpsim_core
   PUBLIC_DEPS
     Eigen3::Eigen
     nlohmann_json::nlohmann_json
+    opencv_core
   PRIVATE_DEPS
     OpenEXR::OpenEXR
+    opencv_imgcodecs
 )

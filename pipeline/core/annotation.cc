@@ -140,6 +140,7 @@ OrderedJson ObjectToJson(const ObjectAnnotation& o) {
   j["keypoint_flags"] = FlagsToJson(o.keypoint_flags);
   j["visible_fraction"] = o.visible_fraction;
   j["truncation_fraction"] = o.truncation_fraction;
+  j["visibility_exact"] = o.visibility_exact;
   j["visible_pixels"] = o.visible_pixels;
   j["bbox_modal"] = BoxToJson(o.bbox_modal);
   j["bbox_amodal"] = BoxToJson(o.bbox_amodal);
@@ -153,7 +154,8 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
   CheckKeys(v,
             {"category", "instance_id", "is_target", "symmetry", "cam_from_object", "dims", "relative_dims",
              "keypoints_3d", "keypoints_2d", "keypoint_flags", "visible_fraction", "truncation_fraction",
-             "visible_pixels", "bbox_modal", "bbox_amodal", "bbox_centerpose", "supporting_plane", "attributes"},
+             "visibility_exact", "visible_pixels", "bbox_modal", "bbox_amodal", "bbox_centerpose",
+             "supporting_plane", "attributes"},
             at);
   ObjectAnnotation o;
   o.category = GetString(Member(v, "category", at), at / "category");
@@ -217,6 +219,8 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
   o.keypoint_flags = FlagsFromJson(Member(v, "keypoint_flags", at), at / "keypoint_flags");
   o.visible_fraction = GetNumber(Member(v, "visible_fraction", at), at / "visible_fraction", 0.0, 1.0);
   o.truncation_fraction = GetNumber(Member(v, "truncation_fraction", at), at / "truncation_fraction", 0.0, 1.0);
+  o.visibility_exact = HasMember(v, "visibility_exact") &&
+                       GetBool(Member(v, "visibility_exact", at), at / "visibility_exact");
   o.visible_pixels = GetInt(Member(v, "visible_pixels", at), at / "visible_pixels", 0, 1LL << 40);
   o.bbox_modal = BoxFromJson(Member(v, "bbox_modal", at), at / "bbox_modal");
   o.bbox_amodal = BoxFromJson(Member(v, "bbox_amodal", at), at / "bbox_amodal");
@@ -282,10 +286,21 @@ FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at) {
     CheckKeys(im, {"width", "height", "rgb", "depth", "instance", "normals"}, ip);
     f.intrinsics.width = static_cast<int>(GetInt(Member(im, "width", ip), ip / "width", 1, kMaxImageSide));
     f.intrinsics.height = static_cast<int>(GetInt(Member(im, "height", ip), ip / "height", 1, kMaxImageSide));
-    f.rgb_file = GetString(Member(im, "rgb", ip), ip / "rgb");
-    f.depth_file = GetString(Member(im, "depth", ip), ip / "depth");
-    f.instance_file = GetString(Member(im, "instance", ip), ip / "instance");
-    f.normals_file = GetString(Member(im, "normals", ip), ip / "normals");
+    // Image files are names inside the frames folder: a path that climbs out of
+    // it ("../../x", "/dev/zero") is refused here, where it is read.
+    // Empty means "none" (an annotation made without images).
+    auto file_name = [&](const char* key, bool required) {
+      std::string name = GetString(Member(im, key, ip), ip / key);
+      if ((required || !name.empty()) && !IsValidNameComponent(name)) {
+        (ip / key).Fail("a file name inside the frames folder (one path component of [A-Za-z0-9._-], not "
+                        "starting with '.')");
+      }
+      return name;
+    };
+    f.rgb_file = file_name("rgb", false);
+    f.depth_file = file_name("depth", false);
+    f.instance_file = file_name("instance", false);
+    f.normals_file = file_name("normals", false);
   }
   {
     const Json& k = Member(j, "intrinsics", at);

@@ -54,6 +54,12 @@ struct ObjectAnnotation {
   std::array<KeypointFlags, kNumKeypoints> keypoint_flags{};
   double visible_fraction = 0.0;     // visible pixels / pixels of the object rendered alone
   double truncation_fraction = 0.0;  // fraction of the object's silhouette outside the image
+  // True when visible_fraction, truncation_fraction and bbox_amodal were computed
+  // over the object's whole silhouette on an unbounded sensor (always, unless a
+  // cuboid corner is behind the camera or the silhouette's bounds exceed the
+  // renderer's budget: then over a window around the image, and false).
+  // Optional in files (absent = false: not known to be exact).
+  bool visibility_exact = false;
   long long visible_pixels = 0;      // pixels whose instance id is this object
   Box2 bbox_modal;        // bounds of the visible pixels (empty box if none)
   Box2 bbox_amodal;       // bounds of the object rendered alone, clipped to the image

@@ -29,8 +29,11 @@ DatasetManifest DatasetManifestFromJson(const Json& j, const JsonPath& at) {
   DatasetManifest m;
   m.version = static_cast<int>(GetInt(Member(j, "version", at), at / "version", 1, 1000));
   if (m.version != kDatasetVersion) (at / "version").Fail("dataset version " + std::to_string(kDatasetVersion));
+  // The scene name becomes folder names (--dump-heads, suites): one path component.
   m.scene = GetString(Member(j, "scene", at), at / "scene");
+  if (!IsValidNameComponent(m.scene)) (at / "scene").Fail("a scene name (one path component of [A-Za-z0-9._-], not starting with '.')");
   m.category = GetString(Member(j, "category", at), at / "category");
+  if (!IsValidNameComponent(m.category)) (at / "category").Fail("a category name (one path component of [A-Za-z0-9._-])");
   const Json& s = Member(j, "seed", at);
   if (!s.is_number_unsigned() && !(s.is_number_integer() && s.get<long long>() >= 0)) (at / "seed").Fail("a non-negative integer");
   m.seed = s.get<unsigned long long>();
@@ -102,8 +105,9 @@ std::vector<DatasetIndex> OpenDatasets(const fs::path& dir, bool require_complet
   std::vector<DatasetIndex> out;
   for (size_t i = 0; i < list.size(); ++i) {
     const std::string name = GetString(list[i], (at / "datasets")[i]);
-    if (name.empty() || name.find("..") != std::string::npos || name.front() == '/') {
-      (at / "datasets")[i].Fail("a sub-folder name");
+    if (!IsValidNameComponent(name)) (at / "datasets")[i].Fail("a sub-folder name (one path component)");
+    for (size_t k = 0; k < i; ++k) {
+      if (list[k] == list[i]) (at / "datasets")[i].Fail("each dataset listed once ('" + name + "' is listed before)");
     }
     out.push_back(OpenDataset(dir / name, require_complete));
   }

@@ -10,9 +10,16 @@ std::string Compose(const std::string& source, const std::string& location,
   std::string out = source.empty() ? std::string("<input>") : source;
   if (!location.empty()) out += ":" + location;
   out += ": " + expectation;
-  // One line, always: the CLI prints what() verbatim.
+  // One line of text, always: the CLI prints what() verbatim. Line breaks and
+  // tabs become spaces; other control bytes (raw bytes of a binary file quoted
+  // in a message) become '?', so that nothing reaches the terminal as a control code.
   for (char& c : out) {
-    if (c == '\n' || c == '\r') c = ' ';
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '\n' || c == '\r' || c == '\t') {
+      c = ' ';
+    } else if (u < 0x20 || u == 0x7f) {
+      c = '?';
+    }
   }
   return out;
 }

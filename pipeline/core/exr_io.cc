@@ -80,7 +80,7 @@ void WriteExr(const std::filesystem::path& file, const ExrImage& image) {
 }
 
 ExrImage ReadExr(const std::filesystem::path& file) {
-  if (!std::filesystem::exists(file)) throw InputError(file.string(), "", "an existing OpenEXR file");
+  CheckReadableFile(file, kMaxImageBytes, "an existing OpenEXR file");
   try {
     Imf::InputFile in(file.c_str(), 1);
     const Imath::Box2i dw = in.header().dataWindow();

@@ -2,12 +2,15 @@
 
 #include <unistd.h>
 
+#include <cerrno>
+
 #include <fstream>
 #include <sstream>
 #include <system_error>
 #include <vector>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/json_io.h"
 
 namespace fs = std::filesystem;
 
@@ -49,24 +52,207 @@ void WriteFileAtomic(const fs::path& file, const std::string& bytes) {
   });
 }
 
-std::string ReadFileBytes(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "a readable file (cannot open it)");
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
+std::string AccessProblem(const std::error_code& ec) {
+  switch (ec.value()) {
+    case ENOENT: return "no such file or folder";
+    case ELOOP: return "a loop of symbolic links";
+    case ENAMETOOLONG: return "the name is too long for the file system";
+    case EACCES:
+    case EPERM: return "permission denied";
+    case ENOTDIR: return "a part of the path is not a folder";
+    case ENOSPC: return "the disk is full";
+    case EROFS: return "the file system is read-only";
+    default: return "cannot access it";
+  }
 }
 
-void PrepareOutputDir(const fs::path& dir, bool force, bool resume) {
+namespace {
+
+std::string SizeText(std::uintmax_t bytes) {
+  if (bytes % kMiB == 0) return std::to_string(bytes / kMiB) + " MiB";
+  return std::to_string(bytes) + " bytes";
+}
+
+}  // namespace
+
+std::string DisplayPath(const fs::path& path) {
+  const std::string s = path.string();
+  if (s.size() <= 300) return s;
+  return s.substr(0, 150) + "..." + s.substr(s.size() - 140) + " (" + std::to_string(s.size()) + " characters)";
+}
+
+std::uintmax_t CheckReadableFile(const fs::path& file, std::uintmax_t max_bytes, const std::string& what) {
   std::error_code ec;
-  if (fs::exists(dir, ec)) {
-    if (!fs::is_directory(dir, ec)) throw InputError(dir.string(), "", "an output folder, but a file of that name exists");
+  const fs::file_status st = fs::status(file, ec);
+  if (st.type() == fs::file_type::not_found) throw InputError(DisplayPath(file), "", what + " (no such file)");
+  if (ec) throw InputError(DisplayPath(file), "", what + " (" + AccessProblem(ec) + ")");
+  if (st.type() == fs::file_type::directory) throw InputError(DisplayPath(file), "", what + " (it is a folder)");
+  if (st.type() != fs::file_type::regular) {
+    throw InputError(DisplayPath(file), "", what + " (it is not a regular file but a device, FIFO or socket)");
+  }
+  const std::uintmax_t size = fs::file_size(file, ec);
+  if (ec) throw InputError(DisplayPath(file), "", what + " (" + AccessProblem(ec) + ")");
+  if (size > max_bytes) {
+    throw InputError(DisplayPath(file), "",
+                     what + " of at most " + SizeText(max_bytes) + " (it has " + std::to_string(size) + " bytes)");
+  }
+  return size;
+}
+
+std::string ReadFileBytes(const fs::path& file, std::uintmax_t max_bytes, const std::string& what) {
+  const std::uintmax_t size = CheckReadableFile(file, max_bytes, what);
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(DisplayPath(file), "", what + " (cannot open it)");
+  std::string bytes(static_cast<size_t>(size), '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(size));
+  if (static_cast<std::uintmax_t>(in.gcount()) != size) {
+    throw InputError(DisplayPath(file), "", what + " (read " + std::to_string(in.gcount()) + " of its " +
+                                                std::to_string(size) + " bytes; did it change while cpsim read it?)");
+  }
+  return bytes;
+}
+
+bool IsValidNameComponent(const std::string& name) {
+  if (name.empty() || name.size() > 128 || name.front() == '.') return false;
+  for (const char c : name) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                    c == '_' || c == '-';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+void CheckNameComponent(const std::string& name, const std::string& source, const std::string& location) {
+  if (IsValidNameComponent(name)) return;
+  std::string shown = name.size() > 60 ? name.substr(0, 60) + "..." : name;
+  for (char& c : shown) {
+    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+  }
+  throw InputError(source, location,
+                   "a name of 1 to 128 characters from [A-Za-z0-9._-], not starting with '.' (it becomes a file "
+                   "or folder name), got '" + shown + "'");
+}
+
+fs::path ResolvedPath(const fs::path& path) {
+  std::error_code ec;
+  fs::path abs = fs::absolute(path, ec);
+  if (ec) abs = path;
+  fs::path resolved = fs::weakly_canonical(abs, ec);
+  if (ec) resolved = abs.lexically_normal();
+  // Drop a trailing empty component ("a/b/" -> "a/b").
+  fs::path out;
+  for (const auto& part : resolved) {
+    if (!part.empty()) out /= part;
+  }
+  return out;
+}
+
+bool IsSameOrInside(const fs::path& inner, const fs::path& outer) {
+  const fs::path a = ResolvedPath(inner);
+  const fs::path b = ResolvedPath(outer);
+  auto ia = a.begin();
+  for (auto ib = b.begin(); ib != b.end(); ++ib, ++ia) {
+    if (ia == a.end() || *ia != *ib) return false;
+  }
+  return true;
+}
+
+fs::path ResolveInside(const fs::path& base, const std::string& relative, const std::string& source,
+                       const std::string& location) {
+  const fs::path p(relative);
+  bool climbs = false;
+  for (const auto& part : p) climbs = climbs || part == "..";
+  if (relative.empty() || p.is_absolute() || climbs) {
+    throw InputError(source, location,
+                     "a relative path inside '" + DisplayPath(base) + "' (no leading '/', no '..'), got '" +
+                         DisplayPath(p) + "'");
+  }
+  const fs::path candidate = base / p;
+  if (!IsSameOrInside(candidate, base)) {
+    throw InputError(source, location,
+                     "a path inside '" + DisplayPath(base) + "', got '" + DisplayPath(p) +
+                         "' (it leads outside through a symbolic link)");
+  }
+  return candidate;
+}
+
+void CheckOutputApart(const NamedPath& out, const std::vector<NamedPath>& inputs) {
+  for (const NamedPath& in : inputs) {
+    if (in.path.empty()) continue;
+    const bool out_in_input = IsSameOrInside(out.path, in.path);
+    const bool input_in_out = IsSameOrInside(in.path, out.path);
+    if (!out_in_input && !input_in_out) continue;
+    const std::string relation = out_in_input && input_in_out ? "it is"
+                                 : out_in_input               ? "it lies inside"
+                                                              : "it contains";
+    throw InputError(out.option + " '" + DisplayPath(out.path) + "'", "",
+                     "an output apart from what the command reads (" + relation + " " + in.option + " '" +
+                         DisplayPath(in.path) + "'; cpsim never writes over its input, with or without --force)");
+  }
+}
+
+std::string OutputMarkerKind(const fs::path& dir) {
+  const fs::path file = dir / kOutputMarkerName;
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) return "";
+  try {
+    const Json j = Json::parse(ReadFileBytes(file, 4096), nullptr, /*allow_exceptions=*/false);
+    if (!j.is_object() || j.value("format", "") != "cpsim-output" || !j.contains("kind") || !j["kind"].is_string()) {
+      return "";
+    }
+    return j["kind"].get<std::string>();
+  } catch (const InputError&) {
+    return "";
+  }
+}
+
+namespace {
+
+std::string MarkerText(const std::string& kind) {
+  return "{\n  \"format\": \"cpsim-output\",\n  \"version\": 1,\n  \"kind\": \"" + kind + "\"\n}\n";
+}
+
+}  // namespace
+
+void PrepareOutputDir(const fs::path& dir, bool force, bool resume, const std::string& kind) {
+  CPSIM_CHECK(!kind.empty(), "PrepareOutputDir needs the kind of output");
+  std::error_code ec;
+  const fs::file_status st = fs::status(dir, ec);
+  if (st.type() != fs::file_type::not_found && ec) {
+    throw InputError(DisplayPath(dir), "", "an output folder cpsim can use (" + AccessProblem(ec) + ")");
+  }
+  if (fs::exists(st)) {
+    if (!fs::is_directory(st)) {
+      throw InputError(DisplayPath(dir), "", "an output folder, but a file of that name exists");
+    }
     const bool empty = fs::is_empty(dir, ec);
+    if (ec) throw InputError(DisplayPath(dir), "", "a readable output folder (" + AccessProblem(ec) + ")");
+    const std::string marker = empty ? std::string() : OutputMarkerKind(dir);
     if (!empty && !force && !resume) {
-      throw InputError(dir.string(), "", "an empty or new output folder; it exists and is not empty (pass --force to overwrite or --resume to continue)");
+      throw InputError(DisplayPath(dir), "",
+                       "an empty or new output folder; it exists and is not empty (pass --force to replace a "
+                       "previous cpsim " + kind + " output there or --resume to continue)");
+    }
+    if (!empty && !marker.empty() && marker != kind) {
+      throw InputError(DisplayPath(dir), "",
+                       "a folder for a cpsim " + kind + " output (its " + kOutputMarkerName +
+                           " says it holds a cpsim " + marker + ": choose another folder)");
     }
     if (!empty && force && !resume) {
-      for (const auto& entry : fs::directory_iterator(dir)) fs::remove_all(entry.path(), ec);
+      if (marker.empty()) {
+        throw InputError(DisplayPath(dir), "",
+                         "a previous cpsim output folder for --force to replace (it has no " +
+                             std::string(kOutputMarkerName) +
+                             ", so its files are not cpsim's, and cpsim never deletes them: move them away or choose "
+                             "another folder)");
+      }
+      for (const auto& entry : fs::directory_iterator(dir, ec)) {
+        fs::remove_all(entry.path(), ec);
+        if (ec) {
+          throw InputError(DisplayPath(entry.path()), "",
+                           "a file cpsim can remove to replace its previous output (" + AccessProblem(ec) + ")");
+        }
+      }
     }
     // Remove temporaries left by an interrupted run.
     std::vector<fs::path> stale;
@@ -76,7 +262,8 @@ void PrepareOutputDir(const fs::path& dir, bool force, bool resume) {
     for (const auto& p : stale) fs::remove(p, ec);
   }
   fs::create_directories(dir, ec);
-  if (ec) throw InputError(dir.string(), "", "a folder cpsim can create (" + ec.message() + ")");
+  if (ec) throw InputError(DisplayPath(dir), "", "a folder cpsim can create (" + AccessProblem(ec) + ")");
+  if (OutputMarkerKind(dir) != kind) WriteFileAtomic(dir / kOutputMarkerName, MarkerText(kind));
 }
 
 }  // namespace cpsim

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
 
 namespace cpsim {
 
@@ -112,11 +113,7 @@ Json ParseChecked(const std::string& text, const std::string& file, const std::f
 }  // namespace
 
 Json ReadJsonFile(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "a readable JSON file (cannot open it)");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  const std::string text = buffer.str();
+  const std::string text = ReadFileBytes(file, kMaxJsonBytes, "a readable JSON file");
   if (text.find_first_not_of(" \t\r\n") == std::string::npos) {
     throw InputError(file.string(), "", "a JSON document, got an empty file");
   }

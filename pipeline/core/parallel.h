@@ -20,8 +20,11 @@ inline int ResolveThreads(int requested) {
   return hw == 0 ? 1 : static_cast<int>(hw);
 }
 
-// Calls fn(i) for i in [0, n) on `threads` threads. The first exception thrown
-// by any item is rethrown on the calling thread after all threads stop.
+// Calls fn(i) for i in [0, n) on `threads` threads. If items throw, the
+// exception of the lowest failing index is rethrown on the calling thread after
+// all threads stop, whatever the thread count or schedule: items are claimed in
+// increasing order, so every lower index was claimed before a failure and runs
+// to its end, and a bad input is reported by the same one line every time.
 inline void ParallelFor(long long n, int threads, const std::function<void(long long)>& fn) {
   threads = std::max(1, std::min<int>(ResolveThreads(threads), static_cast<int>(std::min<long long>(n, 1 << 20))));
   if (n <= 0) return;
@@ -32,6 +35,7 @@ inline void ParallelFor(long long n, int threads, const std::function<void(long 
   std::atomic<long long> next{0};
   std::atomic<bool> failed{false};
   std::exception_ptr error;
+  long long error_index = n;
   std::mutex error_mutex;
   auto worker = [&] {
     while (!failed.load(std::memory_order_relaxed)) {
@@ -41,7 +45,10 @@ inline void ParallelFor(long long n, int threads, const std::function<void(long 
         fn(i);
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
+        if (i < error_index) {
+          error_index = i;
+          error = std::current_exception();
+        }
         failed = true;
       }
     }

@@ -162,6 +162,7 @@ FramePrediction FramePredictionFromJson(const Json& j, const JsonPath& at) {
   CheckKeys(j, {"dataset", "frame_index", "objects"}, at);
   FramePrediction f;
   f.dataset = GetString(Member(j, "dataset", at), at / "dataset");
+  if (!IsValidNameComponent(f.dataset)) (at / "dataset").Fail("a dataset name (one path component of [A-Za-z0-9._-])");
   f.frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", 0, 1LL << 40);
   const Json& objects = Member(j, "objects", at);
   if (!objects.is_array()) (at / "objects").Fail("a list of detections");
@@ -198,6 +199,7 @@ PredictionMeta ReadPredictionMeta(const fs::path& dir) {
 
 void ForEachPrediction(const fs::path& dir, const std::function<void(FramePrediction&&)>& fn) {
   const fs::path file = dir / "predictions.jsonl";
+  CheckReadableFile(file, kMaxJsonLinesBytes, "a readable predictions.jsonl");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string(), "", "a readable predictions.jsonl");
   std::string line;

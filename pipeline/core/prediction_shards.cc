@@ -140,9 +140,12 @@ void MergePredictionShards(const std::vector<fs::path>& shards, const fs::path& 
   std::vector<ShardFolder> ordered;
   for (const auto& [index, k] : by_index) ordered.push_back(folders[k]);
 
+  std::vector<NamedPath> inputs;
+  for (const auto& f : folders) inputs.push_back({"shard " + f.shard.ToString(), f.dir});
+  CheckOutputApart({"--out", out}, inputs);
   std::error_code ec;
   const bool existed = fs::exists(out, ec);
-  PrepareOutputDir(out, force, false);
+  PrepareOutputDir(out, force, false, "predictions");
   try {
     WriteAtomicWith(out / "predictions.jsonl",
                     [&](const fs::path& tmp) { WriteInterleaved(ordered, first.frames, tmp); });

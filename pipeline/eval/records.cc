@@ -3,6 +3,7 @@
 #include <fstream>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
 
 namespace fs = std::filesystem;
 
@@ -94,6 +95,7 @@ void WriteJsonLine(std::ostream& out, const OrderedJson& j) { out << j.dump() <<
 namespace {
 
 void ReadOne(const fs::path& file, RecordSet* part) {
+  CheckReadableFile(file, kMaxJsonLinesBytes, "a readable records file (cpsim-eval-records)");
   std::ifstream in(file);
   if (!in) throw InputError(file.string(), "", "a readable records file (cpsim-eval-records)");
   std::string line;

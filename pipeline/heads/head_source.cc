@@ -4,6 +4,7 @@
 
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
 #include "pipeline/heads/npy_io.h"
 #include "pipeline/heads/onnx_model.h"
 #include "pipeline/heads/synthetic_network.h"
@@ -83,6 +84,8 @@ LetterboxTransform HeadSourceOptions::TransformFor(int image_width, int image_he
 
 std::filesystem::path HeadsDumpDir(const std::filesystem::path& root, const std::string& dataset,
                                    long long frame_index) {
+  // The dataset name comes from data (a manifest): it must not lead outside `root`.
+  CheckNameComponent(dataset, DisplayPath(root), "dataset '" + dataset.substr(0, 60) + "'");
   return root / dataset / FrameStem(frame_index);
 }
 

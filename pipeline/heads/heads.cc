@@ -58,7 +58,10 @@ void CheckHeadTensor(const Tensor3f& t, int i, const std::string& source) {
   const bool heat = IsHeatmapHead(i);
   for (size_t k = 0; k < t.size(); ++k) {
     const float v = d[k];
-    const bool bad = !std::isfinite(v) || (heat && !(v >= 0.0f && v <= 1.0f));
+    // Regression heads are grid cells or relative dims: a value beyond +-1e6 is no
+    // network output, and its products would overflow what a prediction can hold.
+    const bool bad = !std::isfinite(v) || (heat && !(v >= 0.0f && v <= 1.0f)) ||
+                     (!heat && std::abs(v) > kMaxRegressionHeadValue);
     if (bad) {
       const size_t plane = t.plane_size();
       const size_t c = k / plane, y = (k % plane) / static_cast<size_t>(t.width()),
@@ -67,7 +70,7 @@ void CheckHeadTensor(const Tensor3f& t, int i, const std::string& source) {
       s << where << " at (c=" << c << ", y=" << y << ", x=" << x << ")";
       throw InputError(source, s.str(),
                        std::string(heat ? "expected a heatmap value in [0, 1] (after the sigmoid)"
-                                        : "expected a finite value") +
+                                        : "expected a finite value within +-1e6") +
                            ", got " + std::to_string(v));
     }
   }

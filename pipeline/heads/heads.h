@@ -64,8 +64,14 @@ struct Heads {
   bool operator==(const Heads& o) const;
 };
 
+// The largest |value| a regression head (wh, hps, reg, hp_offset, scale) may
+// hold: grid cells or relative dims, so anything larger is no network output
+// (and its products would not fit the prediction format's bounds).
+inline constexpr float kMaxRegressionHeadValue = 1e6f;
+
 // The per-head part of Heads::Check: channel count for head `head_index`,
-// finite values, heatmap range. `source` is named in the error (a file, say).
+// finite values, heatmap range [0, 1], regression values within
+// +-kMaxRegressionHeadValue. `source` is named in the error (a file, say).
 void CheckHeadTensor(const Tensor3f& t, int head_index, const std::string& source);
 
 }  // namespace cpsim

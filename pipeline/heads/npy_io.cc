@@ -245,9 +245,7 @@ std::string EncodeNpy(const Tensor3f& t) {
 }
 
 Tensor3f ReadNpy(const std::filesystem::path& file) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) Fail(file.string(), "an existing .npy file");
-  return DecodeNpy(ReadFileBytes(file), file.string());
+  return DecodeNpy(ReadFileBytes(file, kMaxNpyBytes, "an existing .npy file"), file.string());
 }
 
 void WriteNpy(const std::filesystem::path& file, const Tensor3f& tensor) {

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
 
 namespace cpsim {
 
@@ -33,10 +34,7 @@ void OnnxModelOptions::Check() const {
 OnnxHeadModel::OnnxHeadModel(OnnxModelOptions options) : options_(std::move(options)) {
   options_.Check();
   const std::string file = options_.model.string();
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(options_.model, ec)) {
-    throw InputError(file, "", "expected an existing ONNX model file");
-  }
+  CheckReadableFile(options_.model, kMaxModelBytes, "expected an existing ONNX model file");
   try {
     net_ = cv::dnn::readNetFromONNX(file);
   } catch (const cv::Exception& e) {

@@ -91,7 +91,16 @@ PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame, 
       case ScaleMethod::kNone: break;
     }
     scale_ptr = &scale;
-    pose = ApplyScale(pose, scale);
+    const PoseResult scaled = ApplyScale(pose, scale);
+    if (scale.ok && !PoseWithinBounds(scaled)) {
+      // A factor that puts the box beyond what a prediction can hold (a 1e4 m
+      // known height on a tiny box, say) is a failed recovery, not an output.
+      scale.ok = false;
+      scale.factor = 1.0;
+      scale.status = "the scaled pose is out of range (beyond +-1e6 m)";
+    } else {
+      pose = scaled;
+    }
   }
   FillPrediction(pose, scale_ptr, &p);
   p.scale_method = ScaleMethodName(options.scale);

@@ -1,5 +1,6 @@
 #include "pipeline/pose/pose_result.h"
 
+#include <algorithm>
 #include <cmath>
 #include <bit>
 #include <sstream>
@@ -133,6 +134,16 @@ PreparedPoints PreparePoints(const std::vector<Vec2>& points_px, const std::vect
   return out;
 }
 
+bool PoseWithinBounds(const PoseResult& pose) {
+  double max_3d = pose.dims.cwiseAbs().maxCoeff();
+  double max_2d = pose.rms_reprojection_error_px;
+  for (int i = 0; i < kNumKeypoints; ++i) {
+    max_3d = std::max(max_3d, pose.keypoints_cam[i].cwiseAbs().maxCoeff());
+    max_2d = std::max(max_2d, pose.keypoints_px[i].cwiseAbs().maxCoeff());
+  }
+  return max_3d <= kMaxPoseCoordinate && max_2d <= kMaxPoseCoordinatePx && pose.cam_from_object.IsFinite();
+}
+
 void FinishPoseResult(const Intrinsics& intrinsics, const std::vector<Vec2>& points_px,
                       const std::vector<int>& vertex_indices, bool require_corners_in_front,
                       PoseResult* result) {
@@ -181,6 +192,11 @@ void FinishPoseResult(const Intrinsics& intrinsics, const std::vector<Vec2>& poi
   }
   if (!finite) {
     fail(PoseStatus::kSolverFailed, "non-finite keypoints or reprojection error");
+    return;
+  }
+  // A pose the prediction format cannot hold is a failed solve, not output.
+  if (!PoseWithinBounds(*result)) {
+    fail(PoseStatus::kSolverFailed, "the solution is out of range (beyond +-1e6 units or +-1e15 px)");
     return;
   }
   result->status = PoseStatus::kOk;

@@ -32,6 +32,12 @@ enum class PoseMethod {
 // "none", "iterative", "epnp", "ap3p", "lifting".
 std::string PoseMethodName(PoseMethod m);
 
+// The largest |coordinate| a solved pose may have: its 3D keypoints (model
+// units or metres) and their projections (pixels). The bounds of the prediction
+// format (docs/formats.md, Predictions), so that every pose cpsim writes reads back.
+inline constexpr double kMaxPoseCoordinate = 1e6;
+inline constexpr double kMaxPoseCoordinatePx = 1e15;
+
 struct PoseResult {
   PoseStatus status = PoseStatus::kNotRun;
   // "ok", or one line saying why not (which point, which check, which value).
@@ -63,6 +69,11 @@ struct PoseResult {
   // One line: status, method, points, pose, dims, RMS error, message.
   std::string ToString() const;
 };
+
+// True iff the pose's 3D keypoints and dims are within +-kMaxPoseCoordinate and
+// its projections and RMS reprojection error within +-kMaxPoseCoordinatePx:
+// what the prediction format can hold (docs/formats.md, Predictions).
+bool PoseWithinBounds(const PoseResult& pose);
 
 // Sanity limits on the 2D points given to PnP or lifting (degenerate input gives
 // a failure status, never NaN and never a throw).

@@ -22,9 +22,9 @@ ScaleResult Failure(const std::string& method, const std::string& why) {
 }
 
 ScaleResult Success(ScaleResult r, double factor) {
-  if (!(std::isfinite(factor) && factor > 0.0)) {
+  if (!(std::isfinite(factor) && factor > 0.0 && factor <= kMaxScaleFactor)) {
     std::ostringstream os;
-    os << "the factor " << factor << " is not positive and finite";
+    os << "the factor " << factor << " is not positive, finite and at most " << kMaxScaleFactor;
     r.ok = false;
     r.factor = 1.0;
     r.status = os.str();

@@ -33,6 +33,10 @@ std::string ScaleMethodName(ScaleMethod m);
 // Inverse of ScaleMethodName; throws InputError(source, "", ...) for anything else.
 ScaleMethod ParseScaleMethod(const std::string& name, const std::string& source = "--scale");
 
+// The largest scale factor a recovery may return (metres per model unit): the
+// prediction format's bound on scale_factor.
+inline constexpr double kMaxScaleFactor = 1e6;
+
 struct ScaleResult {
   bool ok = false;
   // Multiply the pose by this (metres per current unit); 1 on failure.

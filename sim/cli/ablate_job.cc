@@ -16,6 +16,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "pipeline/core/image_io.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
 #include "pipeline/core/parallel.h"
@@ -599,9 +600,7 @@ AblationResult RunAblation(const std::vector<DatasetIndex>& datasets, const Abla
       request.frame_index = f.frame_index;
       cv::Mat image;
       if (source->NeedsImage()) {
-        const fs::path rgb = f.dataset->root / "frames" / gts[static_cast<size_t>(n)].rgb_file;
-        image = cv::imread(rgb.string(), cv::IMREAD_COLOR);
-        if (image.empty()) throw InputError(rgb.string(), "", "a readable image (the frame's rgb file)");
+        image = ReadFrameRgb(f.dataset->root, gts[static_cast<size_t>(n)]);
         request.image_bgr = &image;
       }
       const Heads heads = source->Produce(request);
@@ -1184,13 +1183,10 @@ double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// A previous ablation folder (its marker says so) is replaced, with or without
+// --force; a folder holding anything else is refused (PrepareOutputDir).
 void PrepareAblateDir(const fs::path& out, bool force) {
-  std::error_code ec;
-  if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !force && !fs::exists(out / "ablate.json")) {
-    throw InputError(out.string(), "",
-                     "a new folder or one written by 'cpsim ablate' (it exists with other content; pass --force)");
-  }
-  PrepareOutputDir(out, /*force=*/true, false);
+  PrepareOutputDir(out, force || OutputMarkerKind(out) == "ablation", false, "ablation");
 }
 
 }  // namespace
@@ -1298,6 +1294,8 @@ AblateJobResult RunAblateJob(const AblateOptions& o, std::ostream& log) {
   } else {
     datasets = SelectDatasets(o.data, categories);  // bad data fails before anything is written
   }
+  // A previous ablation folder is replaced: never one holding what this run reads.
+  CheckOutputApart({"--out", o.out}, {{"--data", o.data}, {"--heads", o.infer.heads.path}});
   std::error_code ec;
   const bool existed = fs::exists(o.out, ec);
   PrepareAblateDir(o.out, o.force);
@@ -1574,8 +1572,9 @@ GoldenFile MeasureGolden(const GoldenFile& golden, const RegressOptions& o, std:
     }
     cleanup.dir = work;
     cleanup.active = remove_work;
+    if (!remove_work) CheckOutputApart({"--work", work}, {{"--golden", o.golden}});
     for (const auto& c : golden.categories) sim::BuiltinScene(c);
-    PrepareOutputDir(work / "data", /*force=*/true, false);
+    PrepareOutputDir(work / "data", /*force=*/true, false, "dataset");
     RenderBuiltinSuite(golden.categories, golden.frames, golden.seed, golden.samples_per_pixel, o.threads,
                 sim::ProgressMode::kNone, work / "data", log);
     data = work / "data";

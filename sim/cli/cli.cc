@@ -5,6 +5,7 @@
 #include <string>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
 #include "sim/cli/command.h"
 
 namespace {
@@ -85,6 +86,12 @@ int RunCli(int argc, char** argv) {
     return 2;
   } catch (const cpsim::InputError& e) {
     std::fprintf(stderr, "%s: error: %s\n", name.c_str(), OneLine(e.what()).c_str());
+    return 2;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A file-system call without an error code threw: its own text ("filesystem
+    // error: status: ... [path]") is replaced by cpsim's form, naming the path.
+    std::fprintf(stderr, "%s: error: %s: %s\n", name.c_str(), OneLine(cpsim::DisplayPath(e.path1())).c_str(),
+                 cpsim::AccessProblem(e.code()).c_str());
     return 2;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr, "%s: error: out of memory\n", name.c_str());

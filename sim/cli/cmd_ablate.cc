@@ -73,9 +73,10 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                   "or adds a sweep); repeatable");
   app->add_option("--protocol", args->protocol, "Evaluation protocol of every table: centerpose, objectron, strict")
       ->default_val(args->protocol);
-  app->add_option("--progress", args->progress, "Rendering progress: auto, bar, lines, none")
+  app->add_option("--progress", args->progress,
+                  "Rendering and ablation progress on stderr: auto, bar, lines, none (none: nothing but errors)")
       ->default_val(args->progress);
-  app->add_flag("--force", args->force, "Replace a non-empty --out that does not hold a previous ablation");
+  app->add_flag("--force", args->force, "Accepted for scripts: a previous ablation folder is replaced without it, any other non-empty folder is refused even with it (docs/cli.md)");
   app->add_flag("--no-html", args->no_html, "Do not write report/index.html");
   AddInferOptions(app, &args->infer, false);
   commands.push_back({app, [args] {
@@ -129,7 +130,11 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                           }
                           if (!replaced) o.sweep_specs.push_back(s);
                         }
-                        const AblateJobResult r = RunAblateJob(o, std::cerr);
+                        // --progress none silences the progress log too (an error stays one line).
+                        std::ostringstream quiet;
+                        std::ostream& log = o.progress == sim::ProgressMode::kNone ? static_cast<std::ostream&>(quiet)
+                                                                                    : std::cerr;
+                        const AblateJobResult r = RunAblateJob(o, log);
                         std::cout << AblationToMarkdown(r.ablation);
                         std::cout << std::fixed << std::setprecision(1) << "cpsim ablate: rendered in "
                                   << r.render_seconds << " s, ablation " << r.ablate_seconds << " s ("

@@ -94,7 +94,8 @@ void AddInferOptions(CLI::App* app, InferArgs* a, bool with_dump) {
                   "Metric scale recovery: plane (ground plane, Objectron), height (--height), depth (the "
                   "dataset's depth image), gt (oracle), none (unit-height box)")
       ->default_val(a->scale);
-  app->add_option("--height", a->height, "Known object height in metres for --scale height");
+  app->add_option("--height", a->height, "Known object height in metres for --scale height, in [1e-4, 1e4]")
+      ->check(CLI::Range(1e-4, 1e4));
   app->add_option("--gt-scale", a->gt_scale,
                   "With --scale gt: gt_height (true height) or gt_centre_depth (true centre depth)")
       ->default_val(a->gt_scale);
@@ -143,7 +144,7 @@ void RegisterInfer(CLI::App& root, CommandList& commands) {
       "detections with CenterPose's fields plus pose and 3D keypoints (docs/formats.md, Predictions)");
   app->add_option("--data", *data, "Dataset or suite folder (made by 'cpsim render' or 'cpsim run')")->required();
   app->add_option("--out", *out, "Prediction folder to write (meta.json, predictions.jsonl)")->required();
-  app->add_flag("--force", *force, "Replace a non-empty --out");
+  app->add_flag("--force", *force, "Replace a non-empty --out (and --dump-heads) holding a previous cpsim output of the same kind");
   AddInferOptions(app, args.get(), true);
   app->add_option("--shard", *shard,
                   "Infer only shard I of N (the frames n % N == I, n counting the frames of every dataset in "
@@ -186,7 +187,7 @@ void RegisterEval(CLI::App& root, CommandList& commands) {
       ->default_val(args->rotations)
       ->check(CLI::Range(1, 100000));
   app->add_flag("--no-mug-symmetry", args->no_mug_symmetry, "Treat mugs as non-symmetric");
-  app->add_flag("--force", args->force, "Replace a non-empty --out");
+  app->add_flag("--force", args->force, "Replace a non-empty --out holding a previous cpsim report");
   commands.push_back({app, [args] {
                         EvalOptions o = EvalOptions::ForProtocol(ParseProtocol(args->protocol, "--protocol", ""));
                         o.symmetry.rotations = args->rotations;
@@ -194,8 +195,9 @@ void RegisterEval(CLI::App& root, CommandList& commands) {
                         o.Check();
                         namespace fs = std::filesystem;
                         const fs::path out = args->out;
+                        CheckOutputApart({"--out", out}, {{"--data", args->data}, {"--pred", args->pred}});
                         const bool existed = fs::exists(out);
-                        PrepareOutputDir(out, args->force, false);
+                        PrepareOutputDir(out, args->force, false, "report");
                         EvalReport report;
                         // Records stream to a temporary file (memory stays flat); on bad
                         // input nothing is left behind.

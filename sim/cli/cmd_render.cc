@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
 #include "pipeline/core/prediction_shards.h"
 #include "sim/cli/command.h"
 #include "sim/cli/shard_option.h"
@@ -78,7 +79,7 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
   AddShardCountOption(app, &args->shard_count);
   app->add_flag("--resume", args->resume,
                 "Keep the complete frames of an interrupted run in --out and render the missing ones");
-  app->add_flag("--force", args->force, "Replace the content of a non-empty --out");
+  app->add_flag("--force", args->force, "Replace a non-empty --out holding a previous cpsim dataset");
   app->add_option("--format", args->format,
                   "Also export: cpsim (only cpsim's layout), centerpose (CenterPose's JSON in its OpenGL frame), "
                   "dope (DOPE/NVISII JSON)")
@@ -100,6 +101,11 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
                         o.write.depth_compression = sim::ParseDepthCompression(args->depth_compression);
                         const sim::SceneSpec spec = sim::LoadScene(args->scene);
                         o.out = args->out;
+                        // --force clears the folder: never one holding the scene file being read.
+                        std::error_code ec;
+                        if (args->force && std::filesystem::exists(args->scene, ec)) {
+                          CheckOutputApart({"--out", o.out}, {{"--scene", args->scene}});
+                        }
                         o.frames = args->frames;
                         if (!args->seed.empty()) {
                           try {
@@ -138,7 +144,7 @@ void RegisterMerge(CLI::App& root, CommandList& commands) {
   app->add_option("shards", args->shards, "Shard dataset folders, or prediction shard folders (any order)")
       ->required();
   app->add_option("--out", args->out, "Merged dataset (or prediction) folder")->required();
-  app->add_flag("--force", args->force, "Replace the content of a non-empty --out");
+  app->add_flag("--force", args->force, "Replace a non-empty --out holding a previous cpsim dataset");
   commands.push_back({app, [args] {
                         std::vector<std::filesystem::path> shards(args->shards.begin(), args->shards.end());
                         if (IsPredictionFolder(shards.front())) {

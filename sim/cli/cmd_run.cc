@@ -43,7 +43,7 @@ void RegisterRun(CLI::App& root, CommandList& commands) {
       ->default_val(args->protocol);
   app->add_option("--progress", args->progress, "Progress output: auto, bar, lines, none")
       ->default_val(args->progress);
-  app->add_flag("--force", args->force, "Replace a non-empty --out that does not hold a previous run");
+  app->add_flag("--force", args->force, "Accepted for scripts: a previous run folder is replaced without it, any other non-empty folder is refused even with it (docs/cli.md)");
   app->add_flag("--no-html", args->no_html, "Do not write the HTML report (report/index.html)");
   AddInferOptions(app, &args->infer, false);
   commands.push_back({app, [args] {

@@ -8,7 +8,7 @@
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
-#include "pipeline/core/image_file_check.h"
+#include "pipeline/core/image_io.h"
 #include "sim/cli/command.h"
 #include "sim/cli/viz.h"
 
@@ -17,15 +17,6 @@ namespace fs = std::filesystem;
 namespace cpsim::cli {
 namespace {
 
-cv::Mat ReadImage(const fs::path& file) {
-  // Checked before decoding: libpng would print its own line for a truncated file.
-  const std::string bytes = ReadFileBytes(file);
-  CheckEncodedImage(bytes, file.string());
-  cv::Mat im = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
-                            cv::IMREAD_COLOR);
-  if (im.empty()) throw InputError(file.string(), "", "a readable image");
-  return im;
-}
 
 // Predictions by (dataset, frame index), read once.
 std::map<std::pair<std::string, long long>, FramePrediction> LoadPredictions(const std::string& pred) {
@@ -78,9 +69,12 @@ void RegisterShow(CLI::App& root, CommandList& commands) {
                         o.show_targets_only = !args->all_objects;
                         o.scale = args->scale;
                         const auto predictions = LoadPredictions(args->pred);
+                        fs::path final_out;  // set below, before any overlay is drawn
                         auto overlay = [&](const fs::path& annotation_file, const std::string& dataset) {
                           const FrameAnnotation gt = ReadFrameAnnotation(annotation_file);
-                          const cv::Mat image = ReadImage(annotation_file.parent_path() / gt.rgb_file);
+                          const fs::path image_file = annotation_file.parent_path() / gt.rgb_file;
+                          CheckOutputApart({"--out", final_out}, {{"the image of FRAME", image_file}});
+                          const cv::Mat image = ReadImageFileBgr(image_file, gt.intrinsics.width, gt.intrinsics.height, "the frame's rgb image");
                           const std::string name = dataset.empty() ? gt.scene : dataset;
                           const auto it = predictions.find({name, gt.frame_index});
                           if (!args->pred.empty() && it == predictions.end()) {
@@ -90,6 +84,18 @@ void RegisterShow(CLI::App& root, CommandList& commands) {
                           return DrawOverlay(image, gt, it == predictions.end() ? nullptr : &it->second, o);
                         };
                         std::string out = args->out;
+                        // The picture must not land on (or inside) what is drawn: a frame's
+                        // annotation or image, its dataset, the predictions.
+                        std::vector<NamedPath> inputs = {{"--pred", args->pred}, {"FRAME", args->frame}};
+                        const fs::path frames_dir = ResolvedPath(args->frame).parent_path();
+                        if (!args->sheet && frames_dir.filename() == "frames") {
+                          inputs.push_back({"the dataset of FRAME", frames_dir.parent_path()});
+                        }
+                        const std::string default_out =
+                            args->sheet ? std::string("sheet.png")
+                                        : fs::path(args->frame).stem().string() + "_overlay.png";
+                        final_out = out.empty() ? default_out : out;
+                        CheckOutputApart({"--out", final_out}, inputs);
                         if (!args->sheet) {
                           if (fs::is_directory(args->frame)) {
                             throw InputError(args->frame, "", "a frame annotation file (use --sheet for a folder)");

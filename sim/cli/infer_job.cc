@@ -4,6 +4,7 @@
 
 #include <mutex>
 
+#include "pipeline/core/image_io.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_io.h"
 #include "pipeline/core/fs_util.h"
@@ -60,13 +61,7 @@ FramePrediction InferDatasetFrame(const FrameJob& job, const HeadSource& source,
   request.frame_index = job.frame_index;
   cv::Mat image;
   if (source.NeedsImage()) {
-    const fs::path rgb = ds.root / "frames" / gt.rgb_file;
-    // Checked before decoding: libpng would print its own line for a truncated file.
-    const std::string bytes = ReadFileBytes(rgb);
-    CheckEncodedImage(bytes, rgb.string());
-    image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
-                         cv::IMREAD_COLOR);
-    if (image.empty()) throw InputError(rgb.string(), "", "a readable image (the frame's rgb file)");
+    image = ReadFrameRgb(ds.root, gt);
     request.image_bgr = &image;
   }
   const Heads heads = source.Produce(request);
@@ -124,6 +119,11 @@ std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& data
 
 InferSummary RunInference(const fs::path& data, const fs::path& out, const InferOptions& options, bool force) {
   options.Check();
+  // Nothing that is read may be written over: checked before anything is touched.
+  std::vector<NamedPath> inputs = {{"--data", data}};
+  if (!options.heads.path.empty()) inputs.push_back({"--heads", options.heads.path});
+  CheckOutputApart({"--out", out}, inputs);
+  if (!options.dump_heads.empty()) CheckOutputApart({"--dump-heads", options.dump_heads}, inputs);
   const std::vector<DatasetIndex> datasets = OpenDatasets(data);
   const std::unique_ptr<HeadSource> source = MakeHeadSource(options.heads, options.head_options);
   // Both output folders (--out and --dump-heads, which may lie inside --out) are
@@ -132,10 +132,10 @@ InferSummary RunInference(const fs::path& data, const fs::path& out, const Infer
   std::error_code ec;
   const bool out_existed = fs::exists(out, ec);
   const bool dump_existed = !options.dump_heads.empty() && fs::exists(options.dump_heads, ec);
-  PrepareOutputDir(out, force, false);
+  PrepareOutputDir(out, force, false, "predictions");
   InferSummary summary;
   try {
-    if (!options.dump_heads.empty()) PrepareOutputDir(options.dump_heads, force, false);
+    if (!options.dump_heads.empty()) PrepareOutputDir(options.dump_heads, force, false, "heads");
     const std::vector<FramePrediction> predictions = InferDatasets(datasets, *source, options, &summary);
     PredictionMeta meta;
     meta.info = options.ToJson();

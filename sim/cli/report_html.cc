@@ -9,6 +9,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "pipeline/core/image_io.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
 #include "pipeline/eval/report_io.h"
@@ -313,9 +314,7 @@ cv::Mat RenderBestWorstSheet(const std::vector<OverlayPick>& picks, const std::v
                        "prediction " + std::to_string(p.prediction_index) + " (for the overlay)");
     }
     const FrameAnnotation gt = ds->ReadFrame(p.frame_index);
-    const fs::path rgb = ds->root / "frames" / gt.rgb_file;
-    const cv::Mat image = cv::imread(rgb.string(), cv::IMREAD_COLOR);
-    if (image.empty()) throw InputError(rgb.string(), "", "a readable image (the frame's rgb file)");
+    const cv::Mat image = ReadFrameRgb(ds->root, gt);
     FramePrediction one;
     one.dataset = p.dataset;
     one.frame_index = p.frame_index;

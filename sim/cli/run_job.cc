@@ -22,16 +22,10 @@ double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// A run folder may be replaced without --force when it holds a previous run.
+// A previous run folder (its marker says so) is replaced, with or without
+// --force; a folder holding anything else is refused (PrepareOutputDir).
 void PrepareRunDir(const fs::path& out, bool force) {
-  std::error_code ec;
-  if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !force) {
-    if (!fs::exists(out / "run.json")) {
-      throw InputError(out.string(), "",
-                       "a new folder or one written by 'cpsim run' (it exists with other content; pass --force)");
-    }
-  }
-  PrepareOutputDir(out, /*force=*/true, false);
+  PrepareOutputDir(out, force || OutputMarkerKind(out) == "run", false, "run");
 }
 
 }  // namespace
@@ -146,7 +140,7 @@ RunResult RunMainJob(const RunOptions& o, std::ostream& log) {
 
   t0 = std::chrono::steady_clock::now();
   const fs::path report_dir = o.out / "report";
-  PrepareOutputDir(report_dir, true, false);
+  PrepareOutputDir(report_dir, true, false, "report");
   WriteAtomicWith(report_dir / "records.jsonl", [&](const fs::path& tmp) {
     std::ofstream records(tmp, std::ios::binary);
     result.report = EvaluateStoredPredictions(data, pred, o.eval, &records);

@@ -60,6 +60,41 @@ Box2 CornerBounds(const Keypoints2& kps) {
   return b;
 }
 
+struct AloneRegion {
+  PixelRegion region;
+  bool exact = false;  // the region holds the whole silhouette
+};
+
+// The region of the alone pass: the projected cuboid's bounds (one pixel of
+// slack, pixel centres at integers) when every corner is in front of the camera
+// and they fit the budget; otherwise a window of alone_region_margin_images
+// image sizes around the image (the cuboid's bounds clipped to it).
+AloneRegion AloneRegionFor(const Box2& corners, bool all_in_front, const Intrinsics& k,
+                           const GroundTruthOptions& options) {
+  const double x0 = std::floor(corners.x_min) - 1, y0 = std::floor(corners.y_min) - 1;
+  const double x1 = std::ceil(corners.x_max) + 2, y1 = std::ceil(corners.y_max) + 2;
+  const double budget = std::min<double>(static_cast<double>(options.alone_budget_images) * k.width * k.height,
+                                         static_cast<double>(kMaxImagePixels));
+  constexpr double kCoordinateLimit = 1 << 24;  // RenderAlone's bound on region coordinates
+  AloneRegion out;
+  if (all_in_front && (x1 - x0) * (y1 - y0) <= budget && std::abs(x0) < kCoordinateLimit &&
+      std::abs(x1) < kCoordinateLimit && std::abs(y0) < kCoordinateLimit && std::abs(y1) < kCoordinateLimit) {
+    out.region = PixelRegion{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1), static_cast<int>(y1)};
+    out.exact = true;
+    return out;
+  }
+  const int margin_x = options.alone_region_margin_images * k.width;
+  const int margin_y = options.alone_region_margin_images * k.height;
+  out.region = PixelRegion{-margin_x, -margin_y, k.width + margin_x, k.height + margin_y};
+  if (all_in_front) {
+    auto clampi = [](double v, int lo, int hi) { return static_cast<int>(std::clamp(v, double(lo), double(hi))); };
+    out.region = PixelRegion{clampi(x0, -margin_x, k.width + margin_x), clampi(y0, -margin_y, k.height + margin_y),
+                             clampi(x1, -margin_x, k.width + margin_x), clampi(y1, -margin_y, k.height + margin_y)};
+  }
+  out.exact = false;
+  return out;
+}
+
 }  // namespace
 
 FrameAnnotation ComputeGroundTruth(const SceneInstance& scene, const RenderScene& render_scene,
@@ -120,20 +155,12 @@ FrameAnnotation ComputeGroundTruth(const SceneInstance& scene, const RenderScene
 
     // The object alone on an unbounded sensor: the pixel-centre rays over the
     // bounds of its projected cuboid (the silhouette lies inside the projection of
-    // the cuboid's convex hull when the cuboid is in front of the camera).
-    const int margin_x = options.alone_region_margin_images * k.width;
-    const int margin_y = options.alone_region_margin_images * k.height;
-    PixelRegion region{-margin_x, -margin_y, k.width + margin_x, k.height + margin_y};
+    // the cuboid's convex hull when the cuboid is in front of the camera), so
+    // the fractions are exact; see GroundTruthOptions for the one fallback.
     const Box2 corners = CornerBounds(a.keypoints_2d);
-    if (all_in_front) {
-      const double x0 = corners.x_min, y0 = corners.y_min, x1 = corners.x_max, y1 = corners.y_max;
-      auto clampi = [](double v, int lo, int hi) { return static_cast<int>(std::clamp(v, double(lo), double(hi))); };
-      region = PixelRegion{clampi(std::floor(x0) - 1, -margin_x, k.width + margin_x),
-                           clampi(std::floor(y0) - 1, -margin_y, k.height + margin_y),
-                           clampi(std::ceil(x1) + 2, -margin_x, k.width + margin_x),
-                           clampi(std::ceil(y1) + 2, -margin_y, k.height + margin_y)};
-    }
-    const AloneResult alone = render_scene.RenderAlone(static_cast<int>(idx), region);
+    const AloneRegion alone_region = AloneRegionFor(corners, all_in_front, k, options);
+    const AloneResult alone = render_scene.RenderAlone(static_cast<int>(idx), alone_region.region);
+    a.visibility_exact = alone_region.exact;
     a.visible_pixels = frame.visible_pixels[idx];
     if (alone.hit_pixels > 0) {
       a.visible_fraction = std::min(1.0, static_cast<double>(a.visible_pixels) / static_cast<double>(alone.hit_pixels));

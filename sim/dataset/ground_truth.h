@@ -32,9 +32,15 @@ struct GroundTruthOptions {
   double supported_tolerance_m = 1e-4;
   // A hit closer than this to the keypoint does not occlude it, metres.
   double occlusion_epsilon_m = 1e-4;
-  // The unbounded-sensor region of the alone pass is clipped to this many image
-  // sizes around the image (guards against objects that reach behind the camera).
+  // The alone pass (visible and truncation fractions, bbox_amodal) traces the
+  // bounds of the projected cuboid, which hold the whole silhouette when every
+  // corner is in front of the camera: exact. Only when a corner is behind the
+  // camera (the silhouette is unbounded) or those bounds exceed
+  // alone_budget_images image areas is it clipped to a window of
+  // alone_region_margin_images image sizes around the image, and the object's
+  // visibility_exact is false.
   int alone_region_margin_images = 2;
+  int alone_budget_images = 25;  // the cost of the clipped window: (1 + 2 x 2)^2 image areas
 };
 
 FrameAnnotation ComputeGroundTruth(const SceneInstance& scene, const RenderScene& render_scene,

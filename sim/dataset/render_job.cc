@@ -12,7 +12,10 @@
 
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/exr_io.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/image_io.h"
+#include "pipeline/core/parallel.h"
 #include "sim/render/renderer.h"
 #include "sim/scene/sampler.h"
 
@@ -38,7 +41,8 @@ void RenderJobOptions::Check() const {
   write.Check();
 }
 
-DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, ExportFormat format) {
+DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, const WriteOptions& write) {
+  const ExportFormat format = write.format;
   DatasetManifest m;
   m.scene = spec.name;
   m.category = spec.category;
@@ -48,6 +52,13 @@ DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long lon
   m.extra["writer"] = "cpsim";
   m.extra["scene_file"] = "scene.yaml";
   m.extra["image"] = {{"width", spec.image.width}, {"height", spec.image.height}};
+  // The encoder settings: a resumed or sharded dataset must not mix encodings.
+  m.extra["encoding"] = {
+      {"png_compression",
+       write.png_compression == WriteOptions::kPngFast ? std::string("fast") : std::to_string(write.png_compression)},
+      {"depth_compression", write.depth_compression == WriteOptions::DepthCompression::kZip ? "zip" : "none"},
+      {"depth", write.write_depth},
+      {"instance", write.write_instance}};
   return m;
 }
 
@@ -109,7 +120,7 @@ class Progress {
 };
 
 // Prepares the output folder (see RenderDataset for the rules).
-void PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_text) {
+void PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_text, const std::string& scene_text) {
   const fs::path manifest_path = o.out / "manifest.json";
   std::error_code ec;
   const bool exists_nonempty = fs::exists(o.out, ec) && fs::is_directory(o.out, ec) && !fs::is_empty(o.out, ec);
@@ -119,8 +130,15 @@ void PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_te
     if (o.resume || o.shard.count > 1) {
       if (has_manifest && !same) {
         throw InputError(manifest_path.string(), "",
-                         "the manifest of the same scene, seed, frame count and format to resume or fill shards "
-                         "(this folder holds a different dataset; pass --force to replace it)");
+                         "the manifest of the same scene, seed, frame count, format and encoder options to resume "
+                         "or fill shards (this folder holds a different dataset; pass --force to replace it)");
+      }
+      const fs::path scene_path = o.out / "scene.yaml";
+      if (has_manifest && fs::exists(scene_path, ec) &&
+          ReadFileBytes(scene_path, kMaxSceneBytes, "the dataset's resolved scene") != scene_text) {
+        throw InputError(scene_path.string(), "",
+                         "the same resolved scene to resume or fill shards (the scene file changed since this "
+                         "dataset was rendered: its frames would mix two scenes; render into a new folder)");
       }
       if (!has_manifest && o.resume) {
         throw InputError(o.out.string(), "", "a cpsim dataset folder to resume (no manifest.json)");
@@ -130,15 +148,16 @@ void PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_te
         for (const auto& e : fs::directory_iterator(o.out)) {
           const std::string name = e.path().filename().string();
           const bool ours = name == "frames" || name == "centerpose" || name == "dope" ||
-                            name.rfind("manifest.json", 0) == 0 || name.rfind("scene.yaml", 0) == 0;
+                            name.rfind("manifest.json", 0) == 0 || name.rfind("scene.yaml", 0) == 0 ||
+                            name.rfind(kOutputMarkerName, 0) == 0;
           if (!ours) throw InputError(o.out.string(), "", "an empty folder or a dataset of the same scene for shards");
         }
       }
-      PrepareOutputDir(o.out, false, true);
+      PrepareOutputDir(o.out, false, true, "dataset");
       return;
     }
   }
-  PrepareOutputDir(o.out, o.force, false);
+  PrepareOutputDir(o.out, o.force, false, "dataset");
 }
 
 }  // namespace
@@ -149,23 +168,31 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
   const std::uint64_t seed = options.seed.value_or(spec.seed);
   spec.seed = seed;
   spec.Check();
-  const DatasetManifest manifest = MakeManifest(spec, seed, options.frames, options.write.format);
+  const DatasetManifest manifest = MakeManifest(spec, seed, options.frames, options.write);
   const std::string manifest_text = DumpJson(ToJson(manifest));
-  PrepareDatasetDir(options, manifest_text);
-  WriteFileAtomic(options.out / "manifest.json", manifest_text);
-  WriteResolvedScene(options.out / "scene.yaml", spec);
+  const std::string scene_text = ResolvedSceneYaml(spec);
+  PrepareDatasetDir(options, manifest_text, scene_text);
 
   std::ostream& log = options.log ? *options.log : std::cerr;
   std::vector<long long> frames_to_render;
+  std::vector<long long> kept;
   RenderJobResult result;
   for (long long i = 0; i < options.frames; ++i) {
     if (!options.shard.Owns(i)) continue;
     if ((options.resume || options.shard.count > 1) && fs::exists(options.out / "frames" / (FrameStem(i) + ".json"))) {
-      ++result.skipped;
+      kept.push_back(i);
       continue;
     }
     frames_to_render.push_back(i);
   }
+  // Kept frames are verified, not trusted, before anything is written: each
+  // parses and its images decode at the annotated size (a truncated or
+  // replaced file is refused with one line).
+  ParallelFor(static_cast<long long>(kept.size()), options.threads,
+              [&](long long k) { VerifyDatasetFrame(options.out, kept[static_cast<size_t>(k)]); });
+  result.skipped = static_cast<long long>(kept.size());
+  WriteFileAtomic(options.out / "manifest.json", manifest_text);
+  WriteFileAtomic(options.out / "scene.yaml", scene_text);
   Progress progress(options.progress, log, options.label.empty() ? spec.name : options.label,
                     static_cast<long long>(frames_to_render.size()));
   const auto start = std::chrono::steady_clock::now();
@@ -196,7 +223,51 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
   return result;
 }
 
+void VerifyDatasetFrame(const fs::path& dir, long long frame_index) {
+  const fs::path json = dir / "frames" / (FrameStem(frame_index) + ".json");
+  const FrameAnnotation a = ReadFrameAnnotation(json);
+  if (a.frame_index != frame_index) {
+    throw InputError(json.string(), "key 'frame_index'",
+                     "expected " + std::to_string(frame_index) + " (the frame of this file name), got " +
+                         std::to_string(a.frame_index));
+  }
+  ReadFrameRgb(dir, a);
+  for (const std::string* name : {&a.depth_file, &a.instance_file, &a.normals_file}) {
+    if (name->empty()) continue;
+    const fs::path file = dir / "frames" / *name;
+    const ExrImage image = ReadExr(file);
+    if (image.width != a.intrinsics.width || image.height != a.intrinsics.height) {
+      throw InputError(file.string(), "",
+                       "an EXR image of " + std::to_string(a.intrinsics.width) + "x" +
+                           std::to_string(a.intrinsics.height) + " pixels, as the annotation says (it is " +
+                           std::to_string(image.width) + "x" + std::to_string(image.height) + ")");
+    }
+  }
+}
+
 namespace {
+// Throws InputError unless frame i's annotation and the image files it names
+// have the same bytes in the dataset folders a and b.
+void CheckSameFrameFiles(const fs::path& a, const fs::path& b, long long i) {
+  const std::string stem = FrameStem(i);
+  const fs::path ja = a / "frames" / (stem + ".json");
+  const fs::path jb = b / "frames" / (stem + ".json");
+  std::vector<std::string> names = {stem + ".json"};
+  const FrameAnnotation annotation = ReadFrameAnnotation(ja);
+  for (const std::string* n : {&annotation.rgb_file, &annotation.depth_file, &annotation.instance_file,
+                               &annotation.normals_file}) {
+    if (!n->empty()) names.push_back(*n);
+  }
+  for (const std::string& name : names) {
+    const fs::path fa = a / "frames" / name;
+    const fs::path fb = b / "frames" / name;
+    if (ReadFileBytes(fa, kMaxImageBytes, "a frame file") != ReadFileBytes(fb, kMaxImageBytes, "a frame file")) {
+      throw InputError(fb.string(), "",
+                       "the same bytes as " + fa.string() +
+                           " (both shards hold frame " + std::to_string(i) + ": overlapping shards must agree)");
+    }
+  }
+}
 // Writes the merged dataset into the prepared folder `out` (MergeDatasets).
 void WriteMergedFiles(const std::vector<fs::path>& shards, const std::vector<int>& owner,
                       const DatasetManifest& manifest, const std::string& manifest_text, const std::string& scene_text,
@@ -205,6 +276,9 @@ void WriteMergedFiles(const std::vector<fs::path>& shards, const std::vector<int
 
 void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, bool force) {
   if (shards.empty()) throw InputError("cpsim merge", "", "at least one shard folder");
+  std::vector<NamedPath> inputs;
+  for (size_t k = 0; k < shards.size(); ++k) inputs.push_back({"shard " + std::to_string(k + 1), shards[k]});
+  CheckOutputApart({"--out", out}, inputs);
   std::string manifest_text;
   std::string scene_text;
   for (const auto& s : shards) {
@@ -212,12 +286,16 @@ void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, boo
     if (!fs::exists(m)) throw InputError(s.string(), "", "a cpsim dataset folder (no manifest.json)");
     DatasetManifestFromJson(ReadJsonFile(m), JsonPath(m.string()));  // validates
     const std::string text = ReadFileBytes(m);
+    const std::string scene = ReadFileBytes(s / "scene.yaml", kMaxSceneBytes, "the shard's resolved scene");
     if (manifest_text.empty()) {
       manifest_text = text;
-      scene_text = ReadFileBytes(s / "scene.yaml");
+      scene_text = scene;
     } else if (text != manifest_text) {
       throw InputError(m.string(), "", "the same manifest as " + (shards[0] / "manifest.json").string() +
-                                           " (shards of one dataset: same scene, seed, frames, format)");
+                                           " (shards of one dataset: same scene, seed, frames, format, encoding)");
+    } else if (scene != scene_text) {
+      throw InputError((s / "scene.yaml").string(), "",
+                       "the same resolved scene as " + (shards[0] / "scene.yaml").string() + " (shards of one dataset)");
     }
   }
   const DatasetManifest manifest = DatasetManifestFromJson(Json::parse(manifest_text), JsonPath("manifest"));
@@ -227,8 +305,14 @@ void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, boo
   std::vector<int> owner;
   for (long long i = 0; i < manifest.frame_count; ++i) {
     int o = -1;
-    for (size_t k = 0; k < shards.size() && o < 0; ++k) {
-      if (fs::exists(shards[k] / "frames" / (FrameStem(i) + ".json"))) o = static_cast<int>(k);
+    for (size_t k = 0; k < shards.size(); ++k) {
+      if (!fs::exists(shards[k] / "frames" / (FrameStem(i) + ".json"))) continue;
+      if (o < 0) {
+        o = static_cast<int>(k);
+      } else {
+        // Overlapping shards must hold the same frame, byte for byte.
+        CheckSameFrameFiles(shards[static_cast<size_t>(o)], shards[k], i);
+      }
     }
     if (o < 0) {
       throw InputError(shards[0].string(), "", "every frame in some shard (frame " + std::to_string(i) +
@@ -236,9 +320,13 @@ void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, boo
     }
     owner.push_back(o);
   }
+  // Every frame kept is verified (it parses, its images read at the annotated size).
+  ParallelFor(manifest.frame_count, 0, [&](long long i) {
+    VerifyDatasetFrame(shards[static_cast<size_t>(owner[static_cast<size_t>(i)])], i);
+  });
   std::error_code ec;
   const bool existed = fs::exists(out, ec);
-  PrepareOutputDir(out, force, false);
+  PrepareOutputDir(out, force, false, "dataset");
   try {
     WriteMergedFiles(shards, owner, manifest, manifest_text, scene_text, out);
   } catch (...) {

@@ -56,7 +56,15 @@ struct RenderJobResult {
 };
 
 // The manifest of a dataset of `spec` (seed already resolved) with `frames` frames.
-DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, ExportFormat format);
+// Its extra.encoding records the encoder settings of `write`.
+DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, const WriteOptions& write);
+
+// Throws InputError unless frame `frame_index` of the dataset at `dir` is
+// complete and what its files say: the annotation parses (the strict reader)
+// and names this frame, and every image it lists (rgb PNG, depth / id / normals
+// EXR) reads and has the annotated size. What --resume and merge check of each
+// frame they keep.
+void VerifyDatasetFrame(const std::filesystem::path& dir, long long frame_index);
 
 // Renders the shard's frames of the dataset into options.out. An existing
 // non-empty folder is an InputError unless --force (replaced), --resume, or it

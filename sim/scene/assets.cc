@@ -64,11 +64,12 @@ class MemoryIStream : public Imf::IStream {
 
 std::string ReadBytes(const ResolvedAsset& asset, const std::string& source, const std::string& location) {
   if (asset.embedded != nullptr) return std::string(asset.embedded->Text());
-  std::ifstream in(asset.path, std::ios::binary);
-  if (!in) throw InputError(source, location, "expected a readable asset file '" + asset.path.string() + "'");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
+  try {
+    return ReadFileBytes(asset.path, kMaxAssetBytes, "an asset file");
+  } catch (const InputError& e) {
+    throw InputError(source, location, "expected a readable asset file '" + DisplayPath(asset.path) + "' (" +
+                                           e.expectation() + ")");
+  }
 }
 
 std::string Extension(const ResolvedAsset& asset) {
@@ -154,7 +155,21 @@ ResolvedAsset ResolveAsset(const std::string& reference, const std::filesystem::
     throw InputError(source, location, "expected an existing asset file, got '" + reference + "'");
   }
   if (!base_dir.empty()) {
+    // A relative reference stays inside the scene's folder (no '..', no
+    // symbolic link out of it); docs/scene-format.md, "Assets".
+    bool climbs = false;
+    for (const auto& part : p) climbs = climbs || part == "..";
+    if (climbs) {
+      throw InputError(source, location,
+                       "expected an asset path inside the scene's folder '" + DisplayPath(base_dir) +
+                           "' (no '..'), an absolute path or a builtin asset, got '" + DisplayPath(p) + "'");
+    }
     const fs::path candidate = fs::absolute(base_dir / p, ec).lexically_normal();
+    if (fs::exists(candidate, ec) && !IsSameOrInside(candidate, base_dir)) {
+      throw InputError(source, location,
+                       "expected an asset path inside the scene's folder '" + DisplayPath(base_dir) + "', got '" +
+                           DisplayPath(p) + "' (a symbolic link leads outside)");
+    }
     if (!ec && fs::is_regular_file(candidate, ec)) {
       out.path = candidate;
       out.reference = candidate.string();

@@ -406,10 +406,14 @@ void ImageOptions::Check(const std::string& source) const {
     c.Fail("image", "at most " + std::to_string(kMaxImagePixels) + " pixels, got " + std::to_string(width) +
                         "x" + std::to_string(height));
   }
-  c.Positive("image.fx", fx, 1e7);
-  c.Positive("image.fy", fy, 1e7);
-  c.Value("image.cx", cx, -1e7, 1e7);
-  c.Value("image.cy", cy, -1e7, 1e7);
+  // Focal lengths from a 169 degree to a 0.6 degree field of view, the principal
+  // point inside the image: what cameras have and what the sampler and the
+  // renderer are tested on (a 1e-300 focal length sent rays of 1e300 to Embree).
+  const double side = std::max(width, height);
+  c.Value("image.fx", fx, kMinFocalPerSide * side, kMaxFocalPerSide * side);
+  c.Value("image.fy", fy, kMinFocalPerSide * side, kMaxFocalPerSide * side);
+  c.Value("image.cx", cx, 0.0, width);
+  c.Value("image.cy", cy, 0.0, height);
 }
 
 void SequenceOptions::Check(const std::string& source) const {
@@ -539,6 +543,11 @@ void SceneSpec::Check() const {
     c.Fail("version", "version " + std::to_string(kSceneVersion) + ", got " + std::to_string(version));
   }
   if (name.empty()) c.Fail("name", "a non-empty scene name");
+  // The name becomes folder and file names (datasets in a suite, --dump-heads).
+  if (!IsValidNameComponent(name)) {
+    c.Fail("name", "a scene name of 1 to 128 characters from [A-Za-z0-9._-], not starting with '.' (it becomes a "
+                   "folder name; a scene without 'name' takes its file name), got '" + name.substr(0, 60) + "'");
+  }
   const CategoryInfo* info = FindCategory(category);
   if (info == nullptr) c.Fail("category", "one of " + Join(CategoryNames()) + ", got '" + category + "'");
   image.Check(source);
@@ -772,13 +781,10 @@ SceneSpec ParseScene(const std::string& yaml_text, const std::string& source,
 }
 
 SceneSpec ReadSceneFile(const std::filesystem::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "expected a readable scene file (cannot open it)");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
+  const std::string text = ReadFileBytes(file, kMaxSceneBytes, "expected a readable scene file");
   std::error_code ec;
   const std::filesystem::path dir = std::filesystem::absolute(file, ec).parent_path();
-  return ParseScene(buffer.str(), file.string(), dir, file.stem().string());
+  return ParseScene(text, DisplayPath(file), dir, file.stem().string());
 }
 
 std::string BuiltinSceneText(const std::string& name) {
@@ -795,7 +801,7 @@ SceneSpec BuiltinScene(const std::string& name) {
         names.emplace_back(f.path.substr(7, f.path.size() - 12));
       }
     }
-    throw InputError(name, "", "expected a builtin scene name (" + Join(names) + ") or a scene file path");
+    throw InputError(DisplayPath(name), "", "expected a builtin scene name (" + Join(names) + ") or a scene file path");
   }
   return ParseScene(text, "builtin:scenes/" + name + ".yaml", {}, name);
 }

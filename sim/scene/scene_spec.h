@@ -47,13 +47,18 @@ struct IntRange {
 // Parsed maps list every allowed name (names a file leaves out get weight 0).
 using Weights = std::map<std::string, double>;
 
+// Focal lengths allowed, per pixel of the image's longer side: fields of view
+// from 169 degrees (0.05) to 0.6 degrees (100) along that side.
+inline constexpr double kMinFocalPerSide = 0.05;
+inline constexpr double kMaxFocalPerSide = 100.0;
+
 // Image size and pinhole intrinsics (OpenCV convention of pipeline/core/camera.h).
 struct ImageOptions {
   int width = 600;     // pixels, [1, kMaxImageSide], width*height <= kMaxImagePixels
   int height = 800;    // pixels
-  double fx = 663.03;  // focal lengths, pixels (> 0). In a file, defaults scale with the
-  double fy = 663.03;  //   image size: fx = fy = 663.03 * height / 800
-  double cx = 300.28;  // principal point, pixels; in a file default 300.28 * width / 600
+  double fx = 663.03;  // focal lengths, pixels, in [kMin, kMax]FocalPerSide x max(width, height).
+  double fy = 663.03;  //   In a file, defaults scale with the image size: fx = fy = 663.03 * height / 800
+  double cx = 300.28;  // principal point, pixels, in [0, width] x [0, height]; in a file default 300.28 * width / 600
   double cy = 395.00;  //   and 395.00 * height / 800 (CenterPose/Objectron portrait frame,
                        //   docs/reference.md#annotation-format)
   Intrinsics ToIntrinsics() const;

@@ -735,7 +735,7 @@ TEST(AblateJob, SameBytesForAnyThreadCount) {
     if (e.is_regular_file()) files.push_back(fs::relative(e.path(), a).string());
   }
   std::sort(files.begin(), files.end());
-  EXPECT_EQ(files, (std::vector<std::string>{"ablate.json", "ablation.json", "ablation.md", "plots/sweep_dims_sigma.png",
+  EXPECT_EQ(files, (std::vector<std::string>{".cpsim-output.json", "ablate.json", "ablation.json", "ablation.md", "plots/sweep_dims_sigma.png",
                                              "plots/sweep_disp_sigma.png", "report/index.html", "report/report.csv",
                                              "report/report.json", "report/report.md", "sweeps.csv", "table2.csv",
                                              "table3.csv"}));

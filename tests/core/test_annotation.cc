@@ -124,15 +124,105 @@ TEST(DatasetIndex, OpensCompleteAndRejectsIncomplete) {
 
 TEST(FsUtil, OutputDirNeedsForce) {
   const auto dir = testing::TestTempDir() / "out";
-  PrepareOutputDir(dir, false, false);
+  PrepareOutputDir(dir, false, false, "report");
+  EXPECT_EQ(OutputMarkerKind(dir), "report");
   WriteFileAtomic(dir / "x.txt", "hello");
-  EXPECT_THROW(PrepareOutputDir(dir, false, false), InputError);
+  EXPECT_THROW(PrepareOutputDir(dir, false, false, "report"), InputError);
   WriteFileAtomic(dir / "stale.png.tmp-123", "partial");
-  PrepareOutputDir(dir, false, true);  // resume keeps content, drops temporaries
+  PrepareOutputDir(dir, false, true, "report");  // resume keeps content, drops temporaries
   EXPECT_TRUE(std::filesystem::exists(dir / "x.txt"));
   EXPECT_FALSE(std::filesystem::exists(dir / "stale.png.tmp-123"));
-  PrepareOutputDir(dir, true, false);
+  // --force replaces only a previous output of the same kind.
+  EXPECT_THROW(PrepareOutputDir(dir, true, false, "dataset"), InputError);
+  EXPECT_TRUE(std::filesystem::exists(dir / "x.txt"));
+  PrepareOutputDir(dir, true, false, "report");
   EXPECT_FALSE(std::filesystem::exists(dir / "x.txt"));
+  EXPECT_EQ(OutputMarkerKind(dir), "report");
+}
+
+// A folder cpsim did not mark holds someone else's files: --force never deletes them.
+TEST(FsUtil, ForceNeverClearsAFolderWithoutTheMarker) {
+  const auto dir = testing::TestTempDir() / "foreign";
+  WriteFileAtomic(dir / "thesis.tex", "precious");
+  try {
+    PrepareOutputDir(dir, true, false, "predictions");
+    FAIL() << "a foreign folder was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(kOutputMarkerName), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(ReadFileBytes(dir / "thesis.tex"), "precious");
+  // A marker that does not parse is no marker.
+  WriteFileAtomic(dir / kOutputMarkerName, "{\"format\": \"cpsim-output\", \"kind\": ");
+  EXPECT_EQ(OutputMarkerKind(dir), "");
+  EXPECT_THROW(PrepareOutputDir(dir, true, false, "predictions"), InputError);
+  EXPECT_EQ(ReadFileBytes(dir / "thesis.tex"), "precious");
+}
+
+TEST(FsUtil, OverlapOfOutputAndInputIsRefused) {
+  namespace fs = std::filesystem;
+  const fs::path base = testing::TestTempDir() / "overlap";
+  fs::create_directories(base / "ds" / "frames");
+  fs::create_directories(base / "other");
+  fs::create_directory_symlink(base / "ds", base / "link");
+  const NamedPath data{"--data", base / "ds"};
+  EXPECT_THROW(CheckOutputApart({"--out", base / "ds"}, {data}), InputError);             // is
+  EXPECT_THROW(CheckOutputApart({"--out", base / "ds" / "pred"}, {data}), InputError);    // inside (missing yet)
+  EXPECT_THROW(CheckOutputApart({"--out", base}, {data}), InputError);                     // contains
+  EXPECT_THROW(CheckOutputApart({"--out", base / "link"}, {data}), InputError);            // through a link
+  EXPECT_THROW(CheckOutputApart({"--out", base / "other" / ".." / "ds"}, {data}), InputError);  // through '..'
+  EXPECT_NO_THROW(CheckOutputApart({"--out", base / "other"}, {data}));
+  EXPECT_NO_THROW(CheckOutputApart({"--out", base / "ds2"}, {data}));  // a common prefix is not containment
+  try {
+    CheckOutputApart({"--out", base / "ds" / "x"}, {{"--heads", base / "h"}, data});
+    FAIL();
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("--out"), std::string::npos) << m;
+    EXPECT_NE(m.find("lies inside --data"), std::string::npos) << m;
+  }
+}
+
+TEST(FsUtil, BoundedReadsRefuseDevicesFoldersAndLargeFiles) {
+  namespace fs = std::filesystem;
+  EXPECT_THROW(ReadFileBytes("/dev/zero"), InputError);
+  const fs::path dir = testing::TestTempDir() / "bounded";
+  fs::create_directories(dir);
+  EXPECT_THROW(ReadFileBytes(dir), InputError);
+  WriteFileAtomic(dir / "big.json", std::string(2000, ' '));
+  EXPECT_THROW(ReadFileBytes(dir / "big.json", 1999), InputError);
+  EXPECT_EQ(ReadFileBytes(dir / "big.json", 2000).size(), 2000u);
+  fs::create_symlink(dir / "loop_a", dir / "loop_b");
+  fs::create_symlink(dir / "loop_b", dir / "loop_a");
+  try {
+    ReadFileBytes(dir / "loop_a");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("loop of symbolic links"), std::string::npos) << e.what();
+  }
+  const std::string long_name(100000, 'a');
+  try {
+    ReadFileBytes(dir / long_name);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_LT(std::string(e.what()).size(), 600u) << "the name is shown shortened";
+  }
+}
+
+TEST(FsUtil, NamesFromDataAreOnePathComponent) {
+  for (const char* ok : {"mug", "cereal_box", "mug-2.v1", "A9"}) EXPECT_TRUE(IsValidNameComponent(ok)) << ok;
+  for (const char* bad : {"", ".", "..", "../x", "/abs", "a/b", ".hidden", "a b", "a\\b", "x\n"}) {
+    EXPECT_FALSE(IsValidNameComponent(bad)) << bad;
+  }
+  EXPECT_FALSE(IsValidNameComponent(std::string(129, 'a')));
+  EXPECT_TRUE(IsValidNameComponent(std::string(128, 'a')));
+  namespace fs = std::filesystem;
+  const fs::path base = testing::TestTempDir() / "inside";
+  fs::create_directories(base / "frames");
+  EXPECT_EQ(ResolveInside(base, "frames/x.png", "f", "k"), base / "frames/x.png");
+  EXPECT_THROW(ResolveInside(base, "../x.png", "f", "k"), InputError);
+  EXPECT_THROW(ResolveInside(base, "/etc/passwd", "f", "k"), InputError);
+  fs::create_directory_symlink("/tmp", base / "out_link");
+  EXPECT_THROW(ResolveInside(base, "out_link/x.png", "f", "k"), InputError);
 }
 
 }  // namespace

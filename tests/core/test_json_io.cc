@@ -50,7 +50,8 @@ TEST(JsonIo, SyntaxErrorNamesLine) {
   EXPECT_NE(e.find("bad.json:3:"), std::string::npos) << e;
   std::ofstream(dir / "empty.json") << "";
   EXPECT_NE(ErrorOf([&] { ReadJsonFile(dir / "empty.json"); }).find("empty file"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ReadJsonFile(dir / "missing.json"); }).find("cannot open"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadJsonFile(dir / "missing.json"); }).find("missing.json: a readable JSON file (no such file)"),
+            std::string::npos);
 }
 
 TEST(JsonIo, Rigid3RoundTrip) {

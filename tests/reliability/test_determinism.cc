@@ -129,7 +129,7 @@ TEST(Determinism, EvalEveryProtocolTwice) {
       ASSERT_TRUE(RunOk({"infer", "--data", "ds", "--heads", "synthetic:hard", "--seed", "3", "--out", "pred"}, dir));
       ASSERT_TRUE(RunOk({"eval", "--data", "ds", "--pred", "pred", "--out", "out", "--protocol", protocol}, dir));
       const TreeDigest d = DigestTree(dir / "out");
-      ASSERT_EQ(d.size(), 4u);  // report.md, .json, .csv, records.jsonl
+      ASSERT_EQ(d.size(), 5u);  // report.md, .json, .csv, records.jsonl, the output marker
       if (k == 0) {
         first = d;
       } else {

@@ -197,7 +197,7 @@ TEST(SceneFile, ResolvedSceneRoundTrip) {
 TEST(SceneFile, ResolvedSceneRoundTripThroughAFileWithUnusualValues) {
   const fs::path dir = cpsim::testing::TestTempDir();
   const std::string text = R"(version: 1
-name: "odd \"name\" : with # chars"
+name: "1e3"
 category: shoe
 seed: 18446744073709551615
 image: {width: 641, height: 479, fx: 512.3456789012345, cx: 320.1}
@@ -216,7 +216,11 @@ environment: {map_probability: 0, maps: []}
 render: {samples_per_pixel: 16, noise_sigma: [0, 0.02], normals: true}
 )";
   const SceneSpec spec = ParseScene(text, "odd.yaml", dir);
-  EXPECT_EQ(spec.name, "odd \"name\" : with # chars");
+  EXPECT_EQ(spec.name, "1e3");  // a name that reads as a number unless the writer quotes it
+  // A name becomes a folder name: quotes, spaces, ':' and '#' are refused where it is read.
+  std::string odd = text;
+  odd.replace(odd.find("\"1e3\""), 5, "\"odd \\\"name\\\" : with # chars\"");
+  EXPECT_THROW(ParseScene(odd, "odd.yaml", dir), InputError);
   EXPECT_EQ(spec.seed, 18446744073709551615ULL);
   const fs::path file = dir / "resolved.yaml";
   WriteResolvedScene(file, spec);

@@ -1,0 +1,63 @@
+#include "pipeline/core/image_io.h"
+
+#include <algorithm>
+#include <cctype>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
+#include "pipeline/core/image_file_check.h"
+
+namespace cpsim {
+
+namespace {
+
+std::string LowerExtension(const std::filesystem::path& file) {
+  std::string ext = file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
+}  // namespace
+
+cv::Mat ReadImageFileBgr(const std::filesystem::path& file, int expected_width, int expected_height,
+                         const std::string& what) {
+  const std::string shown = DisplayPath(file);
+  const std::string bytes = ReadFileBytes(file, kMaxImageBytes, what + " file");
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  const bool is_png = bytes.size() >= 8 && b[0] == 0x89 && b[1] == 'P' && b[2] == 'N' && b[3] == 'G';
+  const bool is_jpeg = bytes.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF;
+  const std::string ext = LowerExtension(file);
+  if (ext == ".png" && !is_png) {
+    throw InputError(shown, "byte 0", what + " in PNG format, as its name says (" +
+                                          (is_jpeg ? std::string("it holds a JPEG") : std::string("no PNG signature")) +
+                                          ")");
+  }
+  if ((ext == ".jpg" || ext == ".jpeg") && !is_jpeg) {
+    throw InputError(shown, "byte 0", what + " in JPEG format, as its name says (no JPEG marker)");
+  }
+  if (!is_png && !is_jpeg) throw InputError(shown, "byte 0", what + " as a PNG or JPEG file");
+  CheckEncodedImage(bytes, shown);
+  cv::Mat image;
+  try {
+    image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
+                         cv::IMREAD_COLOR);
+  } catch (const cv::Exception&) {
+    image.release();
+  }
+  if (image.empty()) throw InputError(shown, "", what + " that decodes (the decoder refused its pixel data)");
+  if ((expected_width > 0 && image.cols != expected_width) || (expected_height > 0 && image.rows != expected_height)) {
+    throw InputError(shown, "", what + " of " + std::to_string(expected_width) + "x" + std::to_string(expected_height) +
+                                    " pixels, as the annotation says (it is " + std::to_string(image.cols) + "x" +
+                                    std::to_string(image.rows) + ")");
+  }
+  return image;
+}
+
+cv::Mat ReadFrameRgb(const std::filesystem::path& dataset_root, const FrameAnnotation& frame) {
+  return ReadImageFileBgr(dataset_root / "frames" / frame.rgb_file, frame.intrinsics.width, frame.intrinsics.height,
+                          "the frame's rgb image");
+}
+
+}  // namespace cpsim
