@@ -204,6 +204,7 @@ TEST(Assets, GeneratorReproducesTheCommittedAssets) {
   std::uintmax_t total = 0;
   int files = 0;
   for (const auto& entry : fs::directory_iterator(fs::path(CPSIM_SOURCE_DIR) / "assets")) {
+    if (!entry.is_regular_file()) continue;  // assets/models/: trained networks (docs/training.md)
     const std::string name = entry.path().filename().string();
     total += entry.file_size();
     ++files;
