@@ -197,26 +197,28 @@ TEST(DataSafety, PathsFromDataStayInsideTheirFolder) {
   auto manifest = [](std::function<void(OJson&)> fn) {
     return [fn](const fs::path& d) { EditJson(d / "ds/manifest.json", fn); };
   };
+  // The paths below are hostile inputs that cpsim must refuse; "path-check: allow"
+  // tells SourceTree.NamesNoPathOutsideIt that they are not data the tests read.
   const std::vector<BadCase> cases = {
       {"scene_name_climbs", Scene("version: 1\nname: ../../x\ncategory: mug\n"), RenderScene(), {"s.yaml:2:", "'name'"}},
-      {"scene_name_absolute", Scene("version: 1\nname: /tmp/x\ncategory: mug\n"), RenderScene(), {"s.yaml:2:", "'name'"}},
+      {"scene_name_absolute", Scene("version: 1\nname: /tmp/x\ncategory: mug\n"), RenderScene(), {"s.yaml:2:", "'name'"}},  // path-check: allow
       {"scene_name_with_slash", Scene("version: 1\nname: a/b\ncategory: mug\n"), RenderScene(), {"s.yaml:2:", "'name'"}},
       {"scene_name_hidden", Scene("version: 1\nname: .cpsim\ncategory: mug\n"), RenderScene(), {"s.yaml:2:", "'name'"}},
       {"scene_name_too_long", Scene("version: 1\nname: " + std::string(200, 'a') + "\ncategory: mug\n"), RenderScene(),
        {"s.yaml:2:", "'name'"}},
       {"manifest_scene_climbs", manifest([](OJson& j) { j["scene"] = "../../x"; }),
        With(InferOracle(), {"--dump-heads", "dump"}), {"ds/manifest.json", "'scene'"}},
-      {"manifest_scene_absolute", manifest([](OJson& j) { j["scene"] = "/tmp/x"; }),
+      {"manifest_scene_absolute", manifest([](OJson& j) { j["scene"] = "/tmp/x"; }),  // path-check: allow
        With(InferOracle(), {"--dump-heads", "dump"}), {"ds/manifest.json", "'scene'"}},
       {"manifest_category_climbs", manifest([](OJson& j) { j["category"] = "../x"; }), InferOracle(),
        {"ds/manifest.json", "'category'"}},
-      {"annotation_rgb_climbs", EditFrame([](OJson& j) { j["image"]["rgb"] = "../../../../etc/passwd"; }),
+      {"annotation_rgb_climbs", EditFrame([](OJson& j) { j["image"]["rgb"] = "../../../../etc/passwd"; }),  // path-check: allow
        InferOnnx(BadModel(kProbe)), {kFrame, "image.rgb"}},
       {"annotation_rgb_absolute", EditFrame([](OJson& j) { j["image"]["rgb"] = "/dev/zero"; }), InferOnnx(BadModel(kProbe)),
        {kFrame, "image.rgb"}},
       {"annotation_depth_climbs", EditFrame([](OJson& j) { j["image"]["depth"] = "../manifest.json"; }),
        With(InferOracle(), {"--scale", "depth"}), {kFrame, "image.depth"}},
-      {"asset_climbs", Scene("version: 1\ncategory: mug\nmaterials: {images: [../../../../etc/passwd]}\n"), RenderScene(),
+      {"asset_climbs", Scene("version: 1\ncategory: mug\nmaterials: {images: [../../../../etc/passwd]}\n"), RenderScene(),  // path-check: allow
        {"s.yaml:3:", "materials.images", "inside the scene's folder"}},
       {"asset_symlink_leads_out", All({Symlink("/etc/passwd", "tex.png"),
                                        Scene("version: 1\ncategory: mug\nmaterials: {images: [tex.png]}\n")}),
