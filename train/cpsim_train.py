@@ -277,12 +277,114 @@ def frame_dirs(heads_root, n):
     return out
 
 
+# Symmetric categories (CenterPose's training rule): an object whose annotation
+# has symmetry.training_rotations R > 1 (bottle and cup: 12) gets R copies of its
+# cuboid rotated about the object's y axis by 2 pi k / R; the hps loss at its
+# cells takes the minimum over the copies. The copies are computed here from the
+# annotation (the object's pose, the intrinsics) and matched to the oracle's
+# centre cells, whose hps target must equal copy 0 (checked to 1e-3 grid cells).
+SYM_MAX_OBJECTS = 16
+
+
+def quat_xyzw_to_matrix(q):
+    x, y, z, w = q
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def rotated_vertex_grids(obj, intr, lb, rotations):
+    """(rotations, 8, 2): the 8 cuboid vertices of the object rotated about its y
+    axis by 2 pi k / rotations, projected (pinhole, camera frame x right, y down,
+    z forward) and mapped to output-grid units (letterbox, then / stride)."""
+    rot = quat_xyzw_to_matrix(obj["cam_from_object"]["quaternion_xyzw"])
+    t = np.array(obj["cam_from_object"]["translation"], np.float64)
+    verts_cam = np.array(obj["keypoints_3d"], np.float64)[1:]
+    verts_obj = (verts_cam - t) @ rot  # R^T (X - t), row vectors
+    out = np.zeros((rotations, 8, 2))
+    for k in range(rotations):
+        a = 2.0 * math.pi * k / rotations
+        ry = np.array([[math.cos(a), 0.0, math.sin(a)], [0.0, 1.0, 0.0], [-math.sin(a), 0.0, math.cos(a)]])
+        xc = (verts_obj @ ry.T) @ rot.T + t
+        u = intr["fx"] * xc[:, 0] / xc[:, 2] + intr["cx"]
+        v = intr["fy"] * xc[:, 1] / xc[:, 2] + intr["cy"]
+        px = np.stack([u, v], 1)
+        out[k] = (px @ lb[:, :2].T + lb[:, 2]) / STRIDE
+    return out
+
+
+def symmetric_targets(annotation_path, hm, hps, input_w, input_h, rotations):
+    """For one frame: alts (SYM_MAX_OBJECTS, rotations, 16) float32, the hps target
+    of each copy at the object's centre cell, and objmap (gh, gw) int8, the slot
+    of the object whose target a cell holds (-1: none), for every cell where the
+    target heatmap exceeds 0.8 (the oracle copies the centre cell's values there)."""
+    with open(annotation_path) as f:
+        a = json.load(f)
+    intr = a["intrinsics"]
+    lb = letterbox_matrix(a["image"]["width"], a["image"]["height"], input_w, input_h)
+    hmax = hm.max(0)
+    alts = np.zeros((SYM_MAX_OBJECTS, rotations, 16), np.float32)
+    objmap = np.full(hmax.shape, -1, np.int8)
+    grids = []
+    for o in a["objects"]:
+        r = int(o["symmetry"]["training_rotations"])
+        g = rotated_vertex_grids(o, intr, lb, r if r > 1 else 1)
+        if r <= 1:
+            g = np.repeat(g, rotations, 0)
+        elif rotations % r != 0 and r != rotations:
+            fail("%s: expected training_rotations dividing %d, got %d" % (annotation_path, rotations, r))
+        elif r != rotations:
+            g = np.concatenate([g] * (rotations // r), 0)
+        grids.append(g)
+    centres = []
+    ys, xs = np.nonzero(hmax == 1.0)
+    for y, x in zip(ys, xs):
+        v = hps[:, y, x].reshape(8, 2)
+        errs = [np.abs(v - (g[0] - np.array([x, y]))).max() for g in grids]
+        j = int(np.argmin(errs)) if errs else -1
+        if j < 0 or errs[j] > 1e-3:
+            fail("%s: expected an object whose vertices match the oracle's hps target at cell (%d, %d) "
+                 "(best error %s grid cells)" % (annotation_path, x, y, min(errs) if errs else "none"))
+        slot = len(centres)
+        if slot >= SYM_MAX_OBJECTS:
+            fail("%s: expected at most %d encoded objects" % (annotation_path, SYM_MAX_OBJECTS))
+        alts[slot] = (grids[j] - np.array([x, y])).reshape(rotations, 16)
+        centres.append((x, y, hps[:, y, x].copy()))
+        objmap[y, x] = slot
+    ys, xs = np.nonzero((hmax > 0.8) & (objmap < 0))
+    for y, x in zip(ys, xs):
+        v = hps[:, y, x]
+        for slot, (_, _, cv) in enumerate(centres):
+            if np.array_equal(v, cv):
+                objmap[y, x] = slot
+                break
+        else:
+            fail("%s: expected the hps target at cell (%d, %d) to copy a centre cell's" % (annotation_path, x, y))
+    return alts, objmap
+
+
+def frame_rotations(dataset, n):
+    """The largest symmetry.training_rotations over the dataset's objects."""
+    best = 1
+    for i in range(n):
+        with open(os.path.join(dataset, "frames", "%06d.json" % i)) as f:
+            for o in json.load(f)["objects"]:
+                best = max(best, int(o["symmetry"]["training_rotations"]))
+    return best
+
+
 def pack(dataset, heads_root, n, input_w, input_h, out_prefix):
     """Letterboxed uint8 images (N, 3, H, W) and targets (N, 34, H/4, W/4)."""
     gw, gh = input_w // STRIDE, input_h // STRIDE
     nch = sum(HEAD_CHANNELS.values())
     images = np.lib.format.open_memmap(out_prefix + ".images.tmp.npy", "w+", np.uint8, (n, 3, input_h, input_w))
     targets = np.lib.format.open_memmap(out_prefix + ".targets.tmp.npy", "w+", np.float32, (n, nch, gh, gw))
+    rotations = frame_rotations(dataset, n)
+    if rotations > 1:
+        sym_alts = np.zeros((n, SYM_MAX_OBJECTS, rotations, 16), np.float32)
+        sym_map = np.full((n, gh, gw), -1, np.int8)
     for i, d in enumerate(frame_dirs(heads_root, n)):
         with open(os.path.join(d, "transform.json")) as f:
             tr = json.load(f)
@@ -302,9 +404,18 @@ def pack(dataset, heads_root, n, input_w, input_h, out_prefix):
                                                             (HEAD_CHANNELS[h], gh, gw), a.dtype, a.shape))
             targets[i, c:c + a.shape[0]] = a
             c += a.shape[0]
+        if rotations > 1:
+            t = split_targets(targets[i:i + 1])
+            sym_alts[i], sym_map[i] = symmetric_targets(
+                os.path.join(dataset, "frames", "%06d.json" % i), t["hm"][0], t["hps"][0], input_w, input_h, rotations)
     images.flush()
     targets.flush()
     del images, targets
+    if rotations > 1:
+        np.save(out_prefix + ".symalts.tmp.npy", sym_alts)
+        np.save(out_prefix + ".symmap.tmp.npy", sym_map)
+        os.replace(out_prefix + ".symalts.tmp.npy", out_prefix + ".symalts.npy")
+        os.replace(out_prefix + ".symmap.tmp.npy", out_prefix + ".symmap.npy")
     os.replace(out_prefix + ".images.tmp.npy", out_prefix + ".images.npy")
     os.replace(out_prefix + ".targets.tmp.npy", out_prefix + ".targets.npy")
 
@@ -449,7 +560,25 @@ def split_targets(t):
     return out
 
 
-def compute_losses(outputs, targets, r):
+def symmetric_hps_l1(pred, mask, sym):
+    """CenterPose's loss for symmetric objects: at each supervised cell, the L1
+    (mean over the 16 channels) to the nearest of the object's rotated copies,
+    averaged over the cells. sym = (alts (B, O, R, 16), objmap (B, H, W))."""
+    import torch
+    alts, objmap = sym
+    b, y, x = torch.nonzero(mask[:, 0] > 0, as_tuple=True)
+    if b.numel() == 0:
+        return pred.sum() * 0.0
+    slot = objmap[b, y, x]
+    if bool((slot < 0).any()):
+        fail("symmetric targets: a supervised cell has no object (run 'data' again)")
+    cand = alts[b, slot]                      # (M, R, 16)
+    p = pred[b, :, y, x]                      # (M, 16)
+    l1 = (p[:, None, :] - cand).abs().mean(-1)  # (M, R)
+    return l1.min(1)[0].mean()
+
+
+def compute_losses(outputs, targets, r, sym=None):
     """Per-head losses and the weighted total.
 
     Training-target cells, read from the oracle's dense targets (docs/heads.md):
@@ -472,7 +601,7 @@ def compute_losses(outputs, targets, r):
         "hm": focal_loss(o["hm"], t["hm"]),
         "hm_hp": focal_loss(o["hm_hp"], t["hm_hp"]),
         "wh": masked_l1(o["wh"], t["wh"], cmask),
-        "hps": masked_l1(o["hps"], t["hps"], cmask),
+        "hps": masked_l1(o["hps"], t["hps"], cmask) if sym is None else symmetric_hps_l1(o["hps"], cmask, sym),
         "reg": masked_l1(o["reg"], t["reg"], cmask),
         "hp_offset": masked_l1(o["hp_offset"], t["hp_offset"], vmask),
         "scale": masked_l1(o["scale"], t["scale"], cmask),
@@ -561,7 +690,22 @@ def load_cache(work, r, which):
     names = [n for n in meta["sets"] if n.startswith(which + "-")]
     imgs = [np.load(os.path.join(work, "cache", n + ".images.npy")) for n in names]
     tgts = [np.load(os.path.join(work, "cache", n + ".targets.npy")) for n in names]
-    return torch.from_numpy(np.concatenate(imgs)), torch.from_numpy(np.concatenate(tgts))
+    has_sym = [os.path.exists(os.path.join(work, "cache", n + ".symalts.npy")) for n in names]
+    sym = None
+    if any(has_sym):
+        if not all(has_sym):
+            fail("%s: expected symmetric-copy targets for every set or none (run 'data' again)" %
+                 os.path.join(work, "cache"))
+        alts = [np.load(os.path.join(work, "cache", n + ".symalts.npy")) for n in names]
+        maps = [np.load(os.path.join(work, "cache", n + ".symmap.npy")) for n in names]
+        if len({a.shape[2] for a in alts}) != 1:
+            fail("%s: expected the same number of symmetric copies in every set" % os.path.join(work, "cache"))
+        sym = (torch.from_numpy(np.concatenate(alts)), torch.from_numpy(np.concatenate(maps)).long())
+    return torch.from_numpy(np.concatenate(imgs)), torch.from_numpy(np.concatenate(tgts)), sym
+
+
+def sym_slice(sym, idx):
+    return None if sym is None else (sym[0][idx], sym[1][idx])
 
 
 def batch_indices(step, batch, n, seed):
@@ -589,7 +733,7 @@ def save_checkpoint(path, model, opt, step, r, history):
     os.replace(tmp, path)
 
 
-def evaluate_loss(model, imgs, tgts, r, batch=16):
+def evaluate_loss(model, imgs, tgts, r, sym=None, batch=16):
     import torch
     model.eval()
     sums = {h: 0.0 for h in HEADS}
@@ -598,7 +742,7 @@ def evaluate_loss(model, imgs, tgts, r, batch=16):
     with torch.no_grad():
         for i in range(0, imgs.shape[0], batch):
             out = model(to_network_input(imgs[i:i + batch]))
-            t, l = compute_losses(out, tgts[i:i + batch], r)
+            t, l = compute_losses(out, tgts[i:i + batch], r, sym_slice(sym, slice(i, i + batch)))
             total += t.item()
             for h in HEADS:
                 sums[h] += l[h].item()
@@ -612,8 +756,8 @@ def cmd_train(args, r):
     torch.set_num_threads(r["threads"])
     torch.manual_seed(r["seed"])
     work = args.work
-    imgs, tgts = load_cache(work, r, "train")
-    vimgs, vtgts = load_cache(work, r, "val")
+    imgs, tgts, sym = load_cache(work, r, "train")
+    vimgs, vtgts, vsym = load_cache(work, r, "val")
     n = imgs.shape[0]
     model = build_model(r)
     opt = torch.optim.Adam(model.parameters(), lr=r["lr"]["base"])
@@ -644,6 +788,9 @@ def cmd_train(args, r):
     print("train: %s, %d training frames, %d validation frames, input %dx%d, %d parameters, %d steps of %d, "
           "%d threads" % (r["category"], n, vimgs.shape[0], r["input"]["width"], r["input"]["height"], nparams,
                           r["steps"], r["batch"], r["threads"]), flush=True)
+    if sym is not None:
+        print("train: hps loss = minimum over %d symmetric copies per object (symmetry.training_rotations)" %
+              sym[0].shape[2], flush=True)
     model.train()
     acc = {h: 0.0 for h in HEADS}
     acc_total, acc_n = 0.0, 0
@@ -658,7 +805,7 @@ def cmd_train(args, r):
         gen = torch.Generator().manual_seed(r["seed"] * 7919 + step)
         x = to_network_input(imgs[idx], gen, r["augment"])
         out = model(x)
-        total, losses = compute_losses(out, tgts[idx], r)
+        total, losses = compute_losses(out, tgts[idx], r, sym_slice(sym, idx))
         if not math.isfinite(total.item()):
             fail("step %d: the loss is not finite (%s); lower lr.base" % (step + 1, total.item()))
         opt.zero_grad()
@@ -677,7 +824,7 @@ def cmd_train(args, r):
             row.update({"s_per_step": dt / acc_n, "images_per_s": acc_n * r["batch"] / dt,
                         "cpu_s_per_step": (cpu - cpu_int) / acc_n, "elapsed_s": time.time() - t_start})
             if s % r["val_every"] == 0 or s == r["steps"]:
-                vt, vl = evaluate_loss(model, vimgs, vtgts, r)
+                vt, vl = evaluate_loss(model, vimgs, vtgts, r, vsym)
                 row["val_loss"] = vt
                 row.update({"val_" + h: vl[h] for h in HEADS})
             history.append(row)
@@ -754,7 +901,7 @@ def cmd_export(args, r):
         # Two validation frames' network inputs (letterboxed 8-bit BGR, lossless PNG) and
         # PyTorch's raw heads on them, for tests/train/test_model_parity.py.
         os.makedirs(args.reference, exist_ok=True)
-        vimgs, _ = load_cache(args.work, r, "val")
+        vimgs = load_cache(args.work, r, "val")[0]
         for k in range(2):
             u8 = vimgs[k:k + 1]
             cv2.imwrite(os.path.join(args.reference, "input_%d.png" % k), u8[0].numpy().transpose(1, 2, 0))

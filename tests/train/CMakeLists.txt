@@ -15,6 +15,11 @@ if(cpsim_train_python_rc EQUAL 0)
   add_test(NAME Train.PreprocessingMatchesCpsim
            COMMAND ${CPSIM_TRAIN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_preprocess.py
                    --cpsim $<TARGET_FILE:cpsim> --work ${CMAKE_CURRENT_BINARY_DIR}/preprocess)
+  # CenterPose's symmetric-copy hps targets and loss on rendered bottle frames.
+  add_test(NAME Train.SymmetricCopiesOfBottles
+           COMMAND ${CPSIM_TRAIN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_symmetric.py
+                   --cpsim $<TARGET_FILE:cpsim> --work ${CMAKE_CURRENT_BINARY_DIR}/symmetric)
+  set_tests_properties(Train.SymmetricCopiesOfBottles PROPERTIES LABELS train TIMEOUT 120)
   set_tests_properties(Train.QuickRunLossFallsAndResumes PROPERTIES LABELS train TIMEOUT 600)
   set_tests_properties(Train.PreprocessingMatchesCpsim PROPERTIES LABELS train TIMEOUT 120)
 endif()
