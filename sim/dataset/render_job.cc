@@ -4,10 +4,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
-#include <future>
 #include <iostream>
 #include <map>
+#include <mutex>
+#include <set>
 #include <sstream>
 
 #include "pipeline/core/dataset_index.h"
@@ -41,7 +43,8 @@ void RenderJobOptions::Check() const {
   write.Check();
 }
 
-DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, const WriteOptions& write) {
+DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, const WriteOptions& write,
+                             bool images_partial) {
   const ExportFormat format = write.format;
   DatasetManifest m;
   m.scene = spec.name;
@@ -59,14 +62,23 @@ DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long lon
       {"depth_compression", write.depth_compression == WriteOptions::DepthCompression::kZip ? "zip" : "none"},
       {"depth", write.write_depth},
       {"instance", write.write_instance}};
+  // Only where it applies, so that a dataset with every picture has the
+  // manifest bytes it always had.
+  if (images_partial) m.extra["images"] = "partial";
   return m;
 }
 
+bool ManifestImagesPartial(const DatasetManifest& manifest) {
+  const auto it = manifest.extra.find("images");
+  return it != manifest.extra.end() && it->is_string() && it->get<std::string>() == "partial";
+}
+
 RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index, int threads,
-                                    const GroundTruthOptions& gt_options) {
+                                    const GroundTruthOptions& gt_options, bool images) {
   const SceneInstance instance = SampleFrame(spec, seed, frame_index);
   RenderOptions render_options;
   render_options.threads = threads;
+  render_options.geometry_only = !images;
   const RenderScene scene(instance, render_options);
   RenderedDatasetFrame out;
   out.frame = scene.Render();
@@ -119,14 +131,19 @@ class Progress {
   Clock::time_point last_;
 };
 
-// Prepares the output folder (see RenderDataset for the rules).
-void PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_text, const std::string& scene_text) {
+// Prepares the output folder (see RenderDataset for the rules). manifest_text:
+// the dataset with every picture; partial_text: the same with some frames
+// without pictures (either is the same dataset). Returns true when the folder
+// holds a manifest that says "images": "partial".
+bool PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_text, const std::string& partial_text,
+                       const std::string& scene_text) {
   const fs::path manifest_path = o.out / "manifest.json";
   std::error_code ec;
   const bool exists_nonempty = fs::exists(o.out, ec) && fs::is_directory(o.out, ec) && !fs::is_empty(o.out, ec);
   if (exists_nonempty && !o.force) {
     const bool has_manifest = fs::exists(manifest_path);
-    const bool same = has_manifest && ReadFileBytes(manifest_path) == manifest_text;
+    const std::string existing = has_manifest ? ReadFileBytes(manifest_path) : std::string();
+    const bool same = has_manifest && (existing == manifest_text || existing == partial_text);
     if (o.resume || o.shard.count > 1) {
       if (has_manifest && !same) {
         throw InputError(manifest_path.string(), "",
@@ -154,76 +171,155 @@ void PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_te
         }
       }
       PrepareOutputDir(o.out, false, true, "dataset");
-      return;
+      return has_manifest && existing == partial_text;
     }
   }
   PrepareOutputDir(o.out, o.force, false, "dataset");
+  return false;
 }
 
 }  // namespace
 
 RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& options) {
   options.Check();
+  if (!options.only_frames.empty()) {
+    if (!options.resume) throw InputError("render options", "only_frames", "resume (frames of an existing dataset)");
+    for (long long i : options.only_frames) {
+      if (i < 0 || i >= options.frames) {
+        throw InputError("render options", "only_frames", "frame indices in [0, " + std::to_string(options.frames) +
+                                                               "), got " + std::to_string(i));
+      }
+    }
+  }
   SceneSpec spec = spec_in;
   const std::uint64_t seed = options.seed.value_or(spec.seed);
   spec.seed = seed;
   spec.Check();
-  const DatasetManifest manifest = MakeManifest(spec, seed, options.frames, options.write);
-  const std::string manifest_text = DumpJson(ToJson(manifest));
+  const std::string manifest_text = DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write)));
+  const std::string partial_text = DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write, true)));
   const std::string scene_text = ResolvedSceneYaml(spec);
-  PrepareDatasetDir(options, manifest_text, scene_text);
+  const bool was_partial = PrepareDatasetDir(options, manifest_text, partial_text, scene_text);
 
   std::ostream& log = options.log ? *options.log : std::cerr;
   std::vector<long long> frames_to_render;
   std::vector<long long> kept;
   RenderJobResult result;
-  for (long long i = 0; i < options.frames; ++i) {
-    if (!options.shard.Owns(i)) continue;
-    if ((options.resume || options.shard.count > 1) && fs::exists(options.out / "frames" / (FrameStem(i) + ".json"))) {
-      kept.push_back(i);
-      continue;
+  const bool fill_only = !options.only_frames.empty();
+  if (fill_only) {
+    const std::set<long long> wanted(options.only_frames.begin(), options.only_frames.end());
+    for (long long i : wanted) {
+      if (options.shard.Owns(i)) frames_to_render.push_back(i);
     }
-    frames_to_render.push_back(i);
+  } else {
+    for (long long i = 0; i < options.frames; ++i) {
+      if (!options.shard.Owns(i)) continue;
+      if ((options.resume || options.shard.count > 1) &&
+          fs::exists(options.out / "frames" / (FrameStem(i) + ".json"))) {
+        kept.push_back(i);
+        continue;
+      }
+      frames_to_render.push_back(i);
+    }
   }
   // Kept frames are verified, not trusted, before anything is written: each
   // parses and its images decode at the annotated size (a truncated or
   // replaced file is refused with one line).
-  ParallelFor(static_cast<long long>(kept.size()), options.threads,
-              [&](long long k) { VerifyDatasetFrame(options.out, kept[static_cast<size_t>(k)]); });
+  std::vector<char> kept_without_rgb(kept.size(), 0);
+  ParallelFor(static_cast<long long>(kept.size()), options.threads, [&](long long k) {
+    const FrameAnnotation a = VerifyDatasetFrame(options.out, kept[static_cast<size_t>(k)]);
+    kept_without_rgb[static_cast<size_t>(k)] = a.rgb_file.empty() ? 1 : 0;
+  });
+  bool kept_lacking = false;
+  {
+    // A kept frame without its picture is rendered again with one (same
+    // depth, ids and annotation; the PNG added).
+    std::vector<long long> still_kept;
+    for (size_t k = 0; k < kept.size(); ++k) {
+      if (!kept_without_rgb[k]) {
+        still_kept.push_back(kept[k]);
+      } else if (options.images) {
+        frames_to_render.push_back(kept[k]);
+      } else {
+        still_kept.push_back(kept[k]);
+        kept_lacking = true;
+      }
+    }
+    kept.swap(still_kept);
+    std::sort(frames_to_render.begin(), frames_to_render.end());
+  }
   result.skipped = static_cast<long long>(kept.size());
-  WriteFileAtomic(options.out / "manifest.json", manifest_text);
+  // The manifest says "partial" while any frame may lack its picture; it
+  // becomes the full one when this call leaves every frame of the dataset
+  // with one (one shard, every frame considered, images rendered).
+  const bool makes_partial = (!options.images && !frames_to_render.empty()) || kept_lacking;
+  const bool ends_complete =
+      !makes_partial && !fill_only && options.shard.count == 1 && (options.images || !was_partial);
+  const bool starts_partial = makes_partial || was_partial;
+  WriteFileAtomic(options.out / "manifest.json", starts_partial ? partial_text : manifest_text);
   WriteFileAtomic(options.out / "scene.yaml", scene_text);
   Progress progress(options.progress, log, options.label.empty() ? spec.name : options.label,
                     static_cast<long long>(frames_to_render.size()));
   const auto start = std::chrono::steady_clock::now();
-  // Frame i's files are encoded and written (PNG and EXRs concurrently, then
-  // the JSON) while frame i + 1 renders; frames still complete in order, one at
-  // a time, so the files and their order of appearance are those of a serial loop. A write
-  // error surfaces at the next frame (or at the end) and stops the job; the
-  // frames written before it stay complete (--resume continues from them).
+
+  // Frames in flight: `workers` frames side by side, each traced, encoded and
+  // written (its image files, through temporary names) by one worker on
+  // `per_frame` threads. The annotations, which mark frames complete, are
+  // written in frame order by whichever worker completes the next frame in
+  // order, so the files and their order of appearance are those of a serial
+  // loop. A worker waits before starting a frame more than `window` frames
+  // ahead of the last complete one (bounded memory). An error stops the job
+  // at the lowest failing frame; the frames completed before it stay complete
+  // (--resume continues from them).
+  const long long n = static_cast<long long>(frames_to_render.size());
+  const int threads = ResolveThreads(options.threads);
+  const int workers = static_cast<int>(std::max<long long>(1, std::min<long long>(threads, n)));
+  const int per_frame = std::max(1, threads / workers);
   WriteOptions write = options.write;
-  write.threads = options.threads;
-  std::future<void> pending;
-  auto finish_pending = [&] {
-    if (!pending.valid()) return;
-    pending.get();
-    ++result.rendered;
-    progress.Update(result.rendered);
-  };
-  for (long long i : frames_to_render) {
-    RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, options.threads, options.ground_truth);
-    finish_pending();
-    pending = std::async(std::launch::async, [&options, &write, f = std::move(f)]() mutable {
-      WriteFrame(options.out, std::move(f.annotation), f.frame, write);
-    });
-  }
-  finish_pending();
+  write.threads = per_frame;
+  const long long window = 4LL * workers;
+  std::mutex mutex;
+  std::condition_variable turn;
+  long long next_complete = 0;  // position in frames_to_render
+  bool aborted = false;
+  std::map<long long, FrameAnnotation> ready;
+  ParallelFor(n, workers, [&](long long k) {
+    try {
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        turn.wait(lock, [&] { return aborted || k < next_complete + window; });
+        if (aborted) return;
+      }
+      const long long i = frames_to_render[static_cast<size_t>(k)];
+      RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, per_frame, options.ground_truth, options.images);
+      FrameAnnotation named = WriteFrameFiles(options.out, std::move(f.annotation), f.frame, write);
+      std::lock_guard<std::mutex> lock(mutex);
+      if (aborted) return;
+      ready.emplace(k, std::move(named));
+      while (!ready.empty() && ready.begin()->first == next_complete) {
+        const FrameAnnotation& a = ready.begin()->second;
+        WriteFrameAnnotation(options.out / "frames" / (FrameStem(a.frame_index) + ".json"), a);
+        ready.erase(ready.begin());
+        ++next_complete;
+        ++result.rendered;
+        progress.Update(result.rendered);
+      }
+      turn.notify_all();
+    } catch (...) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        aborted = true;
+      }
+      turn.notify_all();
+      throw;
+    }
+  });
+  if (starts_partial && ends_complete) WriteFileAtomic(options.out / "manifest.json", manifest_text);
   progress.Update(result.rendered, true);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
 
-void VerifyDatasetFrame(const fs::path& dir, long long frame_index) {
+FrameAnnotation VerifyDatasetFrame(const fs::path& dir, long long frame_index) {
   const fs::path json = dir / "frames" / (FrameStem(frame_index) + ".json");
   const FrameAnnotation a = ReadFrameAnnotation(json);
   if (a.frame_index != frame_index) {
@@ -231,7 +327,7 @@ void VerifyDatasetFrame(const fs::path& dir, long long frame_index) {
                      "expected " + std::to_string(frame_index) + " (the frame of this file name), got " +
                          std::to_string(a.frame_index));
   }
-  ReadFrameRgb(dir, a);
+  if (!a.rgb_file.empty()) ReadFrameRgb(dir, a);
   for (const std::string* name : {&a.depth_file, &a.instance_file, &a.normals_file}) {
     if (name->empty()) continue;
     const fs::path file = dir / "frames" / *name;
@@ -243,6 +339,7 @@ void VerifyDatasetFrame(const fs::path& dir, long long frame_index) {
                            std::to_string(image.width) + "x" + std::to_string(image.height) + ")");
     }
   }
+  return a;
 }
 
 namespace {

@@ -43,6 +43,16 @@ struct RenderJobOptions {
   ProgressMode progress = ProgressMode::kAuto;
   std::ostream* log = nullptr;         // progress output (nullptr = std::cerr)
   std::string label;                   // progress label (default: the scene name)
+  // Shade RGB pixels. false: only the pixel-centre pass (depth, ids, normals)
+  // and the ground truth; the frames' annotations name no rgb image and the
+  // manifest says "images": "partial" (docs/formats.md). A later run with
+  // images and --resume renders the missing pictures: the same bytes as a
+  // render with images from the start.
+  bool images = true;
+  // With resume: render (with images) only these frames, in any state, and
+  // leave every other frame as it is, unverified (what `cpsim run` uses to
+  // add the pictures its report shows). Empty: every frame of the shard.
+  std::vector<long long> only_frames;
 
   void Check() const;
 };
@@ -56,28 +66,44 @@ struct RenderJobResult {
 };
 
 // The manifest of a dataset of `spec` (seed already resolved) with `frames` frames.
-// Its extra.encoding records the encoder settings of `write`.
-DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, const WriteOptions& write);
+// Its extra.encoding records the encoder settings of `write`. images_partial:
+// extra.images = "partial" (some frames may have no RGB image yet).
+DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, const WriteOptions& write,
+                             bool images_partial = false);
+
+// True when the manifest says that some frames may have no RGB image.
+bool ManifestImagesPartial(const DatasetManifest& manifest);
 
 // Throws InputError unless frame `frame_index` of the dataset at `dir` is
 // complete and what its files say: the annotation parses (the strict reader)
 // and names this frame, and every image it lists (rgb PNG, depth / id / normals
 // EXR) reads and has the annotated size. What --resume and merge check of each
-// frame they keep.
-void VerifyDatasetFrame(const std::filesystem::path& dir, long long frame_index);
+// frame they keep. Returns the annotation (its rgb_file is empty for a frame
+// rendered without pixels).
+FrameAnnotation VerifyDatasetFrame(const std::filesystem::path& dir, long long frame_index);
 
 // Renders the shard's frames of the dataset into options.out. An existing
 // non-empty folder is an InputError unless --force (replaced), --resume, or it
-// is a dataset with the same manifest being filled by several shards.
+// is a dataset with the same manifest being filled by several shards. With
+// --resume (or a shared shard folder) a kept frame without an RGB image is
+// rendered again with pixels when options.images.
+//
+// Several frames are in flight at once: with T threads and F frames to render,
+// min(T, F) frames are traced side by side, each on T / min(T, F) threads, and
+// each worker encodes and writes its own frame's files; the annotations (which
+// mark frames complete) are still written in frame order. The bytes do not
+// depend on T.
 RenderJobResult RenderDataset(const SceneSpec& spec, const RenderJobOptions& options);
 
 // Renders one frame completely (sample, render, ground truth) without writing.
+// images false: the pixel-centre pass only (frame.rgb empty); depth, ids,
+// normals and the annotation are the same bytes as with images.
 struct RenderedDatasetFrame {
   FrameAnnotation annotation;
   RenderedFrame frame;
 };
 RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index, int threads,
-                                    const GroundTruthOptions& gt_options = {});
+                                    const GroundTruthOptions& gt_options = {}, bool images = true);
 
 // Merges shard folders (each a dataset with the same manifest) into `out`:
 // verifies the manifests agree and that every frame is present exactly once.

@@ -75,9 +75,17 @@ std::vector<std::uint8_t> EncodePng(const RenderedFrame& frame, int compression)
 
 void WriteFrame(const fs::path& dir, FrameAnnotation annotation, const RenderedFrame& frame,
                 const WriteOptions& options) {
+  const FrameAnnotation named = WriteFrameFiles(dir, std::move(annotation), frame, options);
+  // Last: the annotation marks the frame complete.
+  WriteFrameAnnotation(dir / "frames" / (FrameStem(named.frame_index) + ".json"), named);
+}
+
+FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation, const RenderedFrame& frame,
+                                const WriteOptions& options) {
   const std::string stem = FrameStem(annotation.frame_index);
   const fs::path frames = dir / "frames";
-  annotation.rgb_file = stem + ".png";
+  const bool has_rgb = !frame.rgb.empty();
+  annotation.rgb_file = has_rgb ? stem + ".png" : std::string();
   if (options.write_depth) annotation.depth_file = stem + ".depth.exr";
   if (options.write_instance) annotation.instance_file = stem + ".id.exr";
   if (!frame.normals.empty()) annotation.normals_file = stem + ".normals.exr";
@@ -99,6 +107,7 @@ void WriteFrame(const fs::path& dir, FrameAnnotation annotation, const RenderedF
         }
         break;
       case kPng: {
+        if (!has_rgb) break;
         const std::vector<std::uint8_t> png = EncodePng(frame, options.png_compression);
         png_bytes.assign(png.begin(), png.end());
         WriteFileAtomic(frames / annotation.rgb_file, png_bytes);
@@ -129,15 +138,14 @@ void WriteFrame(const fs::path& dir, FrameAnnotation annotation, const RenderedF
         break;
     }
   });
-  if (options.format != ExportFormat::kCpsim) {
+  if (options.format != ExportFormat::kCpsim && has_rgb) {
     const bool cp = options.format == ExportFormat::kCenterPose;
     const fs::path export_dir = dir / (cp ? "centerpose" : "dope");
     WriteFileAtomic(export_dir / (stem + ".png"), png_bytes);
     const OrderedJson j = cp ? ToCenterPoseJson(annotation) : DopeJsonFromAnnotation(annotation, stem + ".png");
     WriteFileAtomic(export_dir / (stem + ".json"), DumpJson(j));
   }
-  // Last: the annotation marks the frame complete.
-  WriteFrameAnnotation(frames / (stem + ".json"), annotation);
+  return annotation;
 }
 
 }  // namespace cpsim::sim

@@ -57,7 +57,17 @@ WriteOptions::DepthCompression ParseDepthCompression(const std::string& text,
                                                      const std::string& source = "--depth-compression");
 
 // Writes the frame's files and its annotation (which gets the file names filled in).
+// A frame rendered without pixels (RenderOptions::geometry_only: frame.rgb
+// empty) gets no PNG and no export-layout files; its annotation names no rgb
+// image ("image.rgb": "", docs/formats.md).
 void WriteFrame(const std::filesystem::path& dataset_dir, FrameAnnotation annotation, const RenderedFrame& frame,
                 const WriteOptions& options);
+
+// WriteFrame without the last step: writes the image files (and the export
+// layout's files) and returns the annotation with the file names filled in,
+// for the caller to write (WriteFrameAnnotation into frames/NNNNNN.json) when
+// the frame may be marked complete.
+FrameAnnotation WriteFrameFiles(const std::filesystem::path& dataset_dir, FrameAnnotation annotation,
+                                const RenderedFrame& frame, const WriteOptions& options);
 
 }  // namespace cpsim::sim

@@ -189,6 +189,97 @@ TEST(RenderJob, SameBytesTwiceAndWithOneOrTwoThreads) {
   EXPECT_NE(a, Checksum(dir / "d"));
 }
 
+// Several frames in flight (each worker tracing, encoding and writing its own
+// frame, the annotations written in frame order): the bytes of a serial run
+// for any thread count, also with more threads than frames and with the
+// frames-in-flight window exceeded (12 frames, 2 workers: window 8).
+TEST(RenderJob, FramesInFlightGiveTheSerialBytesForAnyThreadCount) {
+  const auto dir = testing::TestTempDir();
+  const SceneSpec spec = BusyScene();
+  RenderDataset(spec, JobOptions(dir / "t1", 12, 1));
+  const std::string serial = Checksum(dir / "t1");
+  for (int t : {2, 3, 5}) {
+    const fs::path out = dir / ("t" + std::to_string(t));
+    const RenderJobResult r = RenderDataset(spec, JobOptions(out, 12, t));
+    EXPECT_EQ(r.rendered, 12);
+    EXPECT_EQ(Checksum(out), serial) << t << " threads";
+  }
+  // More threads than frames: the frame is traced on several threads.
+  RenderDataset(spec, JobOptions(dir / "one1", 1, 1));
+  RenderDataset(spec, JobOptions(dir / "one4", 1, 4));
+  EXPECT_EQ(Checksum(dir / "one1"), Checksum(dir / "one4"));
+}
+
+// A frame that fails to write stops the job with that error; the frames before
+// it are complete (their annotations written), none after it is marked complete.
+TEST(RenderJob, AWriteErrorStopsAtThatFrameAndKeepsTheFramesBefore) {
+  const auto dir = testing::TestTempDir();
+  const SceneSpec spec = BusyScene();
+  const fs::path out = dir / "d";
+  RenderDataset(spec, JobOptions(out, 8, 2));
+  // Interrupted after frame 1; a folder now stands where frame 5's PNG goes,
+  // so renaming the PNG into place fails.
+  for (int i = 2; i < 8; ++i) fs::remove(out / "frames" / (FrameStem(i) + ".json"));
+  fs::remove(out / "frames" / "000005.png");
+  fs::create_directories(out / "frames" / "000005.png" / "x");
+  RenderJobOptions o = JobOptions(out, 8, 2);
+  o.resume = true;
+  EXPECT_THROW(RenderDataset(spec, o), std::exception);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(fs::exists(out / "frames" / (FrameStem(i) + ".json"))) << i;
+  for (int i = 5; i < 8; ++i) EXPECT_FALSE(fs::exists(out / "frames" / (FrameStem(i) + ".json"))) << i;
+}
+
+// Rendering without pictures (ground truth only), then filling the pictures
+// with --resume, gives the bytes of a render with pictures from the start;
+// until then the manifest and the annotations say which frames have none.
+TEST(RenderJob, FramesWithoutPicturesFillToTheEagerBytes) {
+  const auto dir = testing::TestTempDir();
+  const SceneSpec spec = BusyScene();
+  RenderDataset(spec, JobOptions(dir / "eager", 5, 2));
+  const std::string eager = Checksum(dir / "eager");
+  RenderJobOptions lazy = JobOptions(dir / "lazy", 5, 2);
+  lazy.images = false;
+  RenderDataset(spec, lazy);
+  const DatasetIndex index = OpenDataset(dir / "lazy");
+  EXPECT_TRUE(ManifestImagesPartial(index.manifest));
+  EXPECT_FALSE(ManifestImagesPartial(OpenDataset(dir / "eager").manifest));
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(index.ReadFrame(i).rgb_file, "") << i;
+    EXPECT_FALSE(fs::exists(dir / "lazy" / "frames" / (FrameStem(i) + ".png")));
+    // Depth and ids are there, with the eager bytes.
+    for (const char* ext : {".depth.exr", ".id.exr"}) {
+      EXPECT_EQ(ReadFileBytes(dir / "lazy" / "frames" / (FrameStem(i) + ext), kMaxImageBytes),
+                ReadFileBytes(dir / "eager" / "frames" / (FrameStem(i) + ext), kMaxImageBytes));
+    }
+  }
+  // The pictures of two frames only (what `cpsim run` adds for its report):
+  // those two frames are the eager bytes, the manifest still says partial.
+  RenderJobOptions some = JobOptions(dir / "lazy", 5, 2);
+  some.resume = true;
+  some.only_frames = {3, 1};
+  EXPECT_EQ(RenderDataset(spec, some).rendered, 2);
+  EXPECT_TRUE(ManifestImagesPartial(OpenDataset(dir / "lazy").manifest));
+  for (int i : {1, 3}) {
+    for (const char* ext : {".json", ".png", ".depth.exr", ".id.exr"}) {
+      EXPECT_EQ(ReadFileBytes(dir / "lazy" / "frames" / (FrameStem(i) + ext), kMaxImageBytes),
+                ReadFileBytes(dir / "eager" / "frames" / (FrameStem(i) + ext), kMaxImageBytes))
+          << i << ext;
+    }
+  }
+  EXPECT_EQ(OpenDataset(dir / "lazy").ReadFrame(0).rgb_file, "");
+  // A plain --resume renders the remaining pictures: every byte as eager.
+  RenderJobOptions fill = JobOptions(dir / "lazy", 5, 1);
+  fill.resume = true;
+  const RenderJobResult r = RenderDataset(spec, fill);
+  EXPECT_EQ(r.rendered, 3);
+  EXPECT_EQ(r.skipped, 2);
+  EXPECT_EQ(Checksum(dir / "lazy"), eager);
+  // Resuming a complete dataset without pictures keeps it complete.
+  lazy.resume = true;
+  EXPECT_EQ(RenderDataset(spec, lazy).rendered, 0);
+  EXPECT_EQ(Checksum(dir / "lazy"), eager);
+}
+
 TEST(RenderJob, ShardsMergeIntoTheSingleMachineDataset) {
   const auto dir = testing::TestTempDir();
   const SceneSpec spec = BusyScene();
