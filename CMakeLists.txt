@@ -11,6 +11,7 @@ project(cpsim VERSION 0.1.0 LANGUAGES CXX)
 #   pipeline/pose    cpsim_pose     core, OpenCV (calib3d)
 #   pipeline/eval    cpsim_eval     core, Qhull
 #   pipeline/infer   cpsim_infer    decode, heads, pose, core (no Embree, no assimp)
+#   pipeline/calibrate cpsim_calibrate decode, heads, core (fits the synthetic network to a real one)
 #   sim/scene        cpsim_scene    core, yaml-cpp, assimp
 #   sim/render       cpsim_render   scene, Embree 3, OpenEXR
 #   sim/dataset      cpsim_dataset  render, core, OpenCV (imgcodecs)
@@ -71,6 +72,7 @@ add_subdirectory(pipeline/decode)
 add_subdirectory(pipeline/pose)
 add_subdirectory(pipeline/eval)
 add_subdirectory(pipeline/infer)
+add_subdirectory(pipeline/calibrate)
 add_subdirectory(sim/scene)
 add_subdirectory(sim/render)
 add_subdirectory(sim/dataset)

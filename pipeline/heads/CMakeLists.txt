@@ -18,4 +18,5 @@ cpsim_add_library(cpsim_heads
     opencv_dnn
   PRIVATE_DEPS
     opencv_imgcodecs
+    yaml-cpp
 )

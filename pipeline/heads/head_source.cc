@@ -16,7 +16,7 @@ std::string HeadSourceSpec::ToString() const {
     case Kind::kOracle:
       return "oracle";
     case Kind::kSynthetic:
-      return "synthetic:" + preset;
+      return "synthetic:" + (preset_file.empty() ? preset : preset_file.string());
     case Kind::kNpy:
       return "npy:" + path.string();
     case Kind::kOnnx:
@@ -41,10 +41,17 @@ HeadSourceSpec ParseHeadSourceSpec(const std::string& text, const std::string& s
     spec.kind = HeadSourceSpec::Kind::kSynthetic;
     spec.preset = has_arg ? arg : "typical";
     const auto& names = SyntheticPresetNames();
+    auto ends_with = [&](const std::string& suffix) {
+      return arg.size() > suffix.size() && arg.compare(arg.size() - suffix.size(), suffix.size(), suffix) == 0;
+    };
     if (std::find(names.begin(), names.end(), spec.preset) == names.end()) {
-      throw InputError(
-          source, where,
-          "expected a synthetic preset among oracle, clean, typical, hard, got '" + spec.preset + "'");
+      if (arg.find('/') == std::string::npos && !ends_with(".yaml") && !ends_with(".yml")) {
+        throw InputError(source, where,
+                         "expected a synthetic preset among oracle, clean, typical, hard, or a preset file (a path "
+                         "with a '/' or ending in .yaml), got '" + spec.preset + "'");
+      }
+      spec.preset.clear();
+      spec.preset_file = arg;
     }
   } else if (kind == "npy" || kind == "onnx") {
     spec.kind = kind == "npy" ? HeadSourceSpec::Kind::kNpy : HeadSourceSpec::Kind::kOnnx;
@@ -136,7 +143,7 @@ class SyntheticSource : public HeadSource {
   }
   OrderedJson Info() const override {
     OrderedJson j = BaseInfo(spec_, o_);
-    j["preset"] = spec_.preset;
+    j["preset"] = spec_.preset_file.empty() ? spec_.preset : spec_.preset_file.string();
     j["overrides"] = o_.synthetic_overrides;
     j["parameters"] = net_.options().ToJson();
     return j;
@@ -144,11 +151,7 @@ class SyntheticSource : public HeadSource {
 
  private:
   static SyntheticNetworkOptions MakeOptions(const HeadSourceSpec& spec, const HeadSourceOptions& o) {
-    SyntheticNetworkOptions s = SyntheticPreset(spec.preset, "--heads");
-    s.seed = o.seed;
-    s.oracle = o.oracle;
-    ApplySyntheticOverrides(o.synthetic_overrides, &s, "synthetic overrides");
-    return s;
+    return SyntheticOptionsFor(spec, o);
   }
   HeadSourceSpec spec_;
   HeadSourceOptions o_;
@@ -216,6 +219,16 @@ class OnnxSource : public HeadSource {
 };
 
 }  // namespace
+
+SyntheticNetworkOptions SyntheticOptionsFor(const HeadSourceSpec& spec, const HeadSourceOptions& o) {
+  CPSIM_CHECK(spec.kind == HeadSourceSpec::Kind::kSynthetic, "a synthetic head source");
+  SyntheticNetworkOptions s = spec.preset_file.empty() ? SyntheticPreset(spec.preset, "--heads")
+                                                       : ReadSyntheticPresetFile(spec.preset_file).options;
+  s.seed = o.seed;
+  s.oracle = o.oracle;
+  ApplySyntheticOverrides(o.synthetic_overrides, &s, "synthetic overrides");
+  return s;
+}
 
 std::unique_ptr<HeadSource> MakeHeadSource(const HeadSourceSpec& spec, const HeadSourceOptions& options) {
   options.Check();

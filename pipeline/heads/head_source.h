@@ -3,6 +3,8 @@
 //   "oracle"            exact training targets (oracle.h)
 //   "synthetic"         the synthetic network, preset "typical" (synthetic_network.h)
 //   "synthetic:PRESET"  ... with PRESET in oracle, clean, typical, hard
+//   "synthetic:FILE"    ... with the preset read from a preset file (a path holding
+//                       a '/' or ending in .yaml / .yml; synthetic_network.h)
 //   "npy:DIR"           head files written by numpy or --dump-heads (npy_io.h)
 //   "onnx:MODEL"        an ONNX model run by OpenCV dnn on the frame's image (onnx_model.h)
 // and MakeHeadSource turns it into an object producing Heads per frame.
@@ -19,13 +21,15 @@
 #include "pipeline/core/json_io.h"
 #include "pipeline/heads/heads.h"
 #include "pipeline/heads/oracle.h"
+#include "pipeline/heads/synthetic_network.h"
 
 namespace cpsim {
 
 struct HeadSourceSpec {
   enum class Kind { kOracle, kSynthetic, kNpy, kOnnx };
   Kind kind = Kind::kOracle;
-  std::string preset;          // kSynthetic: the preset name
+  std::string preset;          // kSynthetic: the preset name ("" when preset_file is set)
+  std::filesystem::path preset_file;  // kSynthetic: a preset file (synthetic:FILE), or empty
   std::filesystem::path path;  // kNpy: the folder; kOnnx: the model file
 
   // Canonical text ("synthetic:typical", "npy:/data/heads", ...).
@@ -70,6 +74,11 @@ class HeadSource {
   // Provenance for prediction metadata: {"spec": ..., settings...}.
   virtual OrderedJson Info() const = 0;
 };
+
+// The synthetic network's options of a kSynthetic spec under `options`: the
+// preset (or the preset file, read now), then the head seed and encoder
+// settings, then the synthetic overrides. What the synthetic source runs.
+SyntheticNetworkOptions SyntheticOptionsFor(const HeadSourceSpec& spec, const HeadSourceOptions& options);
 
 // Builds the source. Loads the ONNX model / checks the npy folder exists now,
 // so that a bad spec fails before any frame is processed.

@@ -2,12 +2,19 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <set>
 #include <sstream>
+
+#include <yaml-cpp/eventhandler.h>
+#include <yaml-cpp/yaml.h>
 
 #include "pipeline/core/cuboid.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/fs_util.h"
+#include "pipeline/core/json_io.h"
 #include "pipeline/core/random.h"
 
 namespace cpsim {
@@ -247,6 +254,262 @@ void ApplySyntheticOverrides(const std::string& text, SyntheticNetworkOptions* o
     throw InputError(source, e.location(), e.expectation());
   }
   *options = o;
+}
+
+std::vector<std::string> SyntheticErrorParameterNames() {
+  std::vector<std::string> names;
+  for (const Param& p : kParams) names.emplace_back(p.name);
+  return names;
+}
+
+namespace {
+
+const Param* FindParam(const std::string& name) {
+  for (const Param& p : kParams) {
+    if (name == p.name) return &p;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+double GetSyntheticParameter(const SyntheticNetworkOptions& options, const std::string& name) {
+  const Param* p = FindParam(name);
+  CPSIM_CHECK(p != nullptr, "unknown synthetic parameter " + name);
+  return options.*(p->field);
+}
+
+void SetSyntheticParameter(SyntheticNetworkOptions* options, const std::string& name, double value) {
+  const Param* p = FindParam(name);
+  CPSIM_CHECK(p != nullptr && options != nullptr, "unknown synthetic parameter " + name);
+  options->*(p->field) = value;
+}
+
+std::pair<double, double> SyntheticParameterRange(const std::string& name) {
+  const Param* p = FindParam(name);
+  CPSIM_CHECK(p != nullptr, "unknown synthetic parameter " + name);
+  return {p->lo, p->hi};
+}
+
+// ---------------------------------------------------------------------------
+// Preset files.
+
+namespace {
+
+constexpr char kPresetFormat[] = "cpsim-synthetic-preset";
+constexpr int kPresetVersion = 1;
+
+std::string At(const YAML::Mark& m, const std::string& key) {
+  std::string s = std::to_string(m.line < 0 ? 1 : m.line + 1) + ":" + std::to_string(m.column < 0 ? 1 : m.column + 1);
+  if (!key.empty()) s += " (key '" + key + "')";
+  return s;
+}
+
+std::string Shown(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "nothing";
+  if (n.IsMap()) return "a mapping";
+  if (n.IsSequence()) return "a list";
+  std::string v = n.Scalar();
+  if (v.size() > 40) v = v.substr(0, 37) + "...";
+  return "'" + v + "'";
+}
+
+// The entries of a mapping node, refusing non-scalar and repeated keys.
+std::vector<std::pair<std::string, YAML::Node>> MapEntries(const YAML::Node& node, const std::string& source,
+                                                          const std::string& path) {
+  if (!node.IsMap()) throw InputError(source, At(node.Mark(), path), "expected a mapping of keys, got " + Shown(node));
+  std::vector<std::pair<std::string, YAML::Node>> out;
+  std::set<std::string> seen;
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string key_path = path.empty() ? "" : path + ".";
+    if (!it->first.IsScalar()) {
+      throw InputError(source, At(it->first.Mark(), path), "expected plain keys, got " + Shown(it->first));
+    }
+    const std::string k = it->first.Scalar();
+    if (!seen.insert(k).second) throw InputError(source, At(it->first.Mark(), key_path + k), "expected each key once");
+    out.emplace_back(k, it->second);
+  }
+  return out;
+}
+
+std::string ScalarText(const YAML::Node& n, const std::string& source, const std::string& key, const char* what) {
+  if (!n.IsScalar()) throw InputError(source, At(n.Mark(), key), std::string("expected ") + what + ", got " + Shown(n));
+  return n.Scalar();
+}
+
+double ScalarNumber(const YAML::Node& n, const std::string& source, const std::string& key) {
+  const std::string v = ScalarText(n, source, key, "a number");
+  errno = 0;
+  char* end = nullptr;
+  const double d = v.empty() ? 0.0 : std::strtod(v.c_str(), &end);
+  if (v.empty() || end != v.c_str() + v.size() || errno == ERANGE || !std::isfinite(d) ||
+      v.find_first_of("xXnNiI") != std::string::npos) {
+    throw InputError(source, At(n.Mark(), key), "expected a finite number, got " + Shown(n));
+  }
+  return d;
+}
+
+// Comment lines and blank lines are skipped; true iff the first other line is the format line.
+bool FirstLineIsFormat(const std::string& text) {
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    const std::string t = Trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    return t == std::string("format: ") + kPresetFormat;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool LooksLikeSyntheticPresetFile(const std::string& text) { return FirstLineIsFormat(text); }
+
+SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std::string& source) {
+  YAML::Node doc;
+  int documents = 0;
+  try {
+    // Count documents with the event parser (not LoadAll, which loops on some inputs).
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    struct Counter : YAML::EventHandler {
+      int* n;
+      explicit Counter(int* count) : n(count) {}
+      void OnDocumentStart(const YAML::Mark&) override { ++*n; }
+      void OnDocumentEnd() override {}
+      void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+      void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+      void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+      void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+      void OnSequenceEnd() override {}
+      void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+      void OnMapEnd() override {}
+    } counter(&documents);
+    for (int k = 0; k < 2 && parser.HandleNextDocument(counter); ++k) {
+    }
+    doc = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source, At(e.mark, ""), "expected valid YAML (" + e.msg + ")");
+  }
+  if (documents > 1) throw InputError(source, "", "expected one YAML document, got more");
+  if (!doc.IsDefined() || doc.IsNull()) {
+    throw InputError(source, "1:1", "expected a synthetic-network preset (format: " + std::string(kPresetFormat) + ")");
+  }
+  SyntheticPresetFile out;
+  const auto entries = MapEntries(doc, source, "");
+  const YAML::Node* parameters = nullptr;
+  const YAML::Node* uncertainty = nullptr;
+  bool has_format = false, has_version = false;
+  for (const auto& [key, value] : entries) {
+    if (key == "format") {
+      if (ScalarText(value, source, key, "a string") != kPresetFormat) {
+        throw InputError(source, At(value.Mark(), key), std::string("expected '") + kPresetFormat + "', got " + Shown(value));
+      }
+      has_format = true;
+    } else if (key == "version") {
+      if (ScalarText(value, source, key, "an integer") != std::to_string(kPresetVersion)) {
+        throw InputError(source, At(value.Mark(), key), "expected version " + std::to_string(kPresetVersion) + ", got " + Shown(value));
+      }
+      has_version = true;
+    } else if (key == "description") {
+      out.description = ScalarText(value, source, key, "a string");
+    } else if (key == "base") {
+      out.base = ScalarText(value, source, key, "a preset name");
+      if (std::find(kPresetNames.begin(), kPresetNames.end(), out.base) == kPresetNames.end()) {
+        throw InputError(source, At(value.Mark(), key), "expected one of oracle, clean, typical, hard, got " + Shown(value));
+      }
+    } else if (key == "parameters") {
+      parameters = &value;
+    } else if (key == "uncertainty") {
+      uncertainty = &value;
+    } else {
+      throw InputError(source, At(value.Mark(), key),
+                       "expected one of the keys format, version, description, base, parameters, uncertainty; "
+                       "unknown key");
+    }
+  }
+  if (!has_format) throw InputError(source, "key 'format'", std::string("expected 'format: ") + kPresetFormat + "'");
+  if (!has_version) throw InputError(source, "key 'version'", "expected 'version: " + std::to_string(kPresetVersion) + "'");
+  if (parameters == nullptr) throw InputError(source, "key 'parameters'", "expected a mapping of error-model parameters");
+  out.options = SyntheticPreset(out.base.empty() ? "typical" : out.base, source);
+  std::string known;
+  for (const Param& p : kParams) known += (known.empty() ? "" : ", ") + std::string(p.name);
+  for (const auto& [key, value] : MapEntries(*parameters, source, "parameters")) {
+    const std::string path = "parameters." + key;
+    const Param* p = FindParam(key);
+    if (p == nullptr) {
+      throw InputError(source, At(value.Mark(), path), "expected an error-model parameter (" + known + "); unknown key");
+    }
+    const double d = ScalarNumber(value, source, path);
+    if (!(d >= p->lo && d <= p->hi)) {
+      throw InputError(source, At(value.Mark(), path), "expected a value in [" + Num(p->lo) + ", " + Num(p->hi) + "], got " + Shown(value));
+    }
+    out.options.*(p->field) = d;
+    out.listed.push_back(key);
+  }
+  if (out.base.empty()) {
+    for (const Param& p : kParams) {
+      if (std::find(out.listed.begin(), out.listed.end(), p.name) == out.listed.end()) {
+        throw InputError(source, "key 'parameters." + std::string(p.name) + "'",
+                         "expected every error-model parameter when there is no 'base' preset; missing");
+      }
+    }
+  }
+  if (out.options.fp_score_max < out.options.fp_score_min) {
+    throw InputError(source, "key 'parameters.fp_score_max'", "expected a value >= fp_score_min (" + Num(out.options.fp_score_min) + ")");
+  }
+  if (uncertainty != nullptr) {
+    for (const auto& [key, value] : MapEntries(*uncertainty, source, "uncertainty")) {
+      const std::string path = "uncertainty." + key;
+      if (std::find(out.listed.begin(), out.listed.end(), key) == out.listed.end()) {
+        throw InputError(source, At(value.Mark(), path), "expected a parameter listed under 'parameters'");
+      }
+      const double d = ScalarNumber(value, source, path);
+      if (!(d >= 0.0)) throw InputError(source, At(value.Mark(), path), "expected a standard error >= 0, got " + Shown(value));
+      out.uncertainty.emplace_back(key, d);
+    }
+  }
+  try {
+    out.options.Check();
+  } catch (const InputError& e) {
+    throw InputError(source, e.location(), e.expectation());
+  }
+  return out;
+}
+
+SyntheticPresetFile ReadSyntheticPresetFile(const std::filesystem::path& file) {
+  const std::string text = ReadFileBytes(file, kMaxSceneBytes, "a synthetic-network preset file (YAML)");
+  return ParseSyntheticPresetFile(text, DisplayPath(file));
+}
+
+std::string SyntheticPresetFileText(const SyntheticPresetFile& preset) {
+  auto shortest = [](double v) {  // the shortest text that reads back to v
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+    return std::string(buf, r.ptr);
+  };
+  std::ostringstream os;
+  os << "# cpsim synthetic-network preset (docs/formats.md, docs/synthetic-network.md).\n"
+     << "# Use: --heads synthetic:FILE\n"
+     << "format: " << kPresetFormat << "\n"
+     << "version: " << kPresetVersion << "\n";
+  if (!preset.description.empty()) os << "description: " << OrderedJson(preset.description).dump() << "\n";
+  os << "parameters:\n";
+  for (const Param& p : kParams) {
+    os << "  " << p.name << ": " << shortest(preset.options.*(p.field));
+    for (const auto& [k, c] : preset.comments) {
+      if (k == p.name && !c.empty()) os << "  # " << c;
+    }
+    os << "\n";
+  }
+  if (!preset.uncertainty.empty()) {
+    os << "uncertainty:  # standard errors of the fitted parameters\n";
+    for (const Param& p : kParams) {
+      for (const auto& [k, se] : preset.uncertainty) {
+        if (k == p.name) os << "  " << p.name << ": " << shortest(se) << "\n";
+      }
+    }
+  }
+  return os.str();
 }
 
 SyntheticNetwork::SyntheticNetwork(SyntheticNetworkOptions options) : options_(std::move(options)) {

@@ -17,7 +17,9 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pipeline/core/annotation.h"
@@ -114,6 +116,44 @@ void ApplySyntheticOverrides(const std::string& text, SyntheticNetworkOptions* o
                              const std::string& source = "synthetic overrides");
 // Names of every settable key, in table order.
 std::vector<std::string> SyntheticParameterNames();
+
+// The error-model parameters alone (the numeric keys of the table, without
+// seed and the encoder settings), in table order: what a preset file sets.
+std::vector<std::string> SyntheticErrorParameterNames();
+// Value of an error-model parameter by name; CPSIM_CHECKs that the name is one.
+double GetSyntheticParameter(const SyntheticNetworkOptions& options, const std::string& name);
+// Sets one (no range check: Check() the options afterwards).
+void SetSyntheticParameter(SyntheticNetworkOptions* options, const std::string& name, double value);
+// The range [lo, hi] of an error-model parameter.
+std::pair<double, double> SyntheticParameterRange(const std::string& name);
+
+// A preset file (docs/formats.md, "Synthetic-network preset files"): YAML,
+//   format: cpsim-synthetic-preset
+//   version: 1
+//   description: "..."        (optional)
+//   base: typical             (optional: a built-in preset for the parameters not listed;
+//                              without it every error-model parameter must be listed)
+//   parameters: {NAME: value, ...}   (error-model parameters only, each at most once, in range)
+//   uncertainty: {NAME: value, ...}  (optional: standard errors, >= 0, of listed parameters)
+// Seed and encoder settings are not part of a preset (they come from the head
+// source options, as for a built-in preset).
+struct SyntheticPresetFile {
+  std::string description;
+  std::string base;                 // "" or a built-in preset name
+  SyntheticNetworkOptions options;  // the preset's error model (seed 0, default encoder)
+  std::vector<std::string> listed;  // parameters the file lists, in file order
+  std::vector<std::pair<std::string, double>> uncertainty;  // in file order
+  // Per-parameter comment written after its value (writer only), e.g. how it was fitted.
+  std::vector<std::pair<std::string, std::string>> comments;
+};
+// Strict reader: any problem is an InputError(file, "LINE:COL (key 'K')", ...).
+SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std::string& source);
+SyntheticPresetFile ReadSyntheticPresetFile(const std::filesystem::path& file);
+// The file text (every error-model parameter listed, no base); reads back to the same options.
+std::string SyntheticPresetFileText(const SyntheticPresetFile& preset);
+// True iff `text` starts like a preset file (its first non-comment line is
+// "format: cpsim-synthetic-preset"): a file that may be replaced by --force.
+bool LooksLikeSyntheticPresetFile(const std::string& text);
 
 class SyntheticNetwork {
  public:

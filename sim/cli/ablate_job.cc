@@ -328,10 +328,7 @@ std::string HeadsKey(const InferOptions& io) {
   std::string key = std::to_string(h.input_width) + "x" + std::to_string(h.input_height) + "|" +
                     ResizeModeName(h.resize) + "|";
   if (io.heads.kind == HeadSourceSpec::Kind::kSynthetic) {
-    SyntheticNetworkOptions s = SyntheticPreset(io.heads.preset, "--heads");
-    s.seed = h.seed;
-    s.oracle = h.oracle;
-    ApplySyntheticOverrides(h.synthetic_overrides, &s, "--synthetic");
+    const SyntheticNetworkOptions s = SyntheticOptionsFor(io.heads, h);  // preset or preset file
     return key + "synthetic|" + s.ToOverrideString();
   }
   return key + io.heads.ToString() + "|" + std::to_string(h.oracle.reference_truncation) + "|" +
