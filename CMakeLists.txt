@@ -49,6 +49,8 @@ find_package(Imath REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Qhull REQUIRED)
+find_package(Protobuf REQUIRED)  # libprotobuf-dev: what the ONNX protobuf library links
+find_package(ONNX REQUIRED)      # libonnx-dev: onnx_proto, an ONNX model's declared inputs and outputs
 find_package(Threads REQUIRED)
 if(CPSIM_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -8,6 +8,7 @@ cpsim_add_library(cpsim_heads
     oracle.cc
     synthetic_network.cc
     npy_io.cc
+    onnx_graph.cc
     onnx_model.cc
     head_source.cc
     heads_viz.cc
@@ -18,5 +19,6 @@ cpsim_add_library(cpsim_heads
     opencv_dnn
   PRIVATE_DEPS
     opencv_imgcodecs
+    onnx_proto
     yaml-cpp
 )

@@ -35,6 +35,14 @@ OnnxHeadModel::OnnxHeadModel(OnnxModelOptions options) : options_(std::move(opti
   options_.Check();
   const std::string file = options_.model.string();
   CheckReadableFile(options_.model, kMaxModelBytes, "expected an existing ONNX model file");
+  graph_ = ReadOnnxGraphInfo(options_.model);
+  const std::optional<NetworkInputSize> declared = DeclaredInputSize(graph_, options_.model);
+  const NetworkInputSize asked{options_.input_width, options_.input_height};
+  if (declared && !(*declared == asked)) {
+    throw InputError(file, "input '" + graph_.inputs.front().name.substr(0, 100) + "'",
+                     "to be run at the input size it declares, " + declared->ToString() + " (WxH, " +
+                         graph_.inputs.front().ShapeString() + "), got " + asked.ToString());
+  }
   try {
     net_ = cv::dnn::readNetFromONNX(file);
   } catch (const cv::Exception& e) {

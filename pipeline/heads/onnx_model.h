@@ -7,6 +7,12 @@
 // names, they are taken by position in that order (kHeadNames). Channel counts
 // and grid sizes are validated (InputError naming the model file).
 //
+// Input size: a model that declares a fixed input height and width
+// (onnx_graph.h) runs only at that size: options with another size are refused
+// (InputError naming the model file and both sizes). A model with a dynamic
+// height or width runs at the options' size. Callers that take the size from
+// the user resolve it first with ResolveOnnxInputSize.
+//
 // Pre-processing, CenterPose's: the image (8-bit BGR, as cv::imread returns it)
 // is warped with LetterboxTransform::ImageToInputMatrix by cv::warpAffine
 // (INTER_LINEAR, constant black border) to Wi x Hi, then per channel
@@ -24,6 +30,7 @@
 #include <opencv2/dnn.hpp>
 
 #include "pipeline/heads/heads.h"
+#include "pipeline/heads/onnx_graph.h"
 
 namespace cpsim {
 
@@ -56,9 +63,12 @@ class OnnxHeadModel {
   // True iff outputs were matched by name (false: by position).
   bool outputs_by_name() const { return by_name_; }
   const OnnxModelOptions& options() const { return options_; }
+  // The graph's declared inputs and outputs, as read from the file.
+  const OnnxGraphInfo& graph() const { return graph_; }
 
  private:
   OnnxModelOptions options_;
+  OnnxGraphInfo graph_;
   mutable std::mutex mutex_;
   mutable cv::dnn::Net net_;
   std::vector<std::string> output_names_;  // in kHeadNames order

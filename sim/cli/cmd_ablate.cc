@@ -213,8 +213,9 @@ void RegisterRegress(CLI::App& root, CommandList& commands) {
                          ->default_val(args->infer.dims));
   creation.push_back(app->add_option("--scale", args->infer.scale, "New golden file: plane, depth, gt or none")
                          ->default_val(args->infer.scale));
-  creation.push_back(app->add_option("--input-size", args->infer.input_size, "New golden file: network input N or WxH")
-                         ->default_val(args->infer.input_size));
+  creation.push_back(app->add_option("--input-size", args->infer.input_size,
+                                     "New golden file: network input N or WxH (default 512, or the size an "
+                                     "onnx:MODEL declares)"));
   creation.push_back(app->add_option("--resize", args->infer.resize, "New golden file: letterbox or stretch")
                          ->default_val(args->infer.resize));
   AddThreadsOption(app, &args->infer.threads);

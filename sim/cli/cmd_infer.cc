@@ -1,12 +1,14 @@
 // cpsim infer / eval.
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
 #include "pipeline/eval/evaluate_stored.h"
 #include "pipeline/eval/report_io.h"
+#include "pipeline/heads/onnx_graph.h"
 #include "sim/cli/command.h"
 #include "sim/cli/infer_args.h"
 #include "sim/cli/infer_job.h"
@@ -40,7 +42,18 @@ void ParseInputSize(const std::string& text, int* w, int* h) {
 InferOptions InferArgs::ToOptions() const {
   InferOptions o;
   o.heads = ParseHeadSourceSpec(heads);
-  ParseInputSize(input_size, &o.head_options.input_width, &o.head_options.input_height);
+  // --input-size absent: 512, except for an ONNX model, which runs at the size
+  // it declares (and needs the option when that size is dynamic).
+  std::optional<NetworkInputSize> given;
+  if (!input_size.empty()) {
+    given.emplace();
+    ParseInputSize(input_size, &given->width, &given->height);
+  }
+  const NetworkInputSize size = o.heads.kind == HeadSourceSpec::Kind::kOnnx
+                                    ? ResolveOnnxInputSize(o.heads.path, given, "--input-size")
+                                    : given.value_or(NetworkInputSize{kCenterPoseInputSize, kCenterPoseInputSize});
+  o.head_options.input_width = size.width;
+  o.head_options.input_height = size.height;
   o.head_options.resize = ParseResizeMode(resize, "--resize", "");
   o.head_options.synthetic_overrides = synthetic;
   o.head_options.seed = seed;
@@ -99,8 +112,9 @@ void AddInferOptions(CLI::App* app, InferArgs* a, bool with_dump) {
   app->add_option("--gt-scale", a->gt_scale,
                   "With --scale gt: gt_height (true height) or gt_centre_depth (true centre depth)")
       ->default_val(a->gt_scale);
-  app->add_option("--input-size", a->input_size, "Network input size N or WxH, multiples of 32 (grid = input/4)")
-      ->default_val(a->input_size);
+  app->add_option("--input-size", a->input_size,
+                  "Network input size N or WxH, multiples of 32 (grid = input/4); default 512, and for onnx:MODEL "
+                  "the size the model declares (required when its height or width is dynamic)");
   app->add_option("--resize", a->resize, "Pre-processing: letterbox (CenterPose) or stretch")->default_val(a->resize);
   app->add_option("--synthetic", a->synthetic,
                   "Synthetic-network parameter overrides key=value,... (docs/synthetic-network.md)");

@@ -17,7 +17,7 @@ struct InferArgs {
   std::string scale = "plane";
   double height = 0.0;
   std::string gt_scale = "gt_height";
-  std::string input_size = "512";
+  std::string input_size;  // "" = not given (512, or an ONNX model's declared size)
   std::string resize = "letterbox";
   std::string synthetic;
   unsigned long long seed = 0;

@@ -75,8 +75,10 @@ inline std::function<void(const fs::path&)> Replace(const std::string& file, con
 
 inline std::vector<std::string> InferOracle() { return {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"}; }
 inline std::vector<std::string> InferNpy() { return {"infer", "--data", "ds", "--heads", "npy:heads", "--out", "out"}; }
+// The probe models' input size is dynamic, so it is given (512); a model that
+// declares another size is refused.
 inline std::vector<std::string> InferOnnx(const std::string& model) {
-  return {"infer", "--data", "ds", "--heads", "onnx:" + model, "--out", "out"};
+  return {"infer", "--data", "ds", "--heads", "onnx:" + model, "--input-size", "512", "--out", "out"};
 }
 inline std::vector<std::string> Eval() { return {"eval", "--data", "ds", "--pred", "pred", "--out", "out"}; }
 
@@ -109,6 +111,9 @@ inline std::function<void(const fs::path&)> NpyOfShape(const std::string& head, 
 inline std::string BadModel(const std::string& name) {
   return std::string(CPSIM_SOURCE_DIR) + "/tests/reliability/data/" + name;
 }
+
+// A model of tests/data/onnx/.
+inline std::string Probe(const std::string& name) { return std::string(CPSIM_SOURCE_DIR) + "/tests/data/onnx/" + name; }
 
 // Objectron order -> DOPE order of the 8 corners (docs/formats.md): a classic mix-up.
 inline void PermuteToDope(OJson& kps) {

@@ -186,6 +186,25 @@ TEST(BadInput, NpyHeadsAndOnnxModels) {
       {"onnx_wrong_channels", NoOp, InferOnnx(BadModel("hps_15.onnx")), {"hps_15.onnx", "hps", "16"}},
       {"onnx_nan_heads", NoOp, InferOnnx(BadModel("nan_heads.onnx")), {"nan_heads.onnx", "nan"}},
       {"onnx_missing_file", NoOp, InferOnnx("nope.onnx"), {"nope.onnx"}},
+      // The network input size against the model's declared input shape
+      // (tests/data/onnx/make_input_size_models.py; the mug model is 1x3x256x192).
+      {"onnx_input_size_conflict", NoOp, InferOnnx(std::string(CPSIM_SOURCE_DIR) + "/assets/models/mug.onnx"),
+       {"--input-size", "mug.onnx", "declares, 192x256", "got 512x512"}},
+      {"onnx_dynamic_without_input_size", NoOp,
+       {"infer", "--data", "ds", "--heads", "onnx:" + Probe("dynamic_hw.onnx"), "--out", "out"},
+       {"--input-size", "dynamic_hw.onnx", "dynamic"}},
+      {"onnx_run_input_size_conflict", NoOp,
+       {"run", "--categories", "mug", "--frames", "1", "--heads", "onnx:" + Probe("fixed_64x96.onnx"), "--input-size",
+        "96x64", "--out", "out"},
+       {"--input-size", "fixed_64x96.onnx", "declares, 64x96", "got 96x64"}},
+      {"onnx_four_channels", NoOp, InferOnnx(Probe("input_4_channels.onnx")),
+       {"input_4_channels.onnx:input 'input'", "3 colour channels"}},
+      {"onnx_side_not_multiple_of_32", NoOp, InferOnnx(Probe("input_side_100.onnx")),
+       {"input_side_100.onnx:input 'input'", "multiples of 32"}},
+      {"onnx_mug_truncated", [](const fs::path& d) {
+         WriteText(d / "m.onnx", ReadText(std::string(CPSIM_SOURCE_DIR) + "/assets/models/mug.onnx").substr(0, 100000));
+       },
+       {"infer", "--data", "ds", "--heads", "onnx:m.onnx", "--out", "out"}, {"m.onnx", "ONNX"}},
   };
   RunCases(cases, "heads");
 }

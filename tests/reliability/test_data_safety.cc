@@ -130,7 +130,7 @@ TEST(DataSafety, OutputOverlappingAnInputIsRefused) {
        {"--dump-heads", "--data"}},
       {"infer_out_holds_model",
        [](const fs::path& d) { WriteText(d / "models/m.onnx", ReadText(BadModel(kProbe))); },
-       With(InferArgs("ds", "onnx:models/m.onnx", "models"), {"--force"}), {"--out 'models'", "--heads"},
+       With(InferArgs("ds", "onnx:models/m.onnx", "models"), {"--force", "--input-size", "512"}), {"--out 'models'", "--heads"},
        OutRule::kUnchanged, "models"},
       {"eval_out_is_pred_force", NoOp, {"eval", "--data", "ds", "--pred", "pred", "--out", "pred", "--force"},
        {"--out 'pred'", "it is --pred"}, OutRule::kUnchanged, "pred"},
@@ -338,8 +338,8 @@ TEST(DataSafety, ValuesAndImagesAreWhatTheySay) {
       {"show_corrupt_png", CorruptPng(kPng), {"show", kFrame, "--out", "o.png"}, {kPng, "CRC"}, OutRule::kMustNotExist,
        "o.png"},
       {"ablate_onnx_truncated_png", Truncate(kPng, 0.5),
-       {"ablate", "--data", "ds", "--heads", "onnx:" + BadModel(kProbe), "--out", "out", "--grids", "table2", "--progress",
-        "none"},
+       {"ablate", "--data", "ds", "--heads", "onnx:" + BadModel(kProbe), "--input-size", "512", "--out", "out", "--grids",
+        "table2", "--progress", "none"},
        {kPng}},
   };
   RunCases(cases, "values");

@@ -107,7 +107,7 @@ TEST(Determinism, InferEveryHeadSourceAcrossThreadCounts) {
       {"synthetic_hard_sampling", {"--heads", "synthetic:hard", "--strategy", "sampling", "--seed", "12"}},
       {"synthetic_override_distance", {"--heads", "synthetic", "--synthetic", "disp_sigma=0.08", "--strategy", "distance"}},
       {"npy", {"--heads", "npy:heads", "--strategy", "heatmap"}},
-      {"onnx", {"--heads", "onnx:" + probe, "--dims", "lifting"}},
+      {"onnx", {"--heads", "onnx:" + probe, "--input-size", "512", "--dims", "lifting"}},
   };
   for (const Source& s : sources) {
     SCOPED_TRACE(s.name);
