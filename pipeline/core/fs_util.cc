@@ -261,9 +261,18 @@ void PrepareOutputDir(const fs::path& dir, bool force, bool resume, const std::s
     }
     for (const auto& p : stale) fs::remove(p, ec);
   }
+  const bool existed = fs::exists(dir, ec);
   fs::create_directories(dir, ec);
   if (ec) throw InputError(DisplayPath(dir), "", "a folder cpsim can create (" + AccessProblem(ec) + ")");
-  if (OutputMarkerKind(dir) != kind) WriteFileAtomic(dir / kOutputMarkerName, MarkerText(kind));
+  if (OutputMarkerKind(dir) != kind) {
+    try {
+      WriteFileAtomic(dir / kOutputMarkerName, MarkerText(kind));
+    } catch (...) {
+      // No marker (a full disk): a folder made here is removed again (no partial output).
+      if (!existed) fs::remove(dir, ec);
+      throw;
+    }
+  }
 }
 
 }  // namespace cpsim

@@ -5,6 +5,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
 #include "pipeline/core/image_file_check.h"
@@ -56,6 +57,13 @@ cv::Mat ReadImageFileBgr(const std::filesystem::path& file, int expected_width, 
 }
 
 cv::Mat ReadFrameRgb(const std::filesystem::path& dataset_root, const FrameAnnotation& frame) {
+  if (frame.rgb_file.empty()) {
+    // A frame rendered without pixels (ground truth only): refused here, the
+    // one place every pixel reader goes through, before any file is touched.
+    throw InputError(DisplayPath(dataset_root / "frames" / (FrameStem(frame.frame_index) + ".json")), "key 'image.rgb'",
+                     "a frame with an RGB image (it was rendered without pixels; 'cpsim render --scene DATASET/scene.yaml "
+                     "--frames N --out DATASET --resume', N the manifest's frame_count, renders them)");
+  }
   return ReadImageFileBgr(dataset_root / "frames" / frame.rgb_file, frame.intrinsics.width, frame.intrinsics.height,
                           "the frame's rgb image");
 }

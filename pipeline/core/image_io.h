@@ -25,6 +25,8 @@ cv::Mat ReadImageFileBgr(const std::filesystem::path& file, int expected_width =
                          const std::string& what = "an image");
 
 // A frame's RGB image, DATASET/frames/<image.rgb>, at the annotation's image size.
+// A frame without one (image.rgb empty: rendered without pixels) is one
+// InputError naming its annotation and how to render the pixels.
 cv::Mat ReadFrameRgb(const std::filesystem::path& dataset_root, const FrameAnnotation& frame);
 
 }  // namespace cpsim

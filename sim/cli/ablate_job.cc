@@ -1188,15 +1188,22 @@ void PrepareAblateDir(const fs::path& out, bool force) {
 
 }  // namespace
 
-void RenderBuiltinSuite(const std::vector<std::string>& categories, long long frames, std::uint64_t seed, int spp,
-                        int threads, sim::ProgressMode progress, const fs::path& dir, std::ostream& log) {
+std::vector<sim::SceneSpec> BuiltinSuiteScenes(const std::vector<std::string>& categories, int spp) {
   std::vector<sim::SceneSpec> scenes;
   for (const auto& c : categories) {
     scenes.push_back(sim::BuiltinScene(c));
     if (spp > 0) scenes.back().render.samples_per_pixel = spp;
   }
+  return scenes;
+}
+
+void RenderBuiltinSuite(const std::vector<std::string>& categories, long long frames, std::uint64_t seed, int spp,
+                        int threads, sim::ProgressMode progress, const fs::path& dir, std::ostream& log,
+                        bool images) {
+  const std::vector<sim::SceneSpec> scenes = BuiltinSuiteScenes(categories, spp);
   for (size_t i = 0; i < scenes.size(); ++i) {
     sim::RenderJobOptions r;
+    r.images = images;
     r.out = dir / categories[i];
     r.frames = frames;
     r.seed = seed;
@@ -1297,6 +1304,9 @@ AblateJobResult RunAblateJob(const AblateOptions& o, std::ostream& log) {
   const bool existed = fs::exists(o.out, ec);
   PrepareAblateDir(o.out, o.force);
   AblateJobResult job;
+  // Rendered here: images only for heads that read them, or (after the
+  // ablation) for the frames index.html shows.
+  const bool pictures = !o.data.empty() || o.all_images || InferReadsImages(o.infer);
   try {
     OrderedJson marker;
     marker["format"] = "cpsim-ablate";
@@ -1306,7 +1316,7 @@ AblateJobResult RunAblateJob(const AblateOptions& o, std::ostream& log) {
       const auto t0 = std::chrono::steady_clock::now();
       const fs::path data = o.out / "data";
       RenderBuiltinSuite(categories, o.frames > 0 ? o.frames : 20, o.seed, o.samples_per_pixel, o.threads,
-                         o.progress, data, log);
+                         o.progress, data, log, pictures);
       job.render_seconds = SecondsSince(t0);
       datasets = OpenDatasets(data);
     }
@@ -1328,6 +1338,13 @@ AblateJobResult RunAblateJob(const AblateOptions& o, std::ostream& log) {
     }
     const fs::path report_dir = o.out / "report";
     WriteReportFiles(report_dir, r.base.report);
+    if (o.html && !pictures) {
+      // The frames index.html shows get their images now (the ablation read none).
+      const auto t1 = std::chrono::steady_clock::now();
+      RenderShownPictures(o.out / "data", categories, BuiltinSuiteScenes(categories, o.samples_per_pixel),
+                          o.frames > 0 ? o.frames : 20, o.seed, r.base_records, o.threads);
+      job.render_seconds += SecondsSince(t1);
+    }
     if (o.html) WriteAblationHtml(report_dir / "index.html", r, datasets, plots);
     // Complete the marker with what was run (written last: a finished folder).
     marker["protocol_line"] = r.protocol_line;
@@ -1572,8 +1589,11 @@ GoldenFile MeasureGolden(const GoldenFile& golden, const RegressOptions& o, std:
     if (!remove_work) CheckOutputApart({"--work", work}, {{"--golden", o.golden}});
     for (const auto& c : golden.categories) sim::BuiltinScene(c);
     PrepareOutputDir(work / "data", /*force=*/true, false, "dataset");
+    // Regression compares metrics only: images only for heads that read them.
+    bool pictures = false;
+    for (const GoldenConfig& c : golden.configs) pictures = pictures || InferReadsImages(c.infer);
     RenderBuiltinSuite(golden.categories, golden.frames, golden.seed, golden.samples_per_pixel, o.threads,
-                sim::ProgressMode::kNone, work / "data", log);
+                sim::ProgressMode::kNone, work / "data", log, pictures);
     data = work / "data";
   }
   datasets = OpenDatasets(data);

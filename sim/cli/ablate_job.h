@@ -158,6 +158,7 @@ struct AblateOptions {
   bool force = false;                                    // replace a non-empty --out that is not an ablation folder
   sim::ProgressMode progress = sim::ProgressMode::kAuto;  // rendering progress
   bool html = true;                                      // write report/index.html
+  bool all_images = false;  // render: every frame's images (default: only those index.html shows, unless the heads read pixels)
 
   // Throws InputError naming the option ("--frames", "--strategies", ...).
   void Check() const;
@@ -211,9 +212,13 @@ std::array<std::optional<double>, 4> Table3Columns(const AblationConfigResult& r
 // Renders frames 0..frames-1 of the built-in scenes `categories` with `seed`
 // into dir/<category>/ and writes dir/suite.json (what `cpsim run` renders);
 // samples_per_pixel > 0 overrides the scenes' own. Progress lines go to `log`.
+// images false: the frames are their annotations alone (no image files;
+// sim::RenderJobOptions::images).
 void RenderBuiltinSuite(const std::vector<std::string>& categories, long long frames, std::uint64_t seed,
                         int samples_per_pixel, int threads, sim::ProgressMode progress,
-                        const std::filesystem::path& dir, std::ostream& log);
+                        const std::filesystem::path& dir, std::ostream& log, bool images = true);
+// The scenes RenderBuiltinSuite renders.
+std::vector<sim::SceneSpec> BuiltinSuiteScenes(const std::vector<std::string>& categories, int samples_per_pixel);
 
 struct AblateJobResult {
   AblationResult ablation;

@@ -30,6 +30,7 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
     std::string progress = "auto";
     bool force = false;
     bool no_html = false;
+    bool all_images = false;
     InferArgs infer;
   };
   auto args = std::make_shared<Args>();
@@ -78,6 +79,9 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
       ->default_val(args->progress);
   app->add_flag("--force", args->force, "Accepted for scripts: a previous ablation folder is replaced without it, any other non-empty folder is refused even with it (docs/cli.md)");
   app->add_flag("--no-html", args->no_html, "Do not write report/index.html");
+  app->add_flag("--all-images", args->all_images,
+                "Render the images (RGB, depth, ids) of every frame (default: unless the heads are onnx: or the "
+                "scale is depth, only the frames index.html shows get them; docs/formats.md)");
   AddInferOptions(app, &args->infer, false);
   commands.push_back({app, [args] {
                         AblateOptions o;
@@ -93,6 +97,7 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                         o.progress = sim::ParseProgressMode(args->progress);
                         o.force = args->force;
                         o.html = !args->no_html;
+                        o.all_images = args->all_images;
                         o.table2 = o.table3 = o.sweeps = false;
                         for (const auto& g : SplitNonEmptyList(args->grids, "--grids")) {
                           if (g == "table2") {

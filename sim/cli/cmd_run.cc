@@ -21,6 +21,7 @@ void RegisterRun(CLI::App& root, CommandList& commands) {
     std::string progress = "auto";
     bool force = false;
     bool no_html = false;
+    bool all_images = false;
     InferArgs infer;
   };
   auto args = std::make_shared<Args>();
@@ -45,6 +46,9 @@ void RegisterRun(CLI::App& root, CommandList& commands) {
       ->default_val(args->progress);
   app->add_flag("--force", args->force, "Accepted for scripts: a previous run folder is replaced without it, any other non-empty folder is refused even with it (docs/cli.md)");
   app->add_flag("--no-html", args->no_html, "Do not write the HTML report (report/index.html)");
+  app->add_flag("--all-images", args->all_images,
+                "Render the images (RGB, depth, ids) of every frame (default: unless the heads are onnx: or the "
+                "scale is depth, only the frames the HTML report shows get them; docs/formats.md)");
   AddInferOptions(app, &args->infer, false);
   commands.push_back({app, [args] {
                         RunOptions o;
@@ -58,6 +62,7 @@ void RegisterRun(CLI::App& root, CommandList& commands) {
                         o.progress = sim::ParseProgressMode(args->progress);
                         o.force = args->force;
                         o.html = !args->no_html;
+                        o.all_images = args->all_images;
                         const RunResult r = RunMainJob(o, std::cerr);
                         std::cout << ReportToMarkdown(r.report);
                         std::cout << std::fixed << std::setprecision(1) << "\ncpsim run: rendered in "

@@ -72,6 +72,7 @@ void RegisterShow(CLI::App& root, CommandList& commands) {
                         fs::path final_out;  // set below, before any overlay is drawn
                         auto overlay = [&](const fs::path& annotation_file, const std::string& dataset) {
                           const FrameAnnotation gt = ReadFrameAnnotation(annotation_file);
+                          if (gt.rgb_file.empty()) ReadFrameRgb(annotation_file.parent_path().parent_path(), gt);  // refuses: no pixels
                           const fs::path image_file = annotation_file.parent_path() / gt.rgb_file;
                           CheckOutputApart({"--out", final_out}, {{"the image of FRAME", image_file}});
                           const cv::Mat image = ReadImageFileBgr(image_file, gt.intrinsics.width, gt.intrinsics.height, "the frame's rgb image");

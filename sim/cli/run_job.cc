@@ -3,6 +3,7 @@
 #include <chrono>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include "pipeline/core/error.h"
@@ -31,6 +32,32 @@ void PrepareRunDir(const fs::path& out, bool force) {
 }  // namespace
 
 std::vector<std::string> DefaultSuite() { return sim::CategoryNames(); }
+
+bool InferReadsImages(const InferOptions& infer) {
+  return infer.heads.kind == HeadSourceSpec::Kind::kOnnx || infer.scale == ScaleMethod::kDepth;
+}
+
+void RenderShownPictures(const fs::path& data, const std::vector<std::string>& folders,
+                         const std::vector<sim::SceneSpec>& scenes, long long frames, std::uint64_t seed,
+                         const RecordSet& records, int threads) {
+  CPSIM_CHECK(folders.size() == scenes.size(), "RenderShownPictures: a folder per scene");
+  std::map<std::string, std::vector<long long>> shown;
+  for (const OverlayPick& p : PickBestWorst(records)) shown[p.dataset].push_back(p.frame_index);
+  for (size_t i = 0; i < scenes.size(); ++i) {
+    const sim::SceneSpec& spec = scenes[i];
+    const auto it = shown.find(spec.name);
+    if (it == shown.end()) continue;
+    sim::RenderJobOptions r;
+    r.out = data / folders[i];
+    r.frames = frames;
+    r.seed = seed;
+    r.threads = threads;
+    r.resume = true;
+    r.only_frames = it->second;
+    r.progress = sim::ProgressMode::kNone;
+    sim::RenderDataset(spec, r);
+  }
+}
 
 namespace {
 
@@ -116,9 +143,13 @@ RunResult RunMainJob(const RunOptions& o, std::ostream& log) {
 
   RunResult result;
   const fs::path data = o.out / "data";
+  // Images only where something reads them: onnx heads, --scale depth, or the
+  // frames the HTML report shows (rendered after the evaluation picked them).
+  const bool pictures = o.all_images || InferReadsImages(o.infer);
   auto t0 = std::chrono::steady_clock::now();
   for (size_t i = 0; i < scenes.size(); ++i) {
     sim::RenderJobOptions r;
+    r.images = pictures;
     r.out = data / categories[i];
     r.frames = o.frames;
     r.seed = o.seed;
@@ -152,6 +183,11 @@ RunResult RunMainJob(const RunOptions& o, std::ostream& log) {
     t0 = std::chrono::steady_clock::now();
     RecordSet records;
     ReadRecordsFile(report_dir / "records.jsonl", &records);
+    if (!pictures) {
+      RenderShownPictures(data, categories, scenes, o.frames, o.seed, records, o.threads);
+      result.render_seconds += SecondsSince(t0);
+      t0 = std::chrono::steady_clock::now();
+    }
     const std::vector<DatasetIndex> datasets = OpenDatasets(data);
     const std::vector<FramePrediction> predictions = ReadPredictions(pred);
     const std::string data_line = "data seed " + std::to_string(o.seed) + ", " + std::to_string(o.frames) +

@@ -18,6 +18,7 @@
 
 #include "pipeline/eval/eval_options.h"
 #include "pipeline/eval/evaluator.h"
+#include "pipeline/eval/records.h"
 #include "sim/cli/infer_job.h"
 #include "sim/dataset/render_job.h"
 
@@ -37,7 +38,24 @@ struct RunOptions {
   bool force = false;                       // replace a non-empty folder that is not a cpsim run
   sim::ProgressMode progress = sim::ProgressMode::kAuto;
   bool html = true;                         // write report/index.html
+  // Render the images of every frame. By default, unless inference reads
+  // them (InferReadsImages), only the frames the HTML report shows get
+  // images; the others are their annotations alone (docs/formats.md, "Frames
+  // without images"), and `cpsim render --resume` adds their images.
+  bool all_images = false;
 };
+
+// True when inference with these options reads a frame's image files: heads
+// that run on the pixels (onnx:) or the depth-based scale (--scale depth).
+bool InferReadsImages(const InferOptions& infer);
+
+// Renders the images of the frames the HTML report shows (PickBestWorst of
+// `records`) into the datasets data/<folders[i]> of scenes[i] (a record names
+// its dataset by scene name) that were rendered without them. What `cpsim run`
+// and `cpsim ablate` do before writing index.html.
+void RenderShownPictures(const std::filesystem::path& data, const std::vector<std::string>& folders,
+                         const std::vector<sim::SceneSpec>& scenes, long long frames, std::uint64_t seed,
+                         const RecordSet& records, int threads);
 
 // The equivalent command line of `o` (for the report's provenance).
 std::string RunCommandLine(const RunOptions& o);

@@ -43,11 +43,11 @@ struct RenderJobOptions {
   ProgressMode progress = ProgressMode::kAuto;
   std::ostream* log = nullptr;         // progress output (nullptr = std::cerr)
   std::string label;                   // progress label (default: the scene name)
-  // Shade RGB pixels. false: only the pixel-centre pass (depth, ids, normals)
-  // and the ground truth; the frames' annotations name no rgb image and the
-  // manifest says "images": "partial" (docs/formats.md). A later run with
-  // images and --resume renders the missing pictures: the same bytes as a
-  // render with images from the start.
+  // Shade RGB pixels and write the image files. false: only the pixel-centre
+  // pass and the ground truth; each frame is its annotation alone (it names no
+  // image file) and the manifest says "images": "partial" (docs/formats.md).
+  // A later run with images and --resume renders the missing images: the
+  // same bytes as a render with images from the start.
   bool images = true;
   // With resume: render (with images) only these frames, in any state, and
   // leave every other frame as it is, unverified (what `cpsim run` uses to

@@ -84,11 +84,13 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
                                 const WriteOptions& options) {
   const std::string stem = FrameStem(annotation.frame_index);
   const fs::path frames = dir / "frames";
+  // A frame rendered without pixels (geometry_only) gets its annotation alone:
+  // no image file at all (its pictures come with --resume, every file then).
   const bool has_rgb = !frame.rgb.empty();
   annotation.rgb_file = has_rgb ? stem + ".png" : std::string();
-  if (options.write_depth) annotation.depth_file = stem + ".depth.exr";
-  if (options.write_instance) annotation.instance_file = stem + ".id.exr";
-  if (!frame.normals.empty()) annotation.normals_file = stem + ".normals.exr";
+  annotation.depth_file = has_rgb && options.write_depth ? stem + ".depth.exr" : std::string();
+  annotation.instance_file = has_rgb && options.write_instance ? stem + ".id.exr" : std::string();
+  annotation.normals_file = has_rgb && !frame.normals.empty() ? stem + ".normals.exr" : std::string();
   // The image files are independent: encoded and written concurrently (the
   // costly ones first), each through its own temporary name. The annotation
   // comes after all of them, so a frame is never marked complete early.
@@ -97,7 +99,7 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
   ParallelFor(kTasks, options.threads, [&](long long task) {
     switch (task) {
       case kDepth:
-        if (options.write_depth) {
+        if (!annotation.depth_file.empty()) {
           ExrImage depth;
           depth.width = frame.width;
           depth.height = frame.height;
@@ -114,7 +116,7 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
         break;
       }
       case kIds:
-        if (options.write_instance) {
+        if (!annotation.instance_file.empty()) {
           ExrImage ids;
           ids.width = frame.width;
           ids.height = frame.height;
@@ -123,7 +125,7 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
         }
         break;
       default:
-        if (!frame.normals.empty()) {
+        if (!annotation.normals_file.empty()) {
           ExrImage normals;
           normals.width = frame.width;
           normals.height = frame.height;

@@ -58,8 +58,8 @@ WriteOptions::DepthCompression ParseDepthCompression(const std::string& text,
 
 // Writes the frame's files and its annotation (which gets the file names filled in).
 // A frame rendered without pixels (RenderOptions::geometry_only: frame.rgb
-// empty) gets no PNG and no export-layout files; its annotation names no rgb
-// image ("image.rgb": "", docs/formats.md).
+// empty) gets its annotation alone: no PNG, no EXR, no export-layout files;
+// its annotation names no image ("image.rgb", "depth", ... "", docs/formats.md).
 void WriteFrame(const std::filesystem::path& dataset_dir, FrameAnnotation annotation, const RenderedFrame& frame,
                 const WriteOptions& options);
 

@@ -11,6 +11,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_io.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/image_io.h"
 #include "sim/dataset/render_job.h"
 #include "sim/scene/scene_spec.h"
 #include "tests/testing/matchers.h"
@@ -244,13 +245,27 @@ TEST(RenderJob, FramesWithoutPicturesFillToTheEagerBytes) {
   EXPECT_TRUE(ManifestImagesPartial(index.manifest));
   EXPECT_FALSE(ManifestImagesPartial(OpenDataset(dir / "eager").manifest));
   for (int i = 0; i < 5; ++i) {
-    EXPECT_EQ(index.ReadFrame(i).rgb_file, "") << i;
-    EXPECT_FALSE(fs::exists(dir / "lazy" / "frames" / (FrameStem(i) + ".png")));
-    // Depth and ids are there, with the eager bytes.
-    for (const char* ext : {".depth.exr", ".id.exr"}) {
-      EXPECT_EQ(ReadFileBytes(dir / "lazy" / "frames" / (FrameStem(i) + ext), kMaxImageBytes),
-                ReadFileBytes(dir / "eager" / "frames" / (FrameStem(i) + ext), kMaxImageBytes));
+    // The annotation alone: no image file, every ground-truth value as eager.
+    FrameAnnotation a = index.ReadFrame(i);
+    EXPECT_EQ(a.rgb_file, "") << i;
+    EXPECT_EQ(a.depth_file, "") << i;
+    EXPECT_EQ(a.instance_file, "") << i;
+    for (const char* ext : {".png", ".depth.exr", ".id.exr"}) {
+      EXPECT_FALSE(fs::exists(dir / "lazy" / "frames" / (FrameStem(i) + ext))) << i << ext;
     }
+    const FrameAnnotation e = OpenDataset(dir / "eager").ReadFrame(i);
+    a.rgb_file = e.rgb_file;
+    a.depth_file = e.depth_file;
+    a.instance_file = e.instance_file;
+    EXPECT_EQ(DumpJson(ToJson(a)), DumpJson(ToJson(e))) << i;
+  }
+  // Every reader of pixels refuses such a frame with one line naming it.
+  try {
+    ReadFrameRgb(dir / "lazy", index.ReadFrame(2));
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("000002.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("image.rgb"), std::string::npos) << e.what();
   }
   // The pictures of two frames only (what `cpsim run` adds for its report):
   // those two frames are the eager bytes, the manifest still says partial.

@@ -88,6 +88,11 @@ Prepare CorruptPng(const std::string& file) {
   };
 }
 
+// What a frame rendered without images names: no image file at all.
+void NoImages(OJson& j) {
+  for (const char* key : {"rgb", "depth", "instance", "normals"}) j["image"][key] = "";
+}
+
 const std::string kProbe = "../../data/onnx/letterbox_probe.onnx";  // relative to tests/reliability/data
 const char kPng[] = "ds/frames/000001.png";
 const char kDepth[] = "ds/frames/000001.depth.exr";
@@ -337,6 +342,13 @@ TEST(DataSafety, ValuesAndImagesAreWhatTheySay) {
        OutRule::kMustNotExist, "o.png"},
       {"show_corrupt_png", CorruptPng(kPng), {"show", kFrame, "--out", "o.png"}, {kPng, "CRC"}, OutRule::kMustNotExist,
        "o.png"},
+      // A frame rendered without images (its annotation alone, docs/formats.md): every pixel reader refuses it.
+      {"infer_onnx_frame_without_images", EditFrame(NoImages), InferOnnx(BadModel(kProbe)),
+       {kFrame, "image.rgb", "rendered without pixels"}, OutRule::kMustNotExist, "out"},
+      {"show_frame_without_images", EditFrame(NoImages), {"show", kFrame, "--out", "o.png"},
+       {kFrame, "image.rgb", "rendered without pixels"}, OutRule::kMustNotExist, "o.png"},
+      {"infer_depth_scale_frame_without_images", EditFrame(NoImages), With(InferOracle(), {"--scale", "depth"}),
+       {kFrame, "image.depth"}, OutRule::kMustNotExist, "out"},
       {"ablate_onnx_truncated_png", Truncate(kPng, 0.5),
        {"ablate", "--data", "ds", "--heads", "onnx:" + BadModel(kProbe), "--input-size", "512", "--out", "out", "--grids",
         "table2", "--progress", "none"},

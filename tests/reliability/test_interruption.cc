@@ -76,16 +76,39 @@ bool RunAndKill(const fs::path& dir, const std::vector<std::string>& args, doubl
   return running;
 }
 
+// A dataset file in its form before the frame's images were rendered: the
+// annotation naming no image file, the manifest without "images" (cpsim run
+// renders every frame without images first, then the frames its report shows
+// with them: docs/formats.md, "Frames without images").
+OJson WithoutImageNames(OJson j) {
+  if (j.is_object() && j.contains("image") && j["image"].is_object()) {
+    for (const char* key : {"rgb", "depth", "instance", "normals"}) j["image"][key] = "";
+  }
+  if (j.is_object() && j.contains("extra") && j["extra"].is_object()) j["extra"].erase("images");
+  return j;
+}
+
 // After a kill: every file under a final name equals the reference's; returns
-// the number of such files.
-int ExpectOnlyCompleteFiles(const TreeDigest& reference, const TreeDigest& after) {
+// the number of such files. With both folders given, a dataset JSON file may
+// also be the same file before its frame got its images (cpsim run's two
+// passes): equal to the reference's once image names are left out.
+int ExpectOnlyCompleteFiles(const TreeDigest& reference, const TreeDigest& after, const fs::path& reference_dir = {},
+                            const fs::path& after_dir = {}) {
   int complete = 0;
   for (const auto& [path, v] : after) {
     if (IsTemp(path)) continue;
     const auto it = reference.find(path);
     EXPECT_TRUE(it != reference.end()) << path << ": a file the uninterrupted run does not write";
     if (it != reference.end()) {
-      EXPECT_EQ(it->second, v) << path << ": a partial or different file under its final name";
+      const bool dataset_json = path.rfind("data/", 0) == 0 && path.size() > 5 &&
+                                path.compare(path.size() - 5, 5, ".json") == 0;
+      if (it->second != v && dataset_json && !reference_dir.empty()) {
+        EXPECT_EQ(WithoutImageNames(OJson::parse(ReadText(reference_dir / path))),
+                  WithoutImageNames(OJson::parse(ReadText(after_dir / path))))
+            << path << ": a partial or different file under its final name";
+      } else {
+        EXPECT_EQ(it->second, v) << path << ": a partial or different file under its final name";
+      }
       ++complete;
     }
   }
@@ -157,7 +180,7 @@ TEST(Interruption, RunKilledThenRerunGivesTheSameBytes) {
     if (RunAndKill(dir, args, delay)) ++interrupted;
     // Files of later stages may be missing; earlier ones are complete. (run
     // replaces its previous folder, so a rerun needs no flag.)
-    ExpectOnlyCompleteFiles(ref.files, DigestTree(dir / "out"));
+    ExpectOnlyCompleteFiles(ref.files, DigestTree(dir / "out"), base / "reference/out", dir / "out");
     ASSERT_TRUE(RunOk(args, dir));
     EXPECT_EQ(DiffTrees(ref.files, DigestTree(dir / "out"), "uninterrupted", "rerun"), "");
   }
