@@ -82,6 +82,7 @@ add_subdirectory(sim/cli)
 if(CPSIM_PYTHON)
   add_subdirectory(python)
 endif()
+include(CpsimInstall)
 
 if(CPSIM_BUILD_TESTS)
   add_subdirectory(tests)

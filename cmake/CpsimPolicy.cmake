@@ -1,4 +1,5 @@
 # Compiler policy, pbrt-v4 style: INTERFACE targets that every cpsim target links.
+include(GNUInstallDirs)  # CMAKE_INSTALL_INCLUDEDIR for the libraries' install interface
 
 add_library(cpsim_warnings INTERFACE)
 target_compile_options(cpsim_warnings INTERFACE -Wall -Wextra -Wpedantic)
@@ -30,6 +31,10 @@ endif()
 function(cpsim_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(${name} STATIC ${ARG_SOURCES})
+  # Headers are included by their repository path ("pipeline/core/cuboid.h"),
+  # from the source tree or from the installed include/cpsim (cmake/CpsimInstall.cmake).
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/cpsim>)
   target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS}
                         PRIVATE ${ARG_PRIVATE_DEPS} cpsim_warnings cpsim_opt)
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -24,6 +24,7 @@
 #include "pipeline/core/exr_io.h"
 #include "pipeline/core/fs_util.h"
 #include "pipeline/core/image_file_check.h"
+#include "pipeline/core/version.h"
 #include "pipeline/eval/evaluate_stored.h"
 #include "pipeline/eval/evaluator.h"
 #include "pipeline/eval/iou3d.h"
@@ -427,7 +428,7 @@ PYBIND11_MODULE(cpsim, m) {
   namespace fs = std::filesystem;
   m.doc() = "cpsim: CenterPose's pipeline (oracle targets, decoding, PnP, scale recovery, Objectron metrics) "
             "on numpy arrays. docs/python.md.";
-  m.attr("__version__") = "0.1.0";
+  m.attr("__version__") = cpsim::kCpsimVersion;
   static py::exception<InputError> input_error(m, "InputError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
     try {

@@ -5,6 +5,7 @@ cpsim_add_library(cpsim_core
     cuboid.cc
     dataset_index.cc
     error.cc
+    external_prediction.cc
     exr_io.cc
     frames.cc
     fs_util.cc
@@ -15,6 +16,7 @@ cpsim_add_library(cpsim_core
     random.cc
     rigid3.cc
     shard.cc
+    version.cc
   PUBLIC_DEPS
     Eigen3::Eigen
     nlohmann_json::nlohmann_json
@@ -23,3 +25,5 @@ cpsim_add_library(cpsim_core
     OpenEXR::OpenEXR
     opencv_imgcodecs
 )
+# The version string has one source, project(cpsim VERSION ...); only version.cc sees it.
+set_source_files_properties(version.cc PROPERTIES COMPILE_DEFINITIONS "CPSIM_VERSION=\"${PROJECT_VERSION}\"")

@@ -6,6 +6,7 @@
 
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/external_prediction.h"
 #include "pipeline/core/prediction.h"
 
 namespace fs = std::filesystem;
@@ -27,12 +28,20 @@ EvalReport EvaluateStoredPredictions(const fs::path& dataset_or_suite, const fs:
   std::vector<std::vector<char>> seen(datasets.size());
   for (size_t d = 0; d < datasets.size(); ++d) seen[d].assign(datasets[d].frames.size(), 0);
   const std::string file = (predictions_dir / "predictions.jsonl").string();
-  ReadPredictionMeta(predictions_dir);  // validates meta.json
+  const bool external = PredictionFolderFormat(predictions_dir) == kExternalPredictionFormat;
+  ExternalPredictionMeta external_meta;
+  if (external) {
+    external_meta = ReadExternalPredictionMeta(predictions_dir);
+  } else {
+    ReadPredictionMeta(predictions_dir);  // validates meta.json
+  }
 
   Evaluator ev(options);
   ev.SetRecordsOutput(records_out);
   long long entry = 0;
-  ForEachPrediction(predictions_dir, [&](FramePrediction&& pred) {
+  // One frame's prediction line: `external` frames are turned into cpsim's
+  // predictions with the frame's own intrinsics (external_prediction.h).
+  const auto add = [&](FramePrediction&& pred, const ExternalFrame* ext) {
     ++entry;
     const std::string where = "entry " + std::to_string(entry) + " (dataset '" + pred.dataset + "', frame " +
                               std::to_string(pred.frame_index) + ")";
@@ -44,8 +53,20 @@ EvalReport EvaluateStoredPredictions(const fs::path& dataset_or_suite, const fs:
     char& done = seen[it->second][static_cast<size_t>(f - frames.begin())];
     if (done) throw InputError(file, where, "one prediction line per frame (this frame was given before)");
     done = 1;
-    ev.AddFrame(datasets[it->second].ReadFrame(pred.frame_index), pred);
-  });
+    const FrameAnnotation gt = datasets[it->second].ReadFrame(pred.frame_index);
+    if (ext != nullptr) pred = ToFramePrediction(*ext, external_meta.units, gt.intrinsics);
+    ev.AddFrame(gt, pred);
+  };
+  if (external) {
+    ForEachExternalPrediction(predictions_dir, [&](ExternalFrame&& f) {
+      FramePrediction key;
+      key.dataset = f.dataset;
+      key.frame_index = f.frame_index;
+      add(std::move(key), &f);
+    });
+  } else {
+    ForEachPrediction(predictions_dir, [&](FramePrediction&& pred) { add(std::move(pred), nullptr); });
+  }
   long long missing = 0;
   std::string first_missing;
   for (size_t d = 0; d < datasets.size(); ++d) {

@@ -6,6 +6,7 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/version.h"
 #include "sim/cli/command.h"
 
 namespace {
@@ -46,7 +47,7 @@ void BuildCli(CLI::App& root, CommandList& commands) {
       "Objectron metrics) runs on them. Exit codes: 0 success, 2 bad input, 1 a failed check.");
   root.require_subcommand(1);
   root.set_help_all_flag("--help-all", "Print help for every subcommand");
-  root.set_version_flag("--version", "cpsim 0.1.0");
+  root.set_version_flag("--version", std::string("cpsim ") + kCpsimVersion);
   root.footer("Run 'cpsim COMMAND --help' for a command's options. Documentation: docs/cli.md.");
   RegisterRun(root, commands);
   RegisterRender(root, commands);

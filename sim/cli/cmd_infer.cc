@@ -190,7 +190,7 @@ void RegisterEval(CLI::App& root, CommandList& commands) {
       "Evaluate predictions against the ground truth with the Objectron metrics: per-category and mean table in "
       "the layout of the paper's Table I, as Markdown, JSON and CSV, plus per-prediction records (JSON lines)");
   app->add_option("--data", args->data, "Dataset or suite folder")->required();
-  app->add_option("--pred", args->pred, "Prediction folder (made by 'cpsim infer')")->required();
+  app->add_option("--pred", args->pred, "Prediction folder: made by 'cpsim infer', or in the external format (docs/formats.md, \"External predictions\")")->required();
   app->add_option("--out", args->out, "Report folder to write")->required();
   app->add_option("--protocol", args->protocol,
                   "centerpose (nearest-2D matching, confidence-ranked AP), objectron (Objectron's frame-order AP "

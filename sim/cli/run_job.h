@@ -17,15 +17,13 @@
 #include <vector>
 
 #include "pipeline/eval/eval_options.h"
+#include "pipeline/core/version.h"
 #include "pipeline/eval/evaluator.h"
 #include "pipeline/eval/records.h"
 #include "sim/cli/infer_job.h"
 #include "sim/dataset/render_job.h"
 
 namespace cpsim::cli {
-
-// cpsim's version, written into reports.
-inline constexpr char kCpsimVersion[] = "0.1.0";
 
 struct RunOptions {
   std::filesystem::path out = "cpsim-out";  // run folder: data/, pred/, report/

@@ -11,5 +11,6 @@ cpsim_add_test(test_core
     test_prediction.cc
     test_prediction_shards.cc
     test_shard.cc
+    test_version.cc
   DEPS cpsim_core
   LABELS core)

@@ -12,6 +12,7 @@ Environment: CPSIM_PY_FIXTURE (the fixture folder), CPSIM_TEST_DATA_DIR
 import json
 import math
 import os
+import re
 import struct
 import sys
 import tempfile
@@ -91,6 +92,16 @@ def png_rgb(path):
         else:
             raise unittest.SkipTest("PNG filter %d not handled by the test's decoder" % kind)
     return out
+
+
+class VersionTest(unittest.TestCase):
+    def test_version_is_the_project_version(self):
+        # The one source of the version: project(cpsim VERSION ...) in CMakeLists.txt.
+        here = os.path.dirname(os.path.abspath(__file__))
+        with open(os.path.join(here, "..", "..", "CMakeLists.txt")) as f:
+            m = re.search(r"project\(cpsim\s+VERSION\s+([0-9]+\.[0-9]+\.[0-9]+)", f.read())
+        self.assertIsNotNone(m)
+        self.assertEqual(cpsim.__version__, m.group(1))
 
 
 @unittest.skipUnless(FIXTURE, "CPSIM_PY_FIXTURE not set")
