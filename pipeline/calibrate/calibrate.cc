@@ -12,6 +12,7 @@
 #include "pipeline/core/cuboid.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/parallel.h"
+#include "pipeline/core/random.h"
 #include "pipeline/decode/peaks.h"
 
 namespace cpsim {
@@ -42,6 +43,8 @@ void CalibrationSamples::Append(const CalibrationSamples& o) {
   centres.insert(centres.end(), o.centres.begin(), o.centres.end());
   vertices.insert(vertices.end(), o.vertices.begin(), o.vertices.end());
   outside.insert(outside.end(), o.outside.begin(), o.outside.end());
+  vertex_peaks += o.vertex_peaks;
+  vertex_peaks_free += o.vertex_peaks_free;
   fp_per_frame.insert(fp_per_frame.end(), o.fp_per_frame.begin(), o.fp_per_frame.end());
   fp_scores.insert(fp_scores.end(), o.fp_scores.begin(), o.fp_scores.end());
   fp_near += o.fp_near;
@@ -192,6 +195,21 @@ CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads
     s.centres.push_back(c);
   }
 
+  // Vertex peaks near no corner of their channel (spurious peaks Heatmap may pick).
+  for (int j = 0; j < kNumVertices; ++j) {
+    for (const Peak& p : vertex_peaks[static_cast<size_t>(j)]) {
+      ++s.vertex_peaks;
+      bool near = false;
+      for (const ObjectTarget& t : targets) {
+        for (int k : {j, j ^ 5}) {
+          const Vec2 c = FloorVec(t.vertices[static_cast<size_t>(k)].position);
+          near = near || (std::abs(p.x - c.x()) <= o.vertex_radius && std::abs(p.y - c.y()) <= o.vertex_radius);
+        }
+      }
+      s.vertex_peaks_free += near ? 0 : 1;
+    }
+  }
+
   // False positives: peaks no object took.
   int fps = 0;
   std::vector<bool> near_cell(static_cast<size_t>(gw) * static_cast<size_t>(gh), false);
@@ -303,6 +321,43 @@ MeanSe Rms(const std::vector<double>& x, size_t group = 1) {
   return m;
 }
 
+// Robust scale of zero-mean samples: sigma = median |x| / 0.6745 (equal to the
+// normal sigma for normal samples, and set by the bulk, not by the tail, which
+// is what detection metrics at an IoU threshold depend on). Standard error by a
+// bootstrap over the groups of `group` consecutive samples (one object's
+// coordinates are not independent), 200 resamples, fixed seed.
+MeanSe RobustSigma(const std::vector<double>& x, size_t group) {
+  MeanSe m;
+  m.n = static_cast<long long>(x.size());
+  if (x.empty()) return m;
+  auto sigma_of = [](std::vector<double> a) {
+    for (double& v : a) v = std::abs(v);
+    const size_t mid = a.size() / 2;
+    std::nth_element(a.begin(), a.begin() + static_cast<long>(mid), a.end());
+    return a[mid] / 0.6744897501960817;
+  };
+  m.mean = sigma_of(x);
+  const size_t groups = x.size() / group;
+  if (groups < 2) {
+    m.se = 1.166 * m.mean / std::sqrt(static_cast<double>(x.size()));
+    return m;
+  }
+  Rng rng(SeedFor(0, "calibrate.bootstrap", {static_cast<std::uint64_t>(x.size())}));
+  std::vector<double> est;
+  std::vector<double> sample;
+  for (int b = 0; b < 200; ++b) {
+    sample.clear();
+    for (size_t g = 0; g < groups; ++g) {
+      const size_t pick = rng.UniformInt(static_cast<std::uint32_t>(groups));
+      sample.insert(sample.end(), x.begin() + static_cast<long>(pick * group),
+                    x.begin() + static_cast<long>((pick + 1) * group));
+    }
+    est.push_back(sigma_of(sample));
+  }
+  m.se = Moments(est).sd;
+  return m;
+}
+
 // MLE of the product model P(keep | x) = prod_k (1 - theta_k x_k), x_k in [0, 1],
 // theta_k in [0, 1), by cyclic golden-section maximisation (the log-likelihood is
 // concave in each theta_k); standard errors from the observed information
@@ -406,7 +461,7 @@ std::string Count(long long n, const char* what) { return "n = " + std::to_strin
 
 }  // namespace
 
-CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOptions& base) {
+CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOptions& base, double vertex_threshold) {
   CalibrationFit fit;
   fit.options = base;
   std::map<std::string, FittedParameter> got;
@@ -492,8 +547,9 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
       }
     }
     if (ce.size() >= 10) {
-      const MeanSe m = Rms(ce, 2);
-      set("center_sigma", m.mean, m.se, m.n / 2, "RMS of the decoded centre error per axis (MLE of a zero-mean normal)");
+      const MeanSe m = RobustSigma(ce, 2);
+      set("center_sigma", m.mean, m.se, m.n / 2,
+          "median |decoded centre error| / 0.6745 per axis (robust normal sigma; bootstrap se)");
     }
     if (wh.size() >= 10) {
       const MeanSe m = Rms(wh, 2);
@@ -511,9 +567,10 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
       }
     }
     if (d.size() >= 16 * 5) {
-      const MeanSe m = Rms(d, 16);
+      const MeanSe m = RobustSigma(d, 16);
       set("disp_sigma", m.mean, m.se, m.n / 16,
-          "RMS of (hps at the found peak - exact offset) / size per axis and keypoint (nearer of the two yaw assignments)");
+          "median |hps at the found peak - exact offset| / size / 0.6745 per axis and keypoint (robust normal sigma, "
+          "nearer of the two yaw assignments; bootstrap se over objects)");
     }
   }
   // Vertex heatmaps.
@@ -530,31 +587,72 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
       const bool flagged = v.occluded || v.self_occluded || v.unsupported;
       (flagged ? flagged_h : unflagged_h).push_back(v.height);
     }
+    // A flag every corner has cannot be told apart from the base rate: it is
+    // left out of the fit (0, the base rate takes it).
+    const long long nv = static_cast<long long>(x.size());
+    std::vector<bool> confounded(4, false);
+    {
+      std::vector<long long> count(4, 0);
+      for (const auto& xi : x) {
+        for (int k = 1; k < 4; ++k) count[static_cast<size_t>(k)] += xi[static_cast<size_t>(k)] > 0.0 ? 1 : 0;
+      }
+      for (int k = 1; k < 4; ++k) {
+        if (count[static_cast<size_t>(k)] == nv && nv > 0) {
+          confounded[static_cast<size_t>(k)] = true;
+          for (auto& xi : x) xi[static_cast<size_t>(k)] = 0.0;
+        }
+      }
+    }
     const ProductFit f = FitProductModel(x, miss, 4);
     const char* names[4] = {"missing_base", "missing_occluded", "missing_self_occluded", "missing_unsupported"};
     const char* what[4] = {"corners with a target", "occluded corners", "self-occluded corners", "unsupported corners"};
     for (int k = 0; k < 4; ++k) {
+      if (confounded[static_cast<size_t>(k)]) {
+        set(names[k], 0.0, 0.0, nv, "not separable from missing_base",
+            std::string("every corner is ") + (k == 3 ? "unsupported" : k == 2 ? "self-occluded" : "occluded") +
+                ": set to 0, missing_base holds its rate");
+        got[names[k]].measured = false;
+        continue;
+      }
       if (f.n[static_cast<size_t>(k)] >= 5) {
         set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)], f.n[static_cast<size_t>(k)],
             "Bernoulli MLE of the keep formula (" + Count(f.n[static_cast<size_t>(k)], what[k]) + ")");
       }
     }
     if (err.size() >= 10) {
-      const MeanSe m = Rms(err, 2);
-      set("vertex_sigma", m.mean, m.se, m.n / 2, "RMS of the found vertex peaks' position error (cell + hp_offset) per axis");
+      const MeanSe m = RobustSigma(err, 2);
+      set("vertex_sigma", m.mean, m.se, m.n / 2,
+          "median |found vertex peak position (cell + hp_offset) - corner| / 0.6745 per axis (robust normal sigma)");
     }
+    // Heights of the found peaks, by moments. Peaks below the threshold count
+    // as missing here and in the simulation alike, so the correction rounds
+    // (Calibrate) absorb the truncation.
+    (void)vertex_threshold;
     const MeanSe u = Moments(unflagged_h);
+    const MeanSe fl = Moments(flagged_h);
+    auto deviations = [](const std::vector<double>& h, double mean, double scale) {
+      std::vector<double> dev;
+      for (double v : h) dev.push_back((v - mean) / scale);
+      return dev;
+    };
     if (u.n >= 5) {
       set("vertex_score_mean", u.mean, u.se, u.n, "mean height of the found unflagged vertex peaks");
-      std::vector<double> dev;
-      for (double h : unflagged_h) dev.push_back(h - u.mean);
-      set("vertex_score_sigma", u.sd, Rms(dev).se, u.n, "their standard deviation");
-      const MeanSe fl = Moments(flagged_h);
+      set("vertex_score_sigma", u.sd, Rms(deviations(unflagged_h, u.mean, 1.0)).se, u.n, "their standard deviation");
       if (fl.n >= 5 && u.mean > 0.0) {
         const double ratio = fl.mean / u.mean;
         const double se = ratio * std::sqrt(std::pow(fl.se / std::max(1e-12, fl.mean), 2) + std::pow(u.se / u.mean, 2));
         set("weak_factor", ratio, se, fl.n, "mean height of found flagged peaks / mean height of unflagged ones");
       }
+    } else if (fl.n >= 5) {
+      // Only flagged corners (every cuboid corner of a round object is unsupported):
+      // height = vertex_score_mean * weak_factor cannot be split; weak_factor keeps
+      // the base value (1 if that would need a mean above 1).
+      const double wf = fl.mean / std::max(1e-9, base.weak_factor) <= 1.0 ? base.weak_factor : 1.0;
+      const std::string note = "no unflagged corners: weak_factor fixed at " + std::to_string(wf).substr(0, 4);
+      set("vertex_score_mean", fl.mean / wf, fl.se / wf, fl.n, "mean height of the found flagged vertex peaks / weak_factor",
+          note);
+      set("vertex_score_sigma", fl.sd / wf, Rms(deviations(flagged_h, fl.mean, wf)).se, fl.n,
+          "their standard deviation / weak_factor", note);
     }
     long long out_found = 0;
     for (bool b : s.outside) out_found += b ? 1 : 0;
@@ -642,7 +740,7 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     auto it = got.find(name);
     FittedParameter p;
     if (it != got.end()) {
-      p = it->second;
+      p = it->second;  // measured, or set without a measurement (a confounded flag: 0)
       SetSyntheticParameter(&fit.options, name, p.value);
     } else {
       p.name = name;
@@ -735,6 +833,54 @@ std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s,
     add("disp_sigma_flagged_corners", "displacement RMS / size at occluded, self-occluded or unsupported corners "
         "(the model does not depend on the flags)", m);
   }
+  {
+    std::vector<double> all;
+    for (const auto& v : disp_by_size) all.insert(all.end(), v.begin(), v.end());
+    MeanSe m = Rms(all, 16);
+    m.n /= 16;
+    add("disp_rms", "displacement RMS / size (normal errors: equal to disp_sigma; larger: a heavy tail)", m);
+    std::vector<double> ce;
+    for (size_t i = 0; i < bx.size(); ++i) {
+      ce.push_back(bx[i]);
+      ce.push_back(by[i]);
+    }
+    m = Rms(ce, 2);
+    m.n /= 2;
+    add("centre_rms", "decoded centre error RMS per axis (normal errors: equal to center_sigma)", m);
+  }
+  {
+    // Common-mode share of the displacement error: |mean over the 8 keypoints|^2
+    // relative to the mean |error|^2; independent errors give 1/8.
+    std::vector<double> common, total;
+    for (const auto& c : s.centres) {
+      if (!c.found) continue;
+      Vec2 mean = Vec2::Zero();
+      double sq = 0.0;
+      for (const Vec2& e : c.disp_error) {
+        mean += e / kNumVertices;
+        sq += e.squaredNorm() / kNumVertices;
+      }
+      common.push_back(mean.squaredNorm());
+      total.push_back(sq);
+    }
+    MeanSe m;
+    m.n = static_cast<long long>(common.size());
+    if (m.n >= 2) {
+      const MeanSe a = Moments(common), b = Moments(total);
+      m.mean = a.mean / std::max(1e-12, b.mean);
+      m.se = m.mean * std::sqrt(std::pow(a.se / std::max(1e-12, a.mean), 2) + std::pow(b.se / std::max(1e-12, b.mean), 2));
+    }
+    add("disp_common_fraction", "share of the displacement error common to an object's 8 keypoints (independent: 0.125)", m);
+  }
+  {
+    MeanSe m;
+    m.n = s.frames;
+    if (s.frames > 0) {
+      m.mean = static_cast<double>(s.vertex_peaks_free) / static_cast<double>(s.frames);
+      m.se = std::sqrt(std::max(m.mean, 1.0 / s.frames) / static_cast<double>(s.frames));
+    }
+    add("vertex_false_peaks", "hm_hp peaks above the vertex threshold near no corner, per frame (the model has no such term)", m);
+  }
   add("disp_tail_3sigma", "fraction of displacement errors beyond 3 disp_sigma (normal: 0.011)", proportion(tail, tail_n));
   (void)kNormalTail3;
   add("yaw_flip_not_square", "flip rate of objects that are not near-square (the model flips none)",
@@ -811,7 +957,7 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
   CalibrationResult result;
   result.real = real;
   result.objects = static_cast<long long>(real.centres.size());
-  const CalibrationFit closed = FitSamples(real, base);
+  const CalibrationFit closed = FitSamples(real, base, o.vertex_threshold);
   std::vector<std::string> measured;
   for (const auto& p : closed.parameters) {
     if (p.measured) measured.push_back(p.name);
@@ -829,7 +975,7 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
       SyntheticNetworkOptions net = at;
       net.seed = 1000003ULL * static_cast<std::uint64_t>(round + 1) + static_cast<std::uint64_t>(rep);
       const CalibrationSamples sim = SimulateAndMeasure(net, frames, transforms, o);
-      const CalibrationFit f = FitSamples(sim, at);
+      const CalibrationFit f = FitSamples(sim, at, o.vertex_threshold);
       for (const auto& p : f.parameters) sum[p.name] += p.closed_form;
       diags.push_back(f.diagnostics);
     }
@@ -949,7 +1095,8 @@ std::string CalibrationReportMarkdown(const CalibrationResult& r, const std::str
       os << "| `" << p.name << "` | " << Sig(p.value) << " | " << Sig(p.se, 2) << " | " << Sig(p.closed_form) << " | "
          << p.n << " | " << resid << " | " << p.method << (p.note.empty() ? "" : " (" + p.note + ")") << " |\n";
     } else {
-      os << "| `" << p.name << "` | " << Sig(p.value) << " | – | – | – | – | not measured (" << p.note << "): base preset |\n";
+      os << "| `" << p.name << "` | " << Sig(p.value) << " | – | – | – | – | not measured (" << p.note << ")"
+         << (p.method == "base preset" ? ": base preset" : "") << " |\n";
     }
   }
   os << "\n### Statistics the model fixes or has no term for\n\n";

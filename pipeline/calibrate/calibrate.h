@@ -81,6 +81,8 @@ struct CalibrationSamples {
   std::vector<CentreSample> centres;
   std::vector<VertexSample> vertices;
   std::vector<bool> outside;  // corners outside the image, inside the grid: a peak found
+  long long vertex_peaks = 0;       // hm_hp peaks above the vertex threshold, all channels
+  long long vertex_peaks_free = 0;  // ... farther than vertex_radius from every corner of its channel
   std::vector<int> fp_per_frame;
   std::vector<double> fp_scores;
   long long fp_near = 0;
@@ -129,7 +131,9 @@ struct CalibrationFit {
 };
 
 // Closed-form fit of `samples` (no simulation); parameters without samples keep `base`.
-CalibrationFit FitSamples(const CalibrationSamples& samples, const SyntheticNetworkOptions& base);
+// vertex_threshold: the one the samples were measured with (CalibrationOptions).
+CalibrationFit FitSamples(const CalibrationSamples& samples, const SyntheticNetworkOptions& base,
+                          double vertex_threshold = 0.1);
 // The diagnostic statistics of `samples` (model side left 0), given the fit.
 std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& samples, const CalibrationFit& fit);
 

@@ -26,6 +26,7 @@ cpsim_add_library(cpsim_cli
   SOURCES
     cli.cc
     cmd_ablate.cc
+    cmd_calibrate.cc
     cmd_infer.cc
     cmd_render.cc
     cmd_run.cc
@@ -35,6 +36,7 @@ cpsim_add_library(cpsim_cli
     cpsim_app
     CLI11::CLI11
   PRIVATE_DEPS
+    cpsim_calibrate
     opencv_imgcodecs
 )
 

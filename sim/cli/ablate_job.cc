@@ -204,6 +204,20 @@ std::string SweepableKeys() {
 
 }  // namespace
 
+SweepSpec CentredSweep(const SweepSpec& spec, double centre) {
+  if (!(centre > 0.0)) return spec;
+  SweepSpec out = spec;
+  const auto [lo, hi] = SyntheticParameterRange(spec.term);
+  out.levels.clear();
+  for (double f : {0.0, 0.5, 1.0, 1.5, 2.0}) {
+    const double v = std::clamp(f * centre, lo, hi);
+    if (out.levels.empty() || v > out.levels.back()) out.levels.push_back(v);
+  }
+  if (out.levels.size() < 2) return spec;
+  out.what += " (centred on the preset's " + ShortNum(centre) + ")";
+  return out;
+}
+
 SweepSpec ParseSweepSpec(const std::string& text, const std::string& source) {
   const size_t eq = text.find('=');
   if (eq == std::string::npos || eq == 0) {

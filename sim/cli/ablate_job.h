@@ -125,6 +125,10 @@ struct SweepSpec {
 const std::vector<SweepSpec>& DefaultSweeps();
 // The default sweep of `term`, or nullptr.
 const SweepSpec* FindDefaultSweep(const std::string& term);
+// The default sweep of `spec.term` centred on `centre` (a calibrated value, say):
+// levels 0, c/2, c, 3c/2, 2c clipped to the key's range, duplicates dropped;
+// the spec unchanged when c is 0. `what` says it is centred.
+SweepSpec CentredSweep(const SweepSpec& spec, double centre);
 // "TERM=V1,V2,..." (levels ascending, at least 2): a sweep of TERM with those
 // levels (series and watch metric of the default sweep of TERM, else
 // strategies / mean 2D error). Throws InputError(source, ...) for an unknown

@@ -38,6 +38,8 @@ namespace cpsim::cli {
 
 // cmd_ablate.cc (declared here until command.h lists it).
 void RegisterRegress(CLI::App& root, CommandList& commands);
+// cmd_calibrate.cc.
+void RegisterCalibrate(CLI::App& root, CommandList& commands);
 
 void BuildCli(CLI::App& root, CommandList& commands) {
   root.name("cpsim");
@@ -56,6 +58,7 @@ void BuildCli(CLI::App& root, CommandList& commands) {
   RegisterEval(root, commands);
   RegisterAblate(root, commands);
   RegisterRegress(root, commands);
+  RegisterCalibrate(root, commands);
   RegisterShow(root, commands);
   RegisterScenes(root, commands);
 }

@@ -67,7 +67,8 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
   app->add_option("--sweep-terms", args->sweep_terms,
                   "Which default sweeps to run: all, none, or a comma-separated list of terms (miss_base, "
                   "score_sigma, center_sigma, wh_sigma, disp_sigma, vertex_sigma, missing_base, dims_sigma, "
-                  "yaw_flip, fp_rate, heatmap_noise)")
+                  "yaw_flip, fp_rate, heatmap_noise); with --heads synthetic:FILE their levels are 0, c/2, c, "
+                  "3c/2, 2c around the file's value c")
       ->default_val(args->sweep_terms);
   app->add_option("--sweep", args->sweeps,
                   "TERM=V1,V2,...: sweep levels of a synthetic-network parameter (replaces a default sweep's levels, "
@@ -122,6 +123,16 @@ void RegisterAblate(CLI::App& root, CommandList& commands) {
                               throw InputError("--sweep-terms", "", "all, none or default sweep terms, got '" + t + "'");
                             }
                             o.sweep_specs.push_back(*d);
+                          }
+                        }
+                        // Heads from a preset file (a calibrated network): the default sweeps are
+                        // centred on the file's values.
+                        if (o.infer.heads.kind == HeadSourceSpec::Kind::kSynthetic &&
+                            !o.infer.heads.preset_file.empty()) {
+                          const SyntheticNetworkOptions centre =
+                              SyntheticOptionsFor(o.infer.heads, o.infer.head_options);
+                          for (auto& spec : o.sweep_specs) {
+                            spec = CentredSweep(spec, GetSyntheticParameter(centre, spec.term));
                           }
                         }
                         for (const auto& text : args->sweeps) {
