@@ -100,11 +100,12 @@ def section(work, model):
     sweeps_path = os.path.join(d, "ablate-sweeps", "ablation.json")
     if os.path.exists(sweeps_path):
         sw = load(sweeps_path)
-        out.append("Term ablation (calibrated preset, one term at a time: AP@0.5 with the term at its calibrated value c "
-                   "and switched off, level 0; from the sweeps of `cpsim ablate --heads synthetic:PRESET`):")
+        out.append("Term ablation (calibrated preset, one term at a time, every other term calibrated: AP@0.5 with the "
+                   "term switched off (level 0) and at c/2, c, 3c/2, 2c of its calibrated value c; the sweeps of "
+                   "`cpsim ablate --heads synthetic:PRESET`; a term whose levels were clipped at its range shows n/a):")
         out.append("")
-        out.append("| term | c | series | AP@0.5 at c | at 0 (off) | at 2c |")
-        out.append("|---|---|---|---|---|---|")
+        out.append("| term | c | series | AP@0.5 at 0 (off) | c/2 | c | 3c/2 | 2c |")
+        out.append("|---|---|---|---|---|---|---|---|")
         for s in sw["sweeps"]:
             levels = s["levels"]
             if len(levels) < 3 or levels[0] != 0:
@@ -116,9 +117,11 @@ def section(work, model):
                         return s["runs"][level_index][k]["metrics"]["mean"]["ap_iou_50"]
                     except (IndexError, KeyError, TypeError):
                         return None
-                out.append("| `%s` | %s | %s | %s | %s | %s |" % (
-                    s["term"], "%.4g" % levels[c_idx], name, fmt(ap(c_idx)), fmt(ap(0)),
-                    fmt(ap(len(levels) - 1)) if len(levels) >= 5 else "n/a"))
+                if len(levels) == 5:
+                    cells = [fmt(ap(i)) for i in range(5)]
+                else:  # clipped at the range: the levels there are
+                    cells = [fmt(ap(0))] + ["n/a"] * 4
+                out.append("| `%s` | %s | %s | %s |" % (s["term"], "%.4g" % levels[c_idx], name, " | ".join(cells)))
         out.append("")
     calib = os.path.join(d, "calibration.json")
     if os.path.exists(calib):
