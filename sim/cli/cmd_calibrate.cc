@@ -73,17 +73,17 @@ void RegisterCalibrate(CLI::App& root, CommandList& commands) {
                         std::error_code ec;
                         if (fs::exists(out, ec)) {
                           if (!args->force) {
-                            throw InputError("--out", DisplayPath(out), "a new file (it exists; --force replaces a preset file)");
+                            throw InputError("--out", DisplayPath(out), "expected a new file (it exists; --force replaces a preset file)");
                           }
                           const std::string old = ReadFileBytes(out, kMaxSceneBytes, "a preset file");
                           if (!LooksLikeSyntheticPresetFile(old)) {
                             throw InputError("--out", DisplayPath(out),
-                                             "a preset file to replace (this file is not one; cpsim leaves it alone)");
+                                             "expected a preset file to replace (this file is not one; cpsim leaves it alone)");
                           }
                         }
                         const InferOptions io = args->infer.ToOptions();
                         if (io.heads.kind == HeadSourceSpec::Kind::kOracle) {
-                          throw InputError("--heads", "'oracle'", "a network's heads (onnx:MODEL, npy:DIR or synthetic)");
+                          throw InputError("--heads", "'oracle'", "expected a network's heads (onnx:MODEL, npy:DIR or synthetic), not the oracle");
                         }
                         CalibrationOptions co;
                         co.base = args->base;
@@ -107,7 +107,7 @@ void RegisterCalibrate(CLI::App& root, CommandList& commands) {
                             ++taken;
                           }
                         }
-                        if (refs.empty()) throw InputError(DisplayPath(data), "", "a dataset with frames");
+                        if (refs.empty()) throw InputError(DisplayPath(data), "", "expected a dataset with frames");
                         SyntheticNetworkOptions shape = SyntheticPreset(co.base);
                         std::vector<FrameAnnotation> frames(refs.size());
                         std::vector<LetterboxTransform> transforms(refs.size());
