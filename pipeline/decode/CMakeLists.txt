@@ -4,6 +4,7 @@ cpsim_add_library(cpsim_decode
     peaks.cc
     soft_nms.cc
     decoder.cc
+    tao_rows.cc
   PUBLIC_DEPS
     cpsim_heads
 )

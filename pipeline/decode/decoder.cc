@@ -7,6 +7,7 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/random.h"
+#include "pipeline/decode/tao_rows.h"
 
 namespace cpsim {
 
@@ -334,6 +335,8 @@ void Decoder::DecodeOne(const Heads& h, const Peak& peak, int rank, std::uint64_
 
 size_t Decoder::Candidates(const Heads& h, double min_score, std::uint64_t frame_key,
                            std::vector<Detection>* out) {
+  // Rows of a model in TAO's decoded layout: steps 1-8 were (mostly) done in its graph.
+  if (h.decoded) return TaoRowsToDetections(h, options_, min_score, out);
   CheckShapes(h);
   const DecodeOptions& o = options_;
   // Step 1: centre peaks above min_score (float threshold strictly below the
@@ -391,7 +394,8 @@ void Decoder::Decode(const Heads& heads, DecodeResult* out, std::uint64_t frame_
   }
   // Soft-NMS per class (CenterNet's results[class]), classes in increasing order.
   size_t m = 0;
-  for (int cls = 0; cls < heads.num_classes(); ++cls) {
+  const int classes = heads.decoded ? heads.decoded->num_classes() : heads.num_classes();
+  for (int cls = 0; cls < classes; ++cls) {
     nms_boxes_.clear();
     nms_scores_.clear();
     nms_index_.clear();

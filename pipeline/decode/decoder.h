@@ -25,6 +25,8 @@
 //     Output: class 0's survivors in soft-NMS order, then class 1's, ...
 // Grid-level arithmetic is float32 with the reference's operation order, so the
 // fixture values are reproduced to float rounding.
+// Heads that carry the rows of a model in TAO's decoded layout (Heads::decoded)
+// skip steps 1-7: tao_rows.h turns the rows into detections, then step 9 runs.
 //
 // Strategies (paper Table II; reference rep_mode in brackets) and the points
 // they give PnP (each with its vertex index):

@@ -10,6 +10,7 @@ cpsim_add_library(cpsim_heads
     npy_io.cc
     onnx_graph.cc
     onnx_model.cc
+    tao_decoded.cc
     head_source.cc
     heads_viz.cc
   PUBLIC_DEPS

@@ -77,6 +77,12 @@ void CheckHeadTensor(const Tensor3f& t, int i, const std::string& source) {
 }
 
 void Heads::Check(const std::string& source) const {
+  if (decoded) {
+    for (int i = 0; i < kNumHeads; ++i) {
+      CPSIM_CHECK(Get(i).empty(), "decoded heads carry no maps");
+    }
+    return;  // the rows were validated when read (ReadTaoDecodedOutputs)
+  }
   for (int i = 0; i < kNumHeads; ++i) CheckHeadTensor(Get(i), i, source);
   const int gh = transform.grid_height(), gw = transform.grid_width();
   for (int i = 0; i < kNumHeads; ++i) {
@@ -92,6 +98,8 @@ void Heads::Check(const std::string& source) const {
 
 bool Heads::operator==(const Heads& o) const {
   if (transform != o.transform) return false;
+  if (static_cast<bool>(decoded) != static_cast<bool>(o.decoded)) return false;
+  if (decoded && !(*decoded == *o.decoded)) return false;
   for (int i = 0; i < kNumHeads; ++i) {
     if (!(Get(i) == o.Get(i))) return false;
   }

@@ -17,9 +17,11 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <string>
 
 #include "pipeline/heads/letterbox.h"
+#include "pipeline/heads/tao_decoded.h"
 #include "pipeline/heads/tensor.h"
 
 namespace cpsim {
@@ -43,6 +45,10 @@ struct Heads {
   Tensor3f hp_offset;            // (2, H, W)
   Tensor3f scale;                // (3, H, W)
   LetterboxTransform transform;  // how the grid relates to the image
+  // Set by a model in TAO's decoded layout (tao_decoded.h): its rows, grid units
+  // of `transform`'s grid; the seven maps are then empty and the decoder reads
+  // the rows instead (pipeline/decode/tao_rows.h).
+  std::shared_ptr<const TaoDecodedRows> decoded;
 
   // All maps zero, sized for transform's grid.
   static Heads Zeros(const LetterboxTransform& transform, int num_classes = 1);
@@ -56,11 +62,11 @@ struct Heads {
   int grid_height() const { return hm.height(); }
 
   // Validates shapes (channel counts, every head on the transform's grid),
-  // finiteness and ranges (hm, hm_hp in [0, 1]). Throws InputError(source,
+  // finiteness and ranges (hm, hm_hp in [0, 1]); decoded heads: empty maps. Throws InputError(source,
   // "head '<name>'...", expectation) for the first violation found.
   void Check(const std::string& source = "heads") const;
 
-  // Bitwise-equal maps and equal transforms.
+  // Bitwise-equal maps, equal transforms and equal decoded rows.
   bool operator==(const Heads& o) const;
 };
 

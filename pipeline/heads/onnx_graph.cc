@@ -103,9 +103,19 @@ std::optional<NetworkInputSize> DeclaredInputSize(const OnnxGraphInfo& graph, co
   return NetworkInputSize{static_cast<int>(in.dims[3].value), static_cast<int>(in.dims[2].value)};
 }
 
+std::vector<std::string> OutputNames(const OnnxGraphInfo& graph) {
+  std::vector<std::string> names;
+  for (const auto& o : graph.outputs) names.push_back(o.name);
+  return names;
+}
+
 NetworkInputSize ResolveOnnxInputSize(const std::filesystem::path& model, const std::optional<NetworkInputSize>& given,
                                       const std::string& option) {
-  const OnnxGraphInfo graph = ReadOnnxGraphInfo(model);
+  return ResolveOnnxInputSize(ReadOnnxGraphInfo(model), model, given, option);
+}
+
+NetworkInputSize ResolveOnnxInputSize(const OnnxGraphInfo& graph, const std::filesystem::path& model,
+                                      const std::optional<NetworkInputSize>& given, const std::string& option) {
   const std::optional<NetworkInputSize> declared = DeclaredInputSize(graph, model);
   const std::string file = DisplayPath(model);
   const OnnxValueInfo& in = graph.inputs.front();

@@ -70,5 +70,11 @@ std::optional<NetworkInputSize> DeclaredInputSize(const OnnxGraphInfo& graph, co
 NetworkInputSize ResolveOnnxInputSize(const std::filesystem::path& model,
                                       const std::optional<NetworkInputSize>& given,
                                       const std::string& option = "--input-size");
+// The same with the graph already read (ReadOnnxGraphInfo(model)).
+NetworkInputSize ResolveOnnxInputSize(const OnnxGraphInfo& graph, const std::filesystem::path& model,
+                                      const std::optional<NetworkInputSize>& given,
+                                      const std::string& option = "--input-size");
+// The names of the graph's outputs, in order.
+std::vector<std::string> OutputNames(const OnnxGraphInfo& graph);
 
 }  // namespace cpsim

@@ -56,6 +56,20 @@ OnnxHeadModel::OnnxHeadModel(OnnxModelOptions options) : options_(std::move(opti
   const std::vector<std::string> outs = net_.getUnconnectedOutLayersNames();
   output_names_.clear();
   by_name_ = true;
+  if (IsTaoDecodedLayout(outs)) {
+    // TAO's decoded layout (tao_decoded.h): the decoder is inside the graph.
+    decoded_ = true;
+    for (const char* name : kTaoOutputNames) output_names_.emplace_back(name);
+    return;
+  }
+  std::string list;
+  for (const auto& n : outs) list += (list.empty() ? "" : ", ") + n.substr(0, 100);
+  if (LooksLikeTaoDecodedLayout(outs)) {
+    throw InputError(file, "outputs",
+                     "expected the 7 outputs of the decoded layout (bboxes, scores, kps, clses, obj_scale, "
+                     "kps_displacement_mean, kps_heatmap_mean), missing " +
+                         MissingTaoOutputs(outs) + " (the model has " + list + ")");
+  }
   for (const char* name : kHeadNames) {
     if (std::find(outs.begin(), outs.end(), name) == outs.end()) by_name_ = false;
   }
@@ -64,8 +78,6 @@ OnnxHeadModel::OnnxHeadModel(OnnxModelOptions options) : options_(std::move(opti
   } else if (outs.size() == static_cast<size_t>(kNumHeads)) {
     output_names_ = outs;
   } else {
-    std::string list;
-    for (const auto& n : outs) list += (list.empty() ? "" : ", ") + n;
     throw InputError(
         file, "outputs",
         "expected outputs named hm, wh, hps, reg, hm_hp, hp_offset, scale, or exactly 7 outputs in "
@@ -122,6 +134,10 @@ Heads OnnxHeadModel::Run(const cv::Mat& image_bgr) const {
   }
   Heads heads;
   heads.transform = transform;
+  if (decoded_) {
+    heads.decoded = std::make_shared<const TaoDecodedRows>(ReadTaoDecodedOutputs(outs, file));
+    return heads;
+  }
   const int gh = transform.grid_height(), gw = transform.grid_width();
   for (int i = 0; i < kNumHeads; ++i) {
     const cv::Mat& m = outs[static_cast<size_t>(i)];

@@ -7,6 +7,13 @@
 // names, they are taken by position in that order (kHeadNames). Channel counts
 // and grid sizes are validated (InputError naming the model file).
 //
+// A model whose outputs include the seven names of TAO's decoded layout
+// (bboxes, scores, kps, clses, obj_scale, kps_displacement_mean,
+// kps_heatmap_mean: the decoder inside the graph, tao_decoded.h) is read in
+// that layout instead: Run returns heads with empty maps and the rows in
+// Heads::decoded (no sigmoid applied: the scores already are probabilities).
+// Some of those names but not all: InputError naming the missing ones.
+//
 // Input size: a model that declares a fixed input height and width
 // (onnx_graph.h) runs only at that size: options with another size are refused
 // (InputError naming the model file and both sizes). A model with a dynamic
@@ -62,6 +69,9 @@ class OnnxHeadModel {
 
   // True iff outputs were matched by name (false: by position).
   bool outputs_by_name() const { return by_name_; }
+  // True iff the model has TAO's decoded layout (tao_decoded.h): Run returns
+  // heads with empty maps and Heads::decoded set.
+  bool decoded_layout() const { return decoded_; }
   const OnnxModelOptions& options() const { return options_; }
   // The graph's declared inputs and outputs, as read from the file.
   const OnnxGraphInfo& graph() const { return graph_; }
@@ -73,6 +83,7 @@ class OnnxHeadModel {
   mutable cv::dnn::Net net_;
   std::vector<std::string> output_names_;  // in kHeadNames order
   bool by_name_ = true;
+  bool decoded_ = false;
 };
 
 }  // namespace cpsim

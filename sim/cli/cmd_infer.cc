@@ -8,7 +8,9 @@
 #include "pipeline/core/fs_util.h"
 #include "pipeline/eval/evaluate_stored.h"
 #include "pipeline/eval/report_io.h"
+#include "pipeline/decode/tao_rows.h"
 #include "pipeline/heads/onnx_graph.h"
+#include "pipeline/heads/tao_decoded.h"
 #include "sim/cli/command.h"
 #include "sim/cli/infer_args.h"
 #include "sim/cli/infer_job.h"
@@ -49,9 +51,13 @@ InferOptions InferArgs::ToOptions() const {
     given.emplace();
     ParseInputSize(input_size, &given->width, &given->height);
   }
-  const NetworkInputSize size = o.heads.kind == HeadSourceSpec::Kind::kOnnx
-                                    ? ResolveOnnxInputSize(o.heads.path, given, "--input-size")
-                                    : given.value_or(NetworkInputSize{kCenterPoseInputSize, kCenterPoseInputSize});
+  NetworkInputSize size = given.value_or(NetworkInputSize{kCenterPoseInputSize, kCenterPoseInputSize});
+  bool decoded_layout = false;  // TAO's decoded outputs: no dense heads (docs/heads.md)
+  if (o.heads.kind == HeadSourceSpec::Kind::kOnnx) {
+    const OnnxGraphInfo graph = ReadOnnxGraphInfo(o.heads.path);
+    size = ResolveOnnxInputSize(graph, o.heads.path, given, "--input-size");
+    decoded_layout = IsTaoDecodedLayout(OutputNames(graph));
+  }
   o.head_options.input_width = size.width;
   o.head_options.input_height = size.height;
   o.head_options.resize = ParseResizeMode(resize, "--resize", "");
@@ -59,6 +65,17 @@ InferOptions InferArgs::ToOptions() const {
   o.head_options.seed = seed;
   o.head_options.oracle.reference_truncation = reference_truncation;
   o.decode.strategy = ParseStrategy(strategy);
+  if (decoded_layout && !StrategyRunsOnDecodedRows(o.decode.strategy)) {
+    throw InputError("--strategy", "",
+                     "expected displacement, disp_heatmap, heatmap or distance with " + o.heads.path.string() +
+                         ", a model in the decoded layout (bboxes, scores, kps, ...: no dense vertex heatmaps for " +
+                         strategy + ")");
+  }
+  if (decoded_layout && !dump_heads.empty()) {
+    throw InputError("--dump-heads", "",
+                     "expected no --dump-heads with " + o.heads.path.string() +
+                         ", a model in the decoded layout (it outputs detections, not the 7 heads)");
+  }
   o.decode.top_k = k;
   o.decode.vertex_threshold = vertex_threshold;
   o.decode.keep_threshold = keep_threshold;

@@ -17,3 +17,16 @@ cpsim_add_test(test_onnx_cli
   DEPS cpsim_core
   LABELS heads)
 add_dependencies(test_onnx_cli cpsim)
+
+# TAO's decoded layout through the decoder and the pose stage.
+cpsim_add_test(test_tao_decoded
+  SOURCES
+    test_tao_decoded.cc
+  DEPS cpsim_infer cpsim_heads cpsim_core
+  LABELS heads)
+# A decoded-layout model made from rendered frames' annotations, through `cpsim infer`
+# (needs python3-onnx and python3-numpy, which tools/quickstart installs).
+add_test(NAME TaoDecoded.CliRecoversRenderedPoses
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_tao_cli.py
+                 --cpsim $<TARGET_FILE:cpsim> --work ${CMAKE_CURRENT_BINARY_DIR}/tao_cli)
+set_tests_properties(TaoDecoded.CliRecoversRenderedPoses PROPERTIES LABELS heads TIMEOUT 120)

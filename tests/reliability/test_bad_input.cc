@@ -205,6 +205,19 @@ TEST(BadInput, NpyHeadsAndOnnxModels) {
          WriteText(d / "m.onnx", ReadText(std::string(CPSIM_SOURCE_DIR) + "/assets/models/mug.onnx").substr(0, 100000));
        },
        {"infer", "--data", "ds", "--heads", "onnx:m.onnx", "--out", "out"}, {"m.onnx", "ONNX"}},
+      // TAO's decoded layout (tests/data/onnx/make_tao_decoded_model.py): a missing or
+      // misshapen output (the latter found while running: the output is removed
+      // again), and what needs the dense heads.
+      {"onnx_decoded_missing_output", NoOp, InferOnnx(Probe("tao_missing_output.onnx")),
+       {"tao_missing_output.onnx:outputs", "missing kps_heatmap_mean"}},
+      {"onnx_decoded_misshapen_output", NoOp, InferOnnx(Probe("tao_misshapen.onnx")),
+       {"tao_misshapen.onnx:output 'obj_scale'", "[1, K, 3]", "1x100x2"}},
+      {"onnx_decoded_sampling", NoOp,
+       {"infer", "--data", "ds", "--heads", "onnx:" + Probe("tao_decoded.onnx"), "--strategy", "sampling", "--out", "out"},
+       {"--strategy", "tao_decoded.onnx", "sampling"}},
+      {"onnx_decoded_dump_heads", NoOp,
+       {"infer", "--data", "ds", "--heads", "onnx:" + Probe("tao_decoded.onnx"), "--dump-heads", "h", "--out", "out"},
+       {"--dump-heads", "tao_decoded.onnx"}},
   };
   RunCases(cases, "heads");
 }
