@@ -31,3 +31,10 @@ cpsim_add_test(test_regress
   DEPS cpsim_app
   LABELS cli regression)
 add_dependencies(test_regress cpsim)
+
+# cpsim calibrate end to end: the preset file and its refusals (docs/calibration.md).
+cpsim_add_test(test_calibrate_cli
+  SOURCES test_calibrate_cli.cc
+  DEPS cpsim_app
+  LABELS cli calibrate)
+add_dependencies(test_calibrate_cli cpsim)
