@@ -918,13 +918,18 @@ def cmd_export(args, r):
 
 def cmd_evaluate(args, r):
     model = args.model or os.path.join(args.work, "model.onnx")
-    ds = os.path.join(args.work, "data", "val-%d" % r["val_data"]["seed"])
+    ds = args.data or os.path.join(args.work, "data", "val-%d" % r["val_data"]["seed"])
+    if not os.path.isfile(os.path.join(ds, "manifest.json")):
+        fail("--data: expected a dataset folder made by 'cpsim render', got '%s'" % ds)
+    if args.tag and not all(c.isalnum() or c in "-_" for c in args.tag):
+        fail("--tag: expected letters, digits, '-' or '_', got '%s'" % args.tag)
+    suffix = "-" + args.tag if args.tag else ""
     size = "%dx%d" % (r["input"]["width"], r["input"]["height"])
     res = {}
     log = open(os.path.join(args.work, "evaluate.log"), "a")
     for strat in args.strategies.split(","):
-        pred = os.path.join(args.work, "eval", "pred-" + strat)
-        rep = os.path.join(args.work, "eval", "report-" + strat)
+        pred = os.path.join(args.work, "eval", "pred-" + strat + suffix)
+        rep = os.path.join(args.work, "eval", "report-" + strat + suffix)
         run_cmd([args.cpsim, "infer", "--data", ds, "--heads", "onnx:" + model, "--input-size", size,
                  "--strategy", strat, "--out", pred, "--force", "--threads", str(r["threads"])], log)
         run_cmd([args.cpsim, "eval", "--data", ds, "--pred", pred, "--out", rep, "--force"], log)
@@ -934,7 +939,7 @@ def cmd_evaluate(args, r):
         table = text.split("## Table I layout", 1)[1].split("\n## ", 1)[0].strip()
         res[strat] = table
         print("== %s (%s, %s)\n%s" % (strat, model, rep, table), flush=True)
-    with open(os.path.join(args.work, "eval", "summary.md"), "w") as f:
+    with open(os.path.join(args.work, "eval", "summary%s.md" % suffix), "w") as f:
         for strat, table in res.items():
             f.write("%s\n\n%s\n\n" % (strat, table))
 
@@ -977,6 +982,9 @@ def main(argv=None):
     common(sp)
     sp.add_argument("--model", help="ONNX model (default WORK/model.onnx)")
     sp.add_argument("--strategies", default="disp_heatmap,displacement", help="comma-separated strategies")
+    sp.add_argument("--data", help="another rendered dataset to evaluate on (default: the recipe's held-out "
+                                   "frames, WORK/data/val-SEED), e.g. a harder split")
+    sp.add_argument("--tag", default="", help="suffix of the output folders (WORK/eval/pred-S-TAG, ...)")
     sp = sub.add_parser("preprocess", help="write one frame's network input as .npy (1, 3, H, W)")
     common(sp, work=False)
     sp.add_argument("--image", required=True)

@@ -41,3 +41,17 @@ if(NOT cpsim_train_python_rc EQUAL 0)
   message(STATUS "${CPSIM_TRAIN_PYTHON} lacks torch, cv2 or onnx: the training tests are not registered "
                  "(apt-get install python3-torch python3-opencv python3-onnx)")
 endif()
+# Each committed model's metrics on a few frames of its built-in scene, against
+# tests/golden/model-<model>.json (`cpsim regress`; tools/update-golden rewrites
+# the values deliberately). Run from the source root: the golden names the model
+# as assets/models/<model>.onnx.
+foreach(model_file ${cpsim_models})
+  get_filename_component(model ${model_file} NAME_WE)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/tests/golden/model-${model}.json)
+    add_test(NAME Train.ModelRegression.${model}
+             COMMAND $<TARGET_FILE:cpsim> regress --golden ${CMAKE_SOURCE_DIR}/tests/golden/model-${model}.json
+                     --threads 2
+             WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+    set_tests_properties(Train.ModelRegression.${model} PROPERTIES LABELS "train;regression" TIMEOUT 300)
+  endif()
+endforeach()
