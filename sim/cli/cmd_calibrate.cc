@@ -11,6 +11,8 @@
 #include "pipeline/core/image_io.h"
 #include "pipeline/core/parallel.h"
 #include "pipeline/heads/head_source.h"
+#include "pipeline/heads/onnx_graph.h"
+#include "pipeline/heads/tao_decoded.h"
 #include "sim/cli/command.h"
 #include "sim/cli/infer_args.h"
 
@@ -84,6 +86,12 @@ void RegisterCalibrate(CLI::App& root, CommandList& commands) {
                         const InferOptions io = args->infer.ToOptions();
                         if (io.heads.kind == HeadSourceSpec::Kind::kOracle) {
                           throw InputError("--heads", "'oracle'", "expected a network's heads (onnx:MODEL, npy:DIR or synthetic), not the oracle");
+                        }
+                        if (io.heads.kind == HeadSourceSpec::Kind::kOnnx &&
+                            IsTaoDecodedLayout(OutputNames(ReadOnnxGraphInfo(io.heads.path)))) {
+                          // Its heads are rows, not the 7 maps that calibration measures (docs/heads.md).
+                          throw InputError("--heads", "'" + io.heads.ToString() + "'",
+                                           "expected a model with the 7 dense heads, not one in the decoded layout");
                         }
                         CalibrationOptions co;
                         co.base = args->base;

@@ -218,6 +218,9 @@ TEST(BadInput, NpyHeadsAndOnnxModels) {
       {"onnx_decoded_dump_heads", NoOp,
        {"infer", "--data", "ds", "--heads", "onnx:" + Probe("tao_decoded.onnx"), "--dump-heads", "h", "--out", "out"},
        {"--dump-heads", "tao_decoded.onnx"}},
+      {"calibrate_decoded_layout", NoOp,
+       {"calibrate", "--data", "ds", "--heads", "onnx:" + Probe("tao_decoded.onnx"), "--out", "out"},
+       {"--heads", "tao_decoded.onnx", "decoded layout"}},
   };
   RunCases(cases, "heads");
 }
