@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/json_lines.h"
 
 namespace fs = std::filesystem;
 
@@ -137,18 +137,8 @@ ExternalFrame ExternalFrameFromJson(const Json& j, const JsonPath& at) {
 }
 
 void ForEachExternalPrediction(const fs::path& dir, const std::function<void(ExternalFrame&&)>& fn) {
-  const fs::path file = dir / "predictions.jsonl";
-  CheckReadableFile(file, kMaxJsonLinesBytes, "a readable predictions.jsonl");
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "a readable predictions.jsonl");
-  std::string line;
-  long line_number = 0;
-  while (std::getline(in, line)) {
-    ++line_number;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const Json j = ParseJsonLine(line, file.string(), line_number);
-    fn(ExternalFrameFromJson(j, JsonPath(file.string() + ":" + std::to_string(line_number))));
-  }
+  ForEachJsonLine(dir / "predictions.jsonl", "a readable predictions.jsonl",
+                  [&](const Json& j, const JsonPath& at) { fn(ExternalFrameFromJson(j, at)); });
 }
 
 PredictedObject ToPredictedObject(const ExternalObject& o, ExternalUnits units, const Intrinsics& intrinsics) {

@@ -6,6 +6,7 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/json_lines.h"
 
 namespace fs = std::filesystem;
 
@@ -197,19 +198,24 @@ PredictionMeta ReadPredictionMeta(const fs::path& dir) {
   return meta;
 }
 
-void ForEachPrediction(const fs::path& dir, const std::function<void(FramePrediction&&)>& fn) {
-  const fs::path file = dir / "predictions.jsonl";
-  CheckReadableFile(file, kMaxJsonLinesBytes, "a readable predictions.jsonl");
+void ForEachJsonLine(const fs::path& file, const std::string& what,
+                     const std::function<void(const Json&, const JsonPath&)>& fn) {
+  CheckReadableFile(file, kMaxJsonLinesBytes, what);
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "a readable predictions.jsonl");
+  if (!in) throw InputError(file.string(), "", what);
   std::string line;
   long line_number = 0;
   while (std::getline(in, line)) {
     ++line_number;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     const Json j = ParseJsonLine(line, file.string(), line_number);
-    fn(FramePredictionFromJson(j, JsonPath(file.string() + ":" + std::to_string(line_number))));
+    fn(j, JsonPath(file.string() + ":" + std::to_string(line_number)));
   }
+}
+
+void ForEachPrediction(const fs::path& dir, const std::function<void(FramePrediction&&)>& fn) {
+  ForEachJsonLine(dir / "predictions.jsonl", "a readable predictions.jsonl",
+                  [&](const Json& j, const JsonPath& at) { fn(FramePredictionFromJson(j, at)); });
 }
 
 std::vector<FramePrediction> ReadPredictions(const fs::path& dir) {

@@ -22,8 +22,11 @@ set_tests_properties(Package.ConfigureOutsideProject PROPERTIES FIXTURES_REQUIRE
                      FIXTURES_SETUP cpsim_pkg_configured LABELS package)
 set_tests_properties(Package.BuildOutsideProject PROPERTIES FIXTURES_REQUIRED cpsim_pkg_configured
                      FIXTURES_SETUP cpsim_pkg_built LABELS package TIMEOUT 600)
+# The program prints one "ok"/"FAIL" line per check and exits 1 on any FAIL;
+# the test also requires its summary line, so a run that checked nothing fails.
 set_tests_properties(Package.OutsideProjectDecodesSolvesAndScores PROPERTIES FIXTURES_REQUIRED cpsim_pkg_built
-                     LABELS package)
+                     LABELS package PASS_REGULAR_EXPRESSION "ok  [^\n]*\nok  [^\n]*\nok  [^\n]*\nok  [^\n]*\nok  [^\n]*\n0 failures"
+                     FAIL_REGULAR_EXPRESSION "FAIL")
 # The installed tree holds the headers the consumer needs and no test or source file.
 add_test(NAME Package.InstalledTreeHasHeadersNotSources
          COMMAND ${CMAKE_COMMAND} -DPREFIX=${cpsim_pkg_dir}/install -P ${CMAKE_CURRENT_SOURCE_DIR}/check_tree.cmake)
