@@ -16,9 +16,9 @@
 //   BM_RenderOnly/threads:T            RenderScene construction + Render() of the same frame;
 //   BM_GroundTruth/threads:T           ComputeGroundTruth alone;
 //   BM_WriteFrame/threads:T            WriteFrame alone (the files of one frame, T threads);
-//   BM_EncodePng/level:L               PNG encoding of the 8-bit frame at zlib level L, -1 = fast (bytes counter);
-//   BM_WriteExrDepth/zip:Z, BM_WriteExrId  one EXR file (ZIP or uncompressed, as WriteFrame writes it);
-//   BM_EncodeMugFrame/file:F           PNG fast / level 1, depth EXR ZIP / none of a 600x800
+//   BM_EncodePng/level:L               PNG encoding of the 8-bit frame at zlib level L, -1 = fast (bytes
+//   counter); BM_WriteExrDepth/zip:Z, BM_WriteExrId  one EXR file (ZIP or uncompressed, as WriteFrame writes
+//   it); BM_EncodeMugFrame/file:F           PNG fast / level 1, depth EXR ZIP / none of a 600x800
 //                                      built-in mug frame (what `cpsim run` writes);
 //   BM_WriteAnnotation                 the annotation JSON.
 // After the runs the program prints a summary of the medians.
@@ -135,7 +135,8 @@ void BM_GroundTruth(benchmark::State& state) {
   RenderOptions options;
   options.threads = static_cast<int>(state.range(0));
   const RenderScene rs(r.scene, options);
-  for (auto _ : state) benchmark::DoNotOptimize(cpsim::sim::ComputeGroundTruth(r.scene, rs, r.frame).objects.size());
+  for (auto _ : state)
+    benchmark::DoNotOptimize(cpsim::sim::ComputeGroundTruth(r.scene, rs, r.frame).objects.size());
 }
 BENCHMARK(BM_GroundTruth)->ArgName("threads")->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
@@ -146,8 +147,16 @@ void BM_EncodePng(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(bytes);
 }
 // level -1: WriteOptions::kPngFast (the default).
-BENCHMARK(BM_EncodePng)->ArgName("level")->Arg(-1)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->Arg(6)->UseRealTime()->Unit(
-    benchmark::kMillisecond);
+BENCHMARK(BM_EncodePng)
+    ->ArgName("level")
+    ->Arg(-1)
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Arg(3)
+    ->Arg(6)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 // range(0): 1 = ZIP (the default), 0 = uncompressed.
 void BM_WriteExrDepth(benchmark::State& state) {
@@ -211,7 +220,6 @@ void BM_WriteAnnotation(benchmark::State& state) {
 }
 BENCHMARK(BM_WriteAnnotation)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -227,16 +235,20 @@ int main(int argc, char** argv) {
               reporter.Ms("BM_FrameWithGroundTruth/threads:2/zip:0/real_time"));
   std::printf("  frame + ground truth + files, 1 thread:  %8.2f\n",
               reporter.Ms("BM_FrameWithGroundTruth/threads:1/zip:1/real_time"));
-  std::printf("  of which render (build + Render), 2 thr: %8.2f\n", reporter.Ms("BM_RenderOnly/threads:2/real_time"));
-  std::printf("  ground truth, 2 threads:                 %8.2f\n", reporter.Ms("BM_GroundTruth/threads:2/real_time"));
-  std::printf("  files (WriteFrame), 1 / 2 threads:       %8.2f %8.2f\n", reporter.Ms("BM_WriteFrame/threads:1/real_time"),
+  std::printf("  of which render (build + Render), 2 thr: %8.2f\n",
+              reporter.Ms("BM_RenderOnly/threads:2/real_time"));
+  std::printf("  ground truth, 2 threads:                 %8.2f\n",
+              reporter.Ms("BM_GroundTruth/threads:2/real_time"));
+  std::printf("  files (WriteFrame), 1 / 2 threads:       %8.2f %8.2f\n",
+              reporter.Ms("BM_WriteFrame/threads:1/real_time"),
               reporter.Ms("BM_WriteFrame/threads:2/real_time"));
   std::printf("  PNG fast / level 1 / 3 / 6:              %8.2f %8.2f %8.2f %8.2f\n",
               reporter.Ms("BM_EncodePng/level:-1/real_time"), reporter.Ms("BM_EncodePng/level:1/real_time"),
               reporter.Ms("BM_EncodePng/level:3/real_time"), reporter.Ms("BM_EncodePng/level:6/real_time"));
   std::printf("  depth EXR zip / none, id EXR, JSON:      %8.2f %8.2f %8.2f %8.3f\n",
-              reporter.Ms("BM_WriteExrDepth/zip:1/real_time"), reporter.Ms("BM_WriteExrDepth/zip:0/real_time"),
-              reporter.Ms("BM_WriteExrId/real_time"), reporter.Ms("BM_WriteAnnotation/real_time"));
+              reporter.Ms("BM_WriteExrDepth/zip:1/real_time"),
+              reporter.Ms("BM_WriteExrDepth/zip:0/real_time"), reporter.Ms("BM_WriteExrId/real_time"),
+              reporter.Ms("BM_WriteAnnotation/real_time"));
   std::error_code ec;
   fs::remove_all(Scratch(), ec);
   return 0;

@@ -172,8 +172,8 @@ int main(int argc, char** argv) {
     const std::filesystem::path dir = argv[2];
     std::filesystem::remove_all(dir / "data");
     std::filesystem::remove_all(dir / "pred");
-    cpsim::testing::WriteSyntheticEval(cpsim::testing::MakeSyntheticEval(static_cast<int>(frames), 3), dir / "data",
-                                       dir / "pred");
+    cpsim::testing::WriteSyntheticEval(cpsim::testing::MakeSyntheticEval(static_cast<int>(frames), 3),
+                                       dir / "data", dir / "pred");
     return 0;
   }
   benchmark::Initialize(&argc, argv);

@@ -4,8 +4,8 @@
 // frame, corners projected exactly then perturbed by 1 px Gaussian noise (the
 // heatmap copies independently), cycled through so no result is cached.
 // BM_OpenCvSolvePnpGeneric16/method:0 is the bare OpenCV call on the same points, in the
-// same process (methods 1 = EPnP and 8 = SQPnP for comparison): the ratio BM_SolvePnp16 / it is cpsim's overhead (input checks,
-// planarity test, keypoints, reprojection, RMS).
+// same process (methods 1 = EPnP and 8 = SQPnP for comparison): the ratio BM_SolvePnp16 / it is cpsim's
+// overhead (input checks, planarity test, keypoints, reprojection, RMS).
 #include <cmath>
 #include <vector>
 
@@ -132,7 +132,8 @@ void BM_SolvePnpFewPoints(benchmark::State& state) {
   const Intrinsics k = Intrinsics::ObjectronPortrait();
   PnpOptions opt;
   opt.few_points = state.range(1) == 0 ? FewPointsSolver::kReferenceEpnp : FewPointsSolver::kRefinedEpnp;
-  const std::vector<int> v = state.range(0) == 4 ? std::vector<int>{0, 3, 5, 6} : std::vector<int>{0, 1, 2, 4, 7};
+  const std::vector<int> v =
+      state.range(0) == 4 ? std::vector<int>{0, 3, 5, 6} : std::vector<int>{0, 1, 2, 4, 7};
   size_t i = 0;
   for (auto _ : state) {
     const Case& c = Cases()[i++ % Cases().size()];
@@ -169,7 +170,8 @@ void BM_ScaleFromDepth(benchmark::State& state) {
   size_t i = 0;
   long long pixels = 0;
   for (auto _ : state) {
-    ScaleResult r = ScaleFromDepth(poses[i++ % poses.size()], k, DepthImageView{k.width, k.height, depth.data()}, opt);
+    ScaleResult r =
+        ScaleFromDepth(poses[i++ % poses.size()], k, DepthImageView{k.width, k.height, depth.data()}, opt);
     pixels += r.support_pixels;
     benchmark::DoNotOptimize(r);
   }

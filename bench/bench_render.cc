@@ -311,7 +311,12 @@ void BM_RawEmbreeFrame(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(RawFramePass(rs, threads, &rays));
   state.counters["Mrays/s"] = benchmark::Counter(rays * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(BM_RawEmbreeFrame)->Arg(1)->Arg(2)->ArgName("threads")->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RawEmbreeFrame)
+    ->Arg(1)
+    ->Arg(2)
+    ->ArgName("threads")
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
 
 // range(0): threads; range(1): 1 = also write normals.
 void BM_RenderPrimary(benchmark::State& state) {
@@ -378,7 +383,8 @@ void BM_CategoryFrame(benchmark::State& state) {
   for (size_t c = 0; c < names.size(); ++c) {
     if (state.range(0) >= 0 && static_cast<size_t>(state.range(0)) != c) continue;
     const cpsim::sim::SceneSpec spec = cpsim::sim::BuiltinScene(names[c]);
-    for (int i = 0; i < (state.range(0) >= 0 ? 8 : 2); ++i) frames.push_back(cpsim::sim::SampleFrame(spec, 0, i));
+    for (int i = 0; i < (state.range(0) >= 0 ? 8 : 2); ++i)
+      frames.push_back(cpsim::sim::SampleFrame(spec, 0, i));
   }
   RenderOptions options;
   options.threads = static_cast<int>(state.range(1));
@@ -397,7 +403,6 @@ BENCHMARK(BM_CategoryFrame)
     ->ArgsProduct({benchmark::CreateDenseRange(0, 9, 1), {1}})
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);
-
 
 }  // namespace
 
@@ -430,7 +435,8 @@ int Checksums() {
   scenes.emplace_back("demo_3lights_normals", three);
   for (const std::string& name : cpsim::sim::CategoryNames()) {
     const cpsim::sim::SceneSpec spec = cpsim::sim::BuiltinScene(name);
-    for (int i = 0; i < 2; ++i) scenes.emplace_back(name + "_" + std::to_string(i), cpsim::sim::SampleFrame(spec, 0, i));
+    for (int i = 0; i < 2; ++i)
+      scenes.emplace_back(name + "_" + std::to_string(i), cpsim::sim::SampleFrame(spec, 0, i));
   }
   int bad = 0;
   for (const auto& [name, scene] : scenes) {
@@ -468,9 +474,10 @@ int main(int argc, char** argv) {
   std::printf("  renderer primary pass, 2 threads:   %8.2f ms  %7.1f Mrays/s\n", prim2, rays / prim2 * 1e-3);
   std::printf("  primary-ray throughput ratio:       %8.3f  (target >= 0.70)\n", raw2 / prim2);
   std::printf("  ... with normals:                   %8.2f ms  ratio %.3f\n", prim2n, raw2 / prim2n);
-  std::printf("  640x480 4 spp key light, 2 threads: %8.2f ms  (Render() alone; the 40 ms target adds ground "
-              "truth and files: bench_dataset)\n",
-              f2);
+  std::printf(
+      "  640x480 4 spp key light, 2 threads: %8.2f ms  (Render() alone; the 40 ms target adds ground "
+      "truth and files: bench_dataset)\n",
+      f2);
   std::printf("  speed-up 2 vs 1 thread (key light): %8.3f  (target >= 1.8)\n", f1 / f2);
   std::printf("  speed-up 2 vs 1 thread (3 lights):  %8.3f\n", g1 / g2);
   std::printf("  packets vs single rays (key light): %8.3f  (single / packet time)\n", f2s / f2);

@@ -20,7 +20,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
         cpsim::FrameAnnotationFromJson(cpsim::Json::parse(once), cpsim::JsonPath("round trip"));
     const std::string twice = cpsim::DumpJson(cpsim::ToJson(g));
     if (twice != once) {
-      cpsim::fuzz::Finding("annotation write/read round trip differs " + cpsim::fuzz::FirstDifference(once, twice));
+      cpsim::fuzz::Finding("annotation write/read round trip differs " +
+                           cpsim::fuzz::FirstDifference(once, twice));
     }
   });
   return 0;

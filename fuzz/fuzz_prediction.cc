@@ -25,7 +25,8 @@ namespace {
 const fs::path& Dir() {
   static const fs::path* dir = [] {
     const char* env = std::getenv("CPSIM_FUZZ_TMP");
-    fs::path base = env ? fs::path(env) : (fs::is_directory("/dev/shm") ? fs::path("/dev/shm") : fs::path("/tmp"));
+    fs::path base =
+        env ? fs::path(env) : (fs::is_directory("/dev/shm") ? fs::path("/dev/shm") : fs::path("/tmp"));
     auto* d = new fs::path(base / ("cpsim_fuzz_prediction." + std::to_string(::getpid())));
     fs::create_directories(*d);
     std::atexit([] {
@@ -60,7 +61,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
           cpsim::FramePredictionFromJson(cpsim::Json::parse(once), cpsim::JsonPath("round trip"));
       const std::string twice = cpsim::ToJson(g).dump();
       if (twice != once) {
-        cpsim::fuzz::Finding("prediction write/read round trip differs " + cpsim::fuzz::FirstDifference(once, twice));
+        cpsim::fuzz::Finding("prediction write/read round trip differs " +
+                             cpsim::fuzz::FirstDifference(once, twice));
       }
     });
   });

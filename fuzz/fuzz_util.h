@@ -36,14 +36,15 @@ inline std::string FirstDifference(const std::string& a, const std::string& b) {
     }
     return t;
   };
-  return "at byte " + std::to_string(i) + ": '" + flat(a.substr(from, 120)) + "' vs '" + flat(b.substr(from, 120)) +
-         "'";
+  return "at byte " + std::to_string(i) + ": '" + flat(a.substr(from, 120)) + "' vs '" +
+         flat(b.substr(from, 120)) + "'";
 }
 
 // An InputError is the expected rejection: check that it names `source` and is one line.
 inline void CheckInputError(const InputError& e, const std::string& source) {
   const std::string what = e.what();
-  if (what.rfind(source, 0) != 0) Finding("InputError does not start with the source '" + source + "': " + what);
+  if (what.rfind(source, 0) != 0)
+    Finding("InputError does not start with the source '" + source + "': " + what);
   if (what.find('\n') != std::string::npos || what.find('\r') != std::string::npos) {
     Finding("InputError spans several lines: " + what);
   }

@@ -90,12 +90,18 @@ std::string Shape(const py::array& a) {
 py::object JsonToPy(const OrderedJson& j) {
   using T = OrderedJson::value_t;
   switch (j.type()) {
-    case T::null: return py::none();
-    case T::boolean: return py::bool_(j.get<bool>());
-    case T::number_integer: return py::int_(j.get<long long>());
-    case T::number_unsigned: return py::int_(j.get<unsigned long long>());
-    case T::number_float: return py::float_(j.get<double>());
-    case T::string: return py::str(j.get_ref<const std::string&>());
+    case T::null:
+      return py::none();
+    case T::boolean:
+      return py::bool_(j.get<bool>());
+    case T::number_integer:
+      return py::int_(j.get<long long>());
+    case T::number_unsigned:
+      return py::int_(j.get<unsigned long long>());
+    case T::number_float:
+      return py::float_(j.get<double>());
+    case T::string:
+      return py::str(j.get_ref<const std::string&>());
     case T::object: {
       py::dict d;
       for (const auto& [key, value] : j.items()) d[py::str(key)] = JsonToPy(value);
@@ -121,7 +127,8 @@ py::object JsonToPy(const OrderedJson& j) {
       for (const auto& v : j) l.append(JsonToPy(v));
       return l;
     }
-    default: break;
+    default:
+      break;
   }
   return py::none();
 }
@@ -223,7 +230,8 @@ py::array_t<double> ToArray(const Keypoints3& points) {
 
 std::vector<Vec2> PointsFromArray(py::handle h, const std::string& what) {
   const auto a = Cast<double>(h, what);
-  if (a.ndim() != 2 || a.shape(1) != 2) throw py::value_error(what + ": expected shape (N, 2), got " + Shape(a));
+  if (a.ndim() != 2 || a.shape(1) != 2)
+    throw py::value_error(what + ": expected shape (N, 2), got " + Shape(a));
   const auto m = a.unchecked<2>();
   std::vector<Vec2> out(static_cast<size_t>(a.shape(0)));
   for (py::ssize_t i = 0; i < a.shape(0); ++i) out[static_cast<size_t>(i)] = Vec2(m(i, 0), m(i, 1));
@@ -233,7 +241,8 @@ std::vector<Vec2> PointsFromArray(py::handle h, const std::string& what) {
 Keypoints3 Keypoints3FromArray(py::handle h, const std::string& what) {
   const auto a = Cast<double>(h, what);
   if (a.ndim() != 2 || a.shape(0) != kNumKeypoints || a.shape(1) != 3) {
-    throw py::value_error(what + ": expected shape (9, 3) (Objectron keypoints, centre first), got " + Shape(a));
+    throw py::value_error(what + ": expected shape (9, 3) (Objectron keypoints, centre first), got " +
+                          Shape(a));
   }
   const auto m = a.unchecked<2>();
   Keypoints3 k = ZeroKeypoints3();
@@ -243,7 +252,8 @@ Keypoints3 Keypoints3FromArray(py::handle h, const std::string& what) {
 
 Vec3 Vec3FromArray(py::handle h, const std::string& what) {
   const auto a = Cast<double>(h, what);
-  if (a.ndim() != 1 || a.shape(0) != 3) throw py::value_error(what + ": expected shape (3,), got " + Shape(a));
+  if (a.ndim() != 1 || a.shape(0) != 3)
+    throw py::value_error(what + ": expected shape (3,), got " + Shape(a));
   return Vec3(a.at(0), a.at(1), a.at(2));
 }
 
@@ -373,7 +383,8 @@ Heads HeadsFromPy(py::handle h) {
   for (int i = 0; i < kNumHeads; ++i) {
     const std::string name = kHeadNames[static_cast<size_t>(i)];
     const auto a = Cast<float>(Item(d, name.c_str(), "heads"), "heads['" + name + "']");
-    if (a.ndim() != 3) throw py::value_error("heads['" + name + "']: expected shape (C, H, W), got " + Shape(a));
+    if (a.ndim() != 3)
+      throw py::value_error("heads['" + name + "']: expected shape (C, H, W), got " + Shape(a));
     Tensor3f t(static_cast<int>(a.shape(0)), static_cast<int>(a.shape(1)), static_cast<int>(a.shape(2)));
     if (t.size() > 0) std::memcpy(t.data(), a.data(), t.size() * sizeof(float));
     heads.Get(i) = std::move(t);
@@ -401,7 +412,8 @@ py::dict DetectionToPy(const Detection& d) {
   o["obj_scale"] = ToArray(d.obj_scale);
   o["points"] = ToArray(d.points);
   py::array_t<int> v(static_cast<py::ssize_t>(d.point_vertex.size()));
-  for (size_t i = 0; i < d.point_vertex.size(); ++i) v.mutable_at(static_cast<py::ssize_t>(i)) = d.point_vertex[i];
+  for (size_t i = 0; i < d.point_vertex.size(); ++i)
+    v.mutable_at(static_cast<py::ssize_t>(i)) = d.point_vertex[i];
   o["point_vertex"] = v;
   py::dict g;
   g["ct"] = ToArray(d.grid.ct);
@@ -428,7 +440,8 @@ Detection DetectionFromPy(py::handle h) {
   d.obj_scale = Vec3FromArray(Item(o, "obj_scale", "detection"), "detection['obj_scale']");
   const auto read8 = [&](const char* key, std::array<Vec2, kNumVertices>* out) {
     const std::vector<Vec2> p = PointsFromArray(o[key], std::string("detection['") + key + "']");
-    if (p.size() != kNumVertices) throw py::value_error(std::string("detection['") + key + "']: expected 8 points");
+    if (p.size() != kNumVertices)
+      throw py::value_error(std::string("detection['") + key + "']: expected 8 points");
     for (int j = 0; j < kNumVertices; ++j) (*out)[static_cast<size_t>(j)] = p[static_cast<size_t>(j)];
   };
   read8("kps_displacement_mean", &d.kps_displacement_mean);
@@ -459,7 +472,8 @@ T Get(py::handle v, const std::string& function, const std::string& key) {
 
 }  // namespace
 
-FrameInferOptions InferOptionsFromKwargs(const py::kwargs& kwargs, unsigned groups, const std::string& function) {
+FrameInferOptions InferOptionsFromKwargs(const py::kwargs& kwargs, unsigned groups,
+                                         const std::string& function) {
   FrameInferOptions o;
   DecodeOptions& d = o.decode;
   for (const auto& [k, v] : kwargs) {
@@ -470,60 +484,101 @@ FrameInferOptions InferOptionsFromKwargs(const py::kwargs& kwargs, unsigned grou
     const auto text = [&]() { return Get<std::string>(v, function, key); };
     bool used = true;
     if (groups & kDecodeOptions) {
-      if (key == "strategy") d.strategy = ParseStrategy(text(), function);
-      else if (key == "k" || key == "top_k") d.top_k = integer();
-      else if (key == "vertex_top_k") d.vertex_top_k = integer();
-      else if (key == "vertex_threshold") d.vertex_threshold = num();
-      else if (key == "keep_threshold") d.keep_threshold = num();
-      else if (key == "distance_fraction") d.distance_fraction = num();
-      else if (key == "mean_distance_fraction") d.mean_distance_fraction = num();
-      else if (key == "mean_center_threshold") d.mean_center_threshold = num();
+      if (key == "strategy")
+        d.strategy = ParseStrategy(text(), function);
+      else if (key == "k" || key == "top_k")
+        d.top_k = integer();
+      else if (key == "vertex_top_k")
+        d.vertex_top_k = integer();
+      else if (key == "vertex_threshold")
+        d.vertex_threshold = num();
+      else if (key == "keep_threshold")
+        d.keep_threshold = num();
+      else if (key == "distance_fraction")
+        d.distance_fraction = num();
+      else if (key == "mean_distance_fraction")
+        d.mean_distance_fraction = num();
+      else if (key == "mean_center_threshold")
+        d.mean_center_threshold = num();
       else if (key == "mean_box") {
         const std::string rule = text();
-        if (rule == "reference") d.mean_box_rule = MeanBoxRule::kReferenceAbsolute;
-        else if (rule == "relative") d.mean_box_rule = MeanBoxRule::kRelative;
-        else throw InputError(function, "mean_box", "reference or relative, got '" + rule + "'");
-      } else if (key == "mean_box_low") d.mean_box_low = num();
-      else if (key == "mean_box_high") d.mean_box_high = num();
-      else if (key == "relative_box_margin") d.relative_box_margin = num();
-      else if (key == "torch_bool_bug") d.emulate_torch_bool_mask_bug = flag();
-      else if (key == "soft_nms") d.soft_nms = flag();
-      else if (key == "soft_nms_sigma") d.soft_nms_sigma = num();
-      else if (key == "soft_nms_threshold") d.soft_nms_threshold = num();
-      else if (key == "seed") d.sampling_seed = Get<unsigned long long>(v, function, key);
-      else if (key == "samples_per_vertex") d.samples_per_vertex = integer();
-      else if (key == "sampling_heatmap_weight") d.sampling_heatmap_weight = num();
-      else if (key == "sampling_displacement_sigma") d.sampling_displacement_sigma = num();
-      else if (key == "sampling_min_sigma") d.sampling_min_sigma = num();
-      else if (key == "sampling_max_sigma") d.sampling_max_sigma = num();
-      else used = false;
+        if (rule == "reference")
+          d.mean_box_rule = MeanBoxRule::kReferenceAbsolute;
+        else if (rule == "relative")
+          d.mean_box_rule = MeanBoxRule::kRelative;
+        else
+          throw InputError(function, "mean_box", "reference or relative, got '" + rule + "'");
+      } else if (key == "mean_box_low")
+        d.mean_box_low = num();
+      else if (key == "mean_box_high")
+        d.mean_box_high = num();
+      else if (key == "relative_box_margin")
+        d.relative_box_margin = num();
+      else if (key == "torch_bool_bug")
+        d.emulate_torch_bool_mask_bug = flag();
+      else if (key == "soft_nms")
+        d.soft_nms = flag();
+      else if (key == "soft_nms_sigma")
+        d.soft_nms_sigma = num();
+      else if (key == "soft_nms_threshold")
+        d.soft_nms_threshold = num();
+      else if (key == "seed")
+        d.sampling_seed = Get<unsigned long long>(v, function, key);
+      else if (key == "samples_per_vertex")
+        d.samples_per_vertex = integer();
+      else if (key == "sampling_heatmap_weight")
+        d.sampling_heatmap_weight = num();
+      else if (key == "sampling_displacement_sigma")
+        d.sampling_displacement_sigma = num();
+      else if (key == "sampling_min_sigma")
+        d.sampling_min_sigma = num();
+      else if (key == "sampling_max_sigma")
+        d.sampling_max_sigma = num();
+      else
+        used = false;
     } else {
       used = false;
     }
     if (!used && (groups & kPoseOptions)) {
       used = true;
-      if (key == "dims") o.pose.dims_source = ParseDimsSource(text(), function, "dims");
-      else if (key == "post_checks") o.pose.pnp.reference_post_checks = flag();
-      else used = false;
+      if (key == "dims")
+        o.pose.dims_source = ParseDimsSource(text(), function, "dims");
+      else if (key == "post_checks")
+        o.pose.pnp.reference_post_checks = flag();
+      else
+        used = false;
     }
     if (!used && (groups & kScaleOptions)) {
       used = true;
-      if (key == "scale") o.scale = ParseScaleMethod(text(), function + " scale");
-      else if (key == "height") o.known_height_m = num();
+      if (key == "scale")
+        o.scale = ParseScaleMethod(text(), function + " scale");
+      else if (key == "height")
+        o.known_height_m = num();
       else if (key == "gt_scale") {
         const std::string mode = text();
-        if (mode == "gt_height") o.gt_scale = GtScaleMode::kHeight;
-        else if (mode == "gt_centre_depth") o.gt_scale = GtScaleMode::kCentreDepth;
-        else throw InputError(function, "gt_scale", "gt_height or gt_centre_depth, got '" + mode + "'");
-      } else if (key == "plane_min_ray_plane_cosine") o.plane.min_ray_plane_cosine = num();
-      else if (key == "depth_quantile") o.depth.quantile = num();
-      else if (key == "depth_min_valid_pixels") o.depth.min_valid_pixels = integer();
-      else if (key == "depth_stride") o.depth.stride = integer();
-      else if (key == "depth_inlier_band") o.depth.inlier_band = num();
-      else if (key == "depth_min_inlier_fraction") o.depth.min_inlier_fraction = num();
-      else used = false;
+        if (mode == "gt_height")
+          o.gt_scale = GtScaleMode::kHeight;
+        else if (mode == "gt_centre_depth")
+          o.gt_scale = GtScaleMode::kCentreDepth;
+        else
+          throw InputError(function, "gt_scale", "gt_height or gt_centre_depth, got '" + mode + "'");
+      } else if (key == "plane_min_ray_plane_cosine")
+        o.plane.min_ray_plane_cosine = num();
+      else if (key == "depth_quantile")
+        o.depth.quantile = num();
+      else if (key == "depth_min_valid_pixels")
+        o.depth.min_valid_pixels = integer();
+      else if (key == "depth_stride")
+        o.depth.stride = integer();
+      else if (key == "depth_inlier_band")
+        o.depth.inlier_band = num();
+      else if (key == "depth_min_inlier_fraction")
+        o.depth.min_inlier_fraction = num();
+      else
+        used = false;
     }
-    if (!used) throw py::type_error(function + "() got an unexpected keyword argument '" + key + "' (docs/python.md)");
+    if (!used)
+      throw py::type_error(function + "() got an unexpected keyword argument '" + key + "' (docs/python.md)");
   }
   return o;
 }

@@ -87,6 +87,7 @@ Detection DetectionFromPy(py::handle h);
 // Keyword options -> pipeline options. Every keyword must be one of the
 // documented names of its group (docs/python.md) or py::type_error is thrown.
 enum OptionGroups : unsigned { kDecodeOptions = 1, kPoseOptions = 2, kScaleOptions = 4 };
-FrameInferOptions InferOptionsFromKwargs(const py::kwargs& kwargs, unsigned groups, const std::string& function);
+FrameInferOptions InferOptionsFromKwargs(const py::kwargs& kwargs, unsigned groups,
+                                         const std::string& function);
 
 }  // namespace cpsim::py_bind

@@ -40,7 +40,8 @@ namespace fs = std::filesystem;
 
 // ---- Datasets and images ----
 
-fs::path FramesFile(const DatasetIndex& ds, const std::string& name, const FrameAnnotation& a, const char* what) {
+fs::path FramesFile(const DatasetIndex& ds, const std::string& name, const FrameAnnotation& a,
+                    const char* what) {
   if (name.empty()) {
     throw InputError(ds.AnnotationPath(a.frame_index).string(), std::string("key 'image.") + what + "'",
                      std::string("a ") + what + " image (the dataset has none)");
@@ -57,21 +58,22 @@ py::array RgbImage(const DatasetIndex& ds, long long frame_index) {
     py::gil_scoped_release release;
     const FrameAnnotation a = ds.ReadFrame(frame_index);
     const fs::path file = FramesFile(ds, a.rgb_file, a, "rgb");
-    // Checked before decoding (as `cpsim infer` reads it): libpng would print its own line for a truncated file.
+    // Checked before decoding (as `cpsim infer` reads it): libpng would print its own line for a truncated
+    // file.
     const std::string bytes = ReadFileBytes(file);
     CheckEncodedImage(bytes, file.string());
     const cv::Mat bgr = cv::imdecode(
         cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())), cv::IMREAD_COLOR);
     if (bgr.empty()) throw InputError(file.string(), "", "a readable image (the frame's rgb file)");
     if (bgr.cols != a.intrinsics.width || bgr.rows != a.intrinsics.height) {
-      throw InputError(file.string(), "", "an image of the annotation's size " +
-                                              std::to_string(a.intrinsics.width) + "x" +
-                                              std::to_string(a.intrinsics.height));
+      throw InputError(file.string(), "",
+                       "an image of the annotation's size " + std::to_string(a.intrinsics.width) + "x" +
+                           std::to_string(a.intrinsics.height));
     }
     cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   }
-  py::array_t<std::uint8_t> out({static_cast<py::ssize_t>(rgb.rows), static_cast<py::ssize_t>(rgb.cols),
-                                 py::ssize_t{3}});
+  py::array_t<std::uint8_t> out(
+      {static_cast<py::ssize_t>(rgb.rows), static_cast<py::ssize_t>(rgb.cols), py::ssize_t{3}});
   for (int r = 0; r < rgb.rows; ++r) {
     std::memcpy(out.mutable_data(r), rgb.ptr<std::uint8_t>(r), static_cast<size_t>(rgb.cols) * 3);
   }
@@ -95,7 +97,8 @@ py::array DepthImage(const DatasetIndex& ds, long long frame_index) {
 ExrImage FrameExr(const DatasetIndex& ds, long long frame_index, bool normals, fs::path* file) {
   py::gil_scoped_release release;
   const FrameAnnotation a = ds.ReadFrame(frame_index);
-  *file = normals ? FramesFile(ds, a.normals_file, a, "normals") : FramesFile(ds, a.instance_file, a, "instance");
+  *file =
+      normals ? FramesFile(ds, a.normals_file, a, "normals") : FramesFile(ds, a.instance_file, a, "instance");
   return ReadExr(*file);
 }
 
@@ -103,8 +106,10 @@ py::array InstanceImage(const DatasetIndex& ds, long long frame_index) {
   fs::path file;
   const ExrImage image = FrameExr(ds, frame_index, false, &file);
   const ExrChannel* c = image.Find("id");
-  if (c == nullptr || c->type != ExrChannel::Type::kUint) throw InputError(file.string(), "channel 'id'", "a uint32 channel");
-  py::array_t<std::uint32_t> out({static_cast<py::ssize_t>(image.height), static_cast<py::ssize_t>(image.width)});
+  if (c == nullptr || c->type != ExrChannel::Type::kUint)
+    throw InputError(file.string(), "channel 'id'", "a uint32 channel");
+  py::array_t<std::uint32_t> out(
+      {static_cast<py::ssize_t>(image.height), static_cast<py::ssize_t>(image.width)});
   std::copy(c->u.begin(), c->u.end(), out.mutable_data());
   return out;
 }
@@ -112,14 +117,15 @@ py::array InstanceImage(const DatasetIndex& ds, long long frame_index) {
 py::array NormalsImage(const DatasetIndex& ds, long long frame_index) {
   fs::path file;
   const ExrImage image = FrameExr(ds, frame_index, true, &file);
-  py::array_t<float> out({static_cast<py::ssize_t>(image.height), static_cast<py::ssize_t>(image.width),
-                          py::ssize_t{3}});
+  py::array_t<float> out(
+      {static_cast<py::ssize_t>(image.height), static_cast<py::ssize_t>(image.width), py::ssize_t{3}});
   float* o = out.mutable_data();
   const size_t n = static_cast<size_t>(image.width) * static_cast<size_t>(image.height);
   for (int k = 0; k < 3; ++k) {
     const std::string name = std::string("N.") + "XYZ"[k];
     const ExrChannel* c = image.Find(name);
-    if (c == nullptr || c->type != ExrChannel::Type::kFloat) throw InputError(file.string(), "channel '" + name + "'", "a float channel");
+    if (c == nullptr || c->type != ExrChannel::Type::kFloat)
+      throw InputError(file.string(), "channel '" + name + "'", "a float channel");
     for (size_t i = 0; i < n; ++i) o[i * 3 + static_cast<size_t>(k)] = c->f[i];
   }
   return out;
@@ -127,8 +133,9 @@ py::array NormalsImage(const DatasetIndex& ds, long long frame_index) {
 
 // ---- Pipeline ----
 
-HeadSourceOptions HeadOptions(const py::object& input_size, const std::string& resize, bool reference_truncation,
-                              double min_overlap, int fill_radius, int num_classes) {
+HeadSourceOptions HeadOptions(const py::object& input_size, const std::string& resize,
+                              bool reference_truncation, double min_overlap, int fill_radius,
+                              int num_classes) {
   HeadSourceOptions o;
   if (py::isinstance<py::int_>(input_size)) {
     o.input_width = o.input_height = input_size.cast<int>();
@@ -163,8 +170,8 @@ py::dict EncodeTargets(const py::object& annotation, const py::object& input_siz
   return HeadsToPy(std::move(heads));
 }
 
-py::list DecodePy(const py::object& heads_py, long long frame_index, std::optional<double> candidates_min_score,
-                const py::kwargs& kwargs) {
+py::list DecodePy(const py::object& heads_py, long long frame_index,
+                  std::optional<double> candidates_min_score, const py::kwargs& kwargs) {
   const FrameInferOptions options = InferOptionsFromKwargs(kwargs, kDecodeOptions, "decode");
   const Heads heads = HeadsFromPy(heads_py);
   std::vector<Detection> detections;
@@ -172,7 +179,8 @@ py::list DecodePy(const py::object& heads_py, long long frame_index, std::option
     py::gil_scoped_release release;
     Decoder decoder(options.decode);
     if (candidates_min_score) {
-      detections = decoder.DecodeCandidates(heads, *candidates_min_score, static_cast<std::uint64_t>(frame_index));
+      detections =
+          decoder.DecodeCandidates(heads, *candidates_min_score, static_cast<std::uint64_t>(frame_index));
     } else {
       detections = decoder.Decode(heads, static_cast<std::uint64_t>(frame_index)).detections;
     }
@@ -183,11 +191,14 @@ py::list DecodePy(const py::object& heads_py, long long frame_index, std::option
 }
 
 // The depth argument as a view into the numpy array (kept alive by `holder`).
-DepthImageView DepthView(const py::object& depth, py::array_t<float, py::array::c_style | py::array::forcecast>* holder) {
+DepthImageView DepthView(const py::object& depth,
+                         py::array_t<float, py::array::c_style | py::array::forcecast>* holder) {
   if (depth.is_none()) return {};
   *holder = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(depth);
-  if (!*holder || holder->ndim() != 2) throw py::value_error("depth: expected a float32 array of shape (H, W)");
-  return DepthImageView{static_cast<int>(holder->shape(1)), static_cast<int>(holder->shape(0)), holder->data()};
+  if (!*holder || holder->ndim() != 2)
+    throw py::value_error("depth: expected a float32 array of shape (H, W)");
+  return DepthImageView{static_cast<int>(holder->shape(1)), static_cast<int>(holder->shape(0)),
+                        holder->data()};
 }
 
 // The frame solve_pose works in: the annotation if given, else one built from K.
@@ -195,7 +206,8 @@ FrameAnnotation PoseFrame(const py::object& annotation, const py::object& k, con
                           const py::object& ground_plane, const std::string& category) {
   if (!annotation.is_none()) {
     if (!k.is_none() || !image_size.is_none() || !ground_plane.is_none()) {
-      throw py::value_error("solve_pose: give either annotation= or K= (with image_size=, ground_plane=), not both");
+      throw py::value_error(
+          "solve_pose: give either annotation= or K= (with image_size=, ground_plane=), not both");
     }
     return AnnotationFromPy(annotation);
   }
@@ -226,8 +238,9 @@ Detection PoseDetection(const py::object& detection, const py::object& vertex_in
                         const py::object& relative_dims) {
   if (py::isinstance<py::dict>(detection)) {
     if (!vertex_indices.is_none() || !relative_dims.is_none()) {
-      throw py::value_error("solve_pose: vertex_indices= and relative_dims= are for an array of points, "
-                            "a detection carries its own");
+      throw py::value_error(
+          "solve_pose: vertex_indices= and relative_dims= are for an array of points, "
+          "a detection carries its own");
     }
     return DetectionFromPy(detection);
   }
@@ -242,8 +255,9 @@ Detection PoseDetection(const py::object& detection, const py::object& vertex_in
   } else if (n == 2 * kNumVertices) {
     for (int j = 0; j < kNumVertices; ++j) d.point_vertex.insert(d.point_vertex.end(), {j, j});
   } else {
-    throw py::value_error("solve_pose: vertex_indices= is required unless there are 8 points (vertices 0..7) or "
-                          "16 (Disp.+Heatmap order d0, h0, d1, h1, ...)");
+    throw py::value_error(
+        "solve_pose: vertex_indices= is required unless there are 8 points (vertices 0..7) or "
+        "16 (Disp.+Heatmap order d0, h0, d1, h1, ...)");
   }
   for (int v : d.point_vertex) {
     if (v < 0 || v >= kNumVertices) throw py::value_error("solve_pose: vertex indices must be in 0..7");
@@ -259,7 +273,8 @@ Detection PoseDetection(const py::object& detection, const py::object& vertex_in
     ++count[static_cast<size_t>(v)];
   }
   for (int j = 0; j < kNumVertices; ++j) {
-    if (count[static_cast<size_t>(j)] > 0) d.kps_displacement_mean[static_cast<size_t>(j)] /= count[static_cast<size_t>(j)];
+    if (count[static_cast<size_t>(j)] > 0)
+      d.kps_displacement_mean[static_cast<size_t>(j)] /= count[static_cast<size_t>(j)];
     d.kps_heatmap_mean[static_cast<size_t>(j)] = Vec2(kInvalidKeypoint, kInvalidKeypoint);
   }
   return d;
@@ -269,12 +284,14 @@ py::dict SolvePose(const py::object& detection, const py::object& annotation, co
                    const py::object& image_size, const py::object& ground_plane, const std::string& category,
                    const py::object& depth, const py::object& vertex_indices, const py::object& relative_dims,
                    const py::kwargs& kwargs) {
-  const FrameInferOptions options = InferOptionsFromKwargs(kwargs, kPoseOptions | kScaleOptions, "solve_pose");
+  const FrameInferOptions options =
+      InferOptionsFromKwargs(kwargs, kPoseOptions | kScaleOptions, "solve_pose");
   options.Check();
   const FrameAnnotation frame = PoseFrame(annotation, k, image_size, ground_plane, category);
   if (options.scale == ScaleMethod::kPlane && annotation.is_none() && ground_plane.is_none()) {
-    throw py::value_error("solve_pose: scale='plane' (the default) needs ground_plane=(point, normal) or "
-                          "annotation=; pass scale='none' for the unit-height box");
+    throw py::value_error(
+        "solve_pose: scale='plane' (the default) needs ground_plane=(point, normal) or "
+        "annotation=; pass scale='none' for the unit-height box");
   }
   if (options.scale == ScaleMethod::kDepth && depth.is_none()) {
     throw py::value_error("solve_pose: scale='depth' needs depth= (float32 (H, W), metres along z)");
@@ -291,7 +308,8 @@ py::dict SolvePose(const py::object& detection, const py::object& annotation, co
 }
 
 py::dict InferFramePy(const py::object& heads_py, const py::object& annotation, const std::string& dataset,
-                      std::optional<long long> frame_index, const py::object& depth, const py::kwargs& kwargs) {
+                      std::optional<long long> frame_index, const py::object& depth,
+                      const py::kwargs& kwargs) {
   const FrameInferOptions options =
       InferOptionsFromKwargs(kwargs, kDecodeOptions | kPoseOptions | kScaleOptions, "infer_frame");
   const Heads heads = HeadsFromPy(heads_py);
@@ -382,7 +400,8 @@ py::dict Evaluate(const py::object& predictions, const py::object& data, const s
   std::ostringstream records;
   EvalReport report;
   if (IsPathLike(predictions)) {
-    if (!IsPathLike(data)) throw py::type_error("evaluate: with a prediction folder, data must be a dataset or suite path");
+    if (!IsPathLike(data))
+      throw py::type_error("evaluate: with a prediction folder, data must be a dataset or suite path");
     const fs::path pred = predictions.cast<fs::path>(), gt = data.cast<fs::path>();
     py::gil_scoped_release release;
     report = EvaluateStoredPredictions(gt, pred, options, &records);
@@ -399,7 +418,8 @@ py::dict Evaluate(const py::object& predictions, const py::object& data, const s
         for (const auto& d : datasets) {
           if (d.manifest.scene == f.dataset) ds = &d;
         }
-        if (ds == nullptr) throw InputError("evaluate", "dataset '" + f.dataset + "'", "a dataset of the data folder");
+        if (ds == nullptr)
+          throw InputError("evaluate", "dataset '" + f.dataset + "'", "a dataset of the data folder");
         evaluator.AddFrame(ds->ReadFrame(f.frame_index), f);
       }
     } else {
@@ -426,8 +446,9 @@ PYBIND11_MODULE(cpsim, m) {
   using namespace cpsim;
   using namespace cpsim::py_bind;
   namespace fs = std::filesystem;
-  m.doc() = "cpsim: CenterPose's pipeline (oracle targets, decoding, PnP, scale recovery, Objectron metrics) "
-            "on numpy arrays. docs/python.md.";
+  m.doc() =
+      "cpsim: CenterPose's pipeline (oracle targets, decoding, PnP, scale recovery, Objectron metrics) "
+      "on numpy arrays. docs/python.md.";
   m.attr("__version__") = cpsim::kCpsimVersion;
   static py::exception<InputError> input_error(m, "InputError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
@@ -439,42 +460,51 @@ PYBIND11_MODULE(cpsim, m) {
   });
   m.attr("HEAD_NAMES") = py::make_tuple("hm", "wh", "hps", "reg", "hm_hp", "hp_offset", "scale");
 
-  py::class_<DatasetIndex>(m, "Dataset", "A cpsim dataset folder (docs/formats.md): frames, annotations, images.")
+  py::class_<DatasetIndex>(m, "Dataset",
+                           "A cpsim dataset folder (docs/formats.md): frames, annotations, images.")
       .def(py::init([](const fs::path& path) { return OpenDataset(path); }), py::arg("path"))
       .def_property_readonly("root", [](const DatasetIndex& d) { return d.root; })
       .def_property_readonly("scene", [](const DatasetIndex& d) { return d.manifest.scene; })
       .def_property_readonly("category", [](const DatasetIndex& d) { return d.manifest.category; })
       .def_property_readonly("seed", [](const DatasetIndex& d) { return d.manifest.seed; })
-      .def_property_readonly("frames", [](const DatasetIndex& d) { return d.frames; },
-                             "Frame indices, ascending.")
+      .def_property_readonly(
+          "frames", [](const DatasetIndex& d) { return d.frames; }, "Frame indices, ascending.")
       .def_property_readonly("manifest", [](const DatasetIndex& d) { return JsonToPy(ToJson(d.manifest)); })
       .def("__len__", [](const DatasetIndex& d) { return d.frames.size(); })
-      .def("annotation", [](const DatasetIndex& d, long long i) { return AnnotationToPy(d.ReadFrame(i)); },
-           py::arg("frame_index"), "The frame's annotation as a dict (docs/python.md).")
+      .def(
+          "annotation", [](const DatasetIndex& d, long long i) { return AnnotationToPy(d.ReadFrame(i)); },
+          py::arg("frame_index"), "The frame's annotation as a dict (docs/python.md).")
       .def("rgb", &RgbImage, py::arg("frame_index"), "uint8 (H, W, 3), channels in RGB order.")
-      .def("depth", &DepthImage, py::arg("frame_index"), "float32 (H, W): metres along the optical axis, inf = background.")
-      .def("instance_ids", &InstanceImage, py::arg("frame_index"), "uint32 (H, W): instance_id per pixel, 0 = background.")
+      .def("depth", &DepthImage, py::arg("frame_index"),
+           "float32 (H, W): metres along the optical axis, inf = background.")
+      .def("instance_ids", &InstanceImage, py::arg("frame_index"),
+           "uint32 (H, W): instance_id per pixel, 0 = background.")
       .def("normals", &NormalsImage, py::arg("frame_index"), "float32 (H, W, 3): unit normals, camera frame.")
       .def("__repr__", [](const DatasetIndex& d) {
         return "cpsim.Dataset('" + d.root.string() + "', scene='" + d.manifest.scene + "', " +
                std::to_string(d.frames.size()) + " frames)";
       });
 
-  m.def("open_datasets", [](const fs::path& path) { return OpenDatasets(path); }, py::arg("path"),
-        "The datasets of a dataset folder or of a suite folder (suite.json order).");
-  m.def("read_annotation", [](const fs::path& file) { return AnnotationToPy(ReadFrameAnnotation(file)); },
-        py::arg("file"), "A frame annotation file (frames/NNNNNN.json) as a dict.");
-  m.def("check_annotation", [](const py::object& a) { return AnnotationToPy(AnnotationFromPy(a)); },
-        py::arg("annotation"), "Validates an annotation dict (every field, as the readers do) and returns it normalised.");
+  m.def(
+      "open_datasets", [](const fs::path& path) { return OpenDatasets(path); }, py::arg("path"),
+      "The datasets of a dataset folder or of a suite folder (suite.json order).");
+  m.def(
+      "read_annotation", [](const fs::path& file) { return AnnotationToPy(ReadFrameAnnotation(file)); },
+      py::arg("file"), "A frame annotation file (frames/NNNNNN.json) as a dict.");
+  m.def(
+      "check_annotation", [](const py::object& a) { return AnnotationToPy(AnnotationFromPy(a)); },
+      py::arg("annotation"),
+      "Validates an annotation dict (every field, as the readers do) and returns it normalised.");
 
   m.def("encode_targets", &EncodeTargets, py::arg("annotation"), py::kw_only(), py::arg("input_size") = 512,
-        py::arg("resize") = "letterbox", py::arg("reference_truncation") = false, py::arg("min_overlap") = 0.7,
-        py::arg("fill_radius") = 2, py::arg("num_classes") = 1,
+        py::arg("resize") = "letterbox", py::arg("reference_truncation") = false,
+        py::arg("min_overlap") = 0.7, py::arg("fill_radius") = 2, py::arg("num_classes") = 1,
         "The oracle training targets (the heads of --heads oracle) of a frame: dict of the 7 heads "
         "(float32, (C, H, W)), 'transform' and 'image_to_input'.");
-  m.def("decode", &DecodePy, py::arg("heads"), py::kw_only(), py::arg("frame_index") = 0,
-        py::arg("candidates_min_score") = py::none(),
-        "Decodes a head set into detections (list of dicts, image pixels); keyword options as docs/python.md.");
+  m.def(
+      "decode", &DecodePy, py::arg("heads"), py::kw_only(), py::arg("frame_index") = 0,
+      py::arg("candidates_min_score") = py::none(),
+      "Decodes a head set into detections (list of dicts, image pixels); keyword options as docs/python.md.");
   m.def("solve_pose", &SolvePose, py::arg("detection"), py::arg("annotation") = py::none(), py::kw_only(),
         py::arg("K") = py::none(), py::arg("image_size") = py::none(), py::arg("ground_plane") = py::none(),
         py::arg("category") = "", py::arg("depth") = py::none(), py::arg("vertex_indices") = py::none(),
@@ -482,46 +512,61 @@ PYBIND11_MODULE(cpsim, m) {
         "PnP or keypoint lifting and scale recovery for one detection; returns the prediction dict.");
   m.def("infer_frame", &InferFramePy, py::arg("heads"), py::arg("annotation"), py::kw_only(),
         py::arg("dataset") = "", py::arg("frame_index") = py::none(), py::arg("depth") = py::none(),
-        "The per-frame pipeline (decode, pose, scale) as cpsim infer runs it; returns the frame's prediction dict.");
-  m.def("read_predictions", [](const fs::path& dir) {
-    py::list out;
-    for (const FramePrediction& f : ReadPredictions(dir)) out.append(FramePredictionToPy(f));
-    return out;
-  }, py::arg("folder"), "A prediction folder's predictions.jsonl as a list of frame dicts.");
-  m.def("write_predictions", [](const fs::path& dir, const py::list& frames, const py::object& info) {
-    std::vector<FramePrediction> f;
-    for (const auto& x : frames) f.push_back(FramePredictionFromPy(x));
-    PredictionMeta meta;
-    if (!info.is_none()) {
-      const Json j = PyToJson(info, "info");
-      meta.info = OrderedJson::parse(j.dump());
-    }
-    WritePredictions(dir, meta, f);
-  }, py::arg("folder"), py::arg("frames"), py::arg("info") = py::none(),
-        "Writes meta.json and predictions.jsonl (readable by cpsim eval).");
+        "The per-frame pipeline (decode, pose, scale) as cpsim infer runs it; returns the frame's prediction "
+        "dict.");
+  m.def(
+      "read_predictions",
+      [](const fs::path& dir) {
+        py::list out;
+        for (const FramePrediction& f : ReadPredictions(dir)) out.append(FramePredictionToPy(f));
+        return out;
+      },
+      py::arg("folder"), "A prediction folder's predictions.jsonl as a list of frame dicts.");
+  m.def(
+      "write_predictions",
+      [](const fs::path& dir, const py::list& frames, const py::object& info) {
+        std::vector<FramePrediction> f;
+        for (const auto& x : frames) f.push_back(FramePredictionFromPy(x));
+        PredictionMeta meta;
+        if (!info.is_none()) {
+          const Json j = PyToJson(info, "info");
+          meta.info = OrderedJson::parse(j.dump());
+        }
+        WritePredictions(dir, meta, f);
+      },
+      py::arg("folder"), py::arg("frames"), py::arg("info") = py::none(),
+      "Writes meta.json and predictions.jsonl (readable by cpsim eval).");
 
-  m.def("iou3d", [](const py::object& a, const py::object& b, const std::string& method, double thickness) {
-    const Iou3dOptions o = IouOptions(method, thickness);
-    return IouResultToPy(Iou3d(BoxFromPy(a, "box_a"), BoxFromPy(b, "box_b"), o));
-  }, py::arg("box_a"), py::arg("box_b"), py::kw_only(), py::arg("method") = "closed_form",
-        py::arg("plane_thickness") = 1e-6,
-        "3D IoU of two oriented boxes ((9, 3) keypoints or {'R', 't', 'dims'}): dict iou, intersection, volumes, status.");
-  m.def("symmetric_iou3d", [](const py::object& pred, const py::object& gt, int rotations, const std::string& method,
-                              double thickness) {
-    const Iou3dOptions o = IouOptions(method, thickness);
-    if (rotations < 1) throw py::value_error("symmetric_iou3d: rotations must be >= 1");
-    const SymmetricIouResult r = SymmetricIou3d(BoxFromPy(pred, "pred"), BoxFromPy(gt, "gt"), rotations, o);
-    py::dict d = IouResultToPy(r.best);
-    d["best_index"] = r.best_index;
-    d["best_angle_rad"] = r.best_angle_rad;
-    d["best_box"] = ToArray(r.best_box.Keypoints());
-    return d;
-  }, py::arg("pred"), py::arg("gt"), py::kw_only(), py::arg("rotations") = 100, py::arg("method") = "closed_form",
-        py::arg("plane_thickness") = 1e-6,
-        "The best IoU over rotations of pred about its up axis by 2 pi i / rotations.");
+  m.def(
+      "iou3d",
+      [](const py::object& a, const py::object& b, const std::string& method, double thickness) {
+        const Iou3dOptions o = IouOptions(method, thickness);
+        return IouResultToPy(Iou3d(BoxFromPy(a, "box_a"), BoxFromPy(b, "box_b"), o));
+      },
+      py::arg("box_a"), py::arg("box_b"), py::kw_only(), py::arg("method") = "closed_form",
+      py::arg("plane_thickness") = 1e-6,
+      "3D IoU of two oriented boxes ((9, 3) keypoints or {'R', 't', 'dims'}): dict iou, intersection, "
+      "volumes, status.");
+  m.def(
+      "symmetric_iou3d",
+      [](const py::object& pred, const py::object& gt, int rotations, const std::string& method,
+         double thickness) {
+        const Iou3dOptions o = IouOptions(method, thickness);
+        if (rotations < 1) throw py::value_error("symmetric_iou3d: rotations must be >= 1");
+        const SymmetricIouResult r =
+            SymmetricIou3d(BoxFromPy(pred, "pred"), BoxFromPy(gt, "gt"), rotations, o);
+        py::dict d = IouResultToPy(r.best);
+        d["best_index"] = r.best_index;
+        d["best_angle_rad"] = r.best_angle_rad;
+        d["best_box"] = ToArray(r.best_box.Keypoints());
+        return d;
+      },
+      py::arg("pred"), py::arg("gt"), py::kw_only(), py::arg("rotations") = 100,
+      py::arg("method") = "closed_form", py::arg("plane_thickness") = 1e-6,
+      "The best IoU over rotations of pred about its up axis by 2 pi i / rotations.");
 
   m.def("evaluate", &Evaluate, py::arg("predictions"), py::arg("data"), py::kw_only(),
-        py::arg("protocol") = "centerpose", py::arg("symmetric_rotations") = 100, py::arg("mug_symmetry") = true,
-        py::arg("out") = py::none(),
+        py::arg("protocol") = "centerpose", py::arg("symmetric_rotations") = 100,
+        py::arg("mug_symmetry") = true, py::arg("out") = py::none(),
         "The report of cpsim eval as a dict (report.json); out= also writes its files.");
 }

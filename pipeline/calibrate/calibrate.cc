@@ -29,7 +29,8 @@ void CalibrationOptions::Check() const {
   if (refine_rounds < 0 || refine_rounds > 10) bad("refine_rounds", "an integer in [0, 10]");
   if (simulation_repeats < 1 || simulation_repeats > 64) bad("simulation_repeats", "an integer in [1, 64]");
   const auto& names = SyntheticPresetNames();
-  if (std::find(names.begin(), names.end(), base) == names.end()) bad("base", "one of oracle, clean, typical, hard");
+  if (std::find(names.begin(), names.end(), base) == names.end())
+    bad("base", "one of oracle, clean, typical, hard");
   if (threads < 0 || threads > 1024) bad("threads", "a thread count in [0, 1024]");
   try {
     oracle.Check();
@@ -72,7 +73,8 @@ Vec2 FloorVec(const Vec2& p) { return {std::floor(p.x()), std::floor(p.y())}; }
 // `cell` (Euclidean; ties: the higher) within `radius` cells (Chebyshev) and
 // not taken; -1 if none. Nearest, not highest: a false peak beside an object
 // must not stand in for the object's own.
-int NearestPeak(const std::vector<Peak>& peaks, const std::vector<bool>& taken, const Vec2& cell, int radius) {
+int NearestPeak(const std::vector<Peak>& peaks, const std::vector<bool>& taken, const Vec2& cell,
+                int radius) {
   int best = -1;
   double best_d = 1e300;
   for (size_t i = 0; i < peaks.size(); ++i) {
@@ -90,19 +92,21 @@ int NearestPeak(const std::vector<Peak>& peaks, const std::vector<bool>& taken, 
 
 }  // namespace
 
-CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads, const SyntheticNetworkOptions& model,
-                                const CalibrationOptions& o) {
+CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads,
+                                const SyntheticNetworkOptions& model, const CalibrationOptions& o) {
   const LetterboxTransform& tr = heads.transform;
   const std::vector<ObjectTarget> targets = OracleTargets(frame, tr, o.oracle);
   const int gw = tr.grid_width(), gh = tr.grid_height();
   CalibrationSamples s;
   s.frames = 1;
   std::vector<Peak> centre_peaks;
-  FindPeaks(heads.hm, 0, heads.hm.channels() - 1, static_cast<float>(o.centre_threshold), 1000, &centre_peaks);
+  FindPeaks(heads.hm, 0, heads.hm.channels() - 1, static_cast<float>(o.centre_threshold), 1000,
+            &centre_peaks);
   std::vector<bool> taken(centre_peaks.size(), false);
   std::array<std::vector<Peak>, kNumVertices> vertex_peaks;
   for (int j = 0; j < kNumVertices; ++j) {
-    FindPeaks(heads.hm_hp, j, j, static_cast<float>(o.vertex_threshold), 1000, &vertex_peaks[static_cast<size_t>(j)]);
+    FindPeaks(heads.hm_hp, j, j, static_cast<float>(o.vertex_threshold), 1000,
+              &vertex_peaks[static_cast<size_t>(j)]);
   }
   auto vertex_at = [&](int j, const Vec2& pos, Vec2* found_pos, double* height) {
     const auto& peaks = vertex_peaks[static_cast<size_t>(j)];
@@ -147,7 +151,8 @@ CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads
       for (int j = 0; j < kNumVertices; ++j) {
         const Vec2 d(heads.hps.at(2 * j, p.y, p.x), heads.hps.at(2 * j + 1, p.y, p.x));
         id[static_cast<size_t>(j)] = (d - (t.displacement[static_cast<size_t>(j)] - t.hps_origin)) / c.size;
-        fl[static_cast<size_t>(j)] = (d - (t.displacement[static_cast<size_t>(j ^ 5)] - t.hps_origin)) / c.size;
+        fl[static_cast<size_t>(j)] =
+            (d - (t.displacement[static_cast<size_t>(j ^ 5)] - t.hps_origin)) / c.size;
         sid += id[static_cast<size_t>(j)].squaredNorm();
         sfl += fl[static_cast<size_t>(j)].squaredNorm();
       }
@@ -160,7 +165,8 @@ CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads
         c.dims_valid = true;
         c.dims_log_error = Vec2(std::log(sx / rel.x()), std::log(sz / rel.z()));
         const double dmax = ann.dims.maxCoeff();
-        for (int a = 0; a < 3; ++a) c.dims_thin[a] = std::min(4.0, std::pow(dmax / ann.dims[a], model.dims_thin_power));
+        for (int a = 0; a < 3; ++a)
+          c.dims_thin[a] = std::min(4.0, std::pow(dmax / ann.dims[a], model.dims_thin_power));
       }
     }
     // Vertex heatmaps (flipped objects: only which assignment the peaks follow).
@@ -203,7 +209,8 @@ CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads
       for (const ObjectTarget& t : targets) {
         for (int k : {j, j ^ 5}) {
           const Vec2 c = FloorVec(t.vertices[static_cast<size_t>(k)].position);
-          near = near || (std::abs(p.x - c.x()) <= o.vertex_radius && std::abs(p.y - c.y()) <= o.vertex_radius);
+          near =
+              near || (std::abs(p.x - c.x()) <= o.vertex_radius && std::abs(p.y - c.y()) <= o.vertex_radius);
         }
       }
       s.vertex_peaks_free += near ? 0 : 1;
@@ -217,12 +224,13 @@ CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads
     const double r = 1.5 * std::max(t.box.Width(), t.box.Height());
     for (int y = 0; y < gh; ++y) {
       for (int x = 0; x < gw; ++x) {
-        if ((Vec2(x + 0.5, y + 0.5) - t.center).norm() <= r) near_cell[static_cast<size_t>(y) * gw + x] = true;
+        if ((Vec2(x + 0.5, y + 0.5) - t.center).norm() <= r)
+          near_cell[static_cast<size_t>(y) * gw + x] = true;
       }
     }
   }
-  const double near_area =
-      static_cast<double>(std::count(near_cell.begin(), near_cell.end(), true)) / static_cast<double>(near_cell.size());
+  const double near_area = static_cast<double>(std::count(near_cell.begin(), near_cell.end(), true)) /
+                           static_cast<double>(near_cell.size());
   for (size_t i = 0; i < centre_peaks.size(); ++i) {
     if (taken[i]) continue;
     ++fps;
@@ -449,7 +457,8 @@ ProductFit FitProductModel(const std::vector<std::vector<double>>& x, const std:
   const double top = es.eigenvalues().cwiseAbs().maxCoeff();
   for (int i = 0; i < m; ++i) {
     const double ev = es.eigenvalues()(i);
-    if (ev > 1e-9 * std::max(1.0, top)) inv += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose() / ev;
+    if (ev > 1e-9 * std::max(1.0, top))
+      inv += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose() / ev;
   }
   for (int a = 0; a < m; ++a) {
     f.se[static_cast<size_t>(free[static_cast<size_t>(a)])] = std::sqrt(std::max(0.0, inv(a, a)));
@@ -461,7 +470,8 @@ std::string Count(long long n, const char* what) { return "n = " + std::to_strin
 
 }  // namespace
 
-CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOptions& base, double vertex_threshold) {
+CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOptions& base,
+                          double vertex_threshold) {
   CalibrationFit fit;
   fit.options = base;
   std::map<std::string, FittedParameter> got;
@@ -476,7 +486,8 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     p.measured = true;
     p.method = method;
     p.note = note;
-    if (value < lo || value > hi) p.note += (p.note.empty() ? "" : "; ") + std::string("clamped to the range");
+    if (value < lo || value > hi)
+      p.note += (p.note.empty() ? "" : "; ") + std::string("clamped to the range");
     got[name] = p;
   };
 
@@ -493,7 +504,8 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     const char* what[4] = {"objects", "objects with v < 1", "truncated objects", "small objects"};
     for (int k = 0; k < 4; ++k) {
       if (f.n[static_cast<size_t>(k)] >= 5) {
-        set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)], f.n[static_cast<size_t>(k)],
+        set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)],
+            f.n[static_cast<size_t>(k)],
             "Bernoulli MLE of the miss formula (" + Count(f.n[static_cast<size_t>(k)], what[k]) + ")");
       }
     }
@@ -526,7 +538,8 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
       std::vector<double> resid(r.data(), r.data() + r.size());
       const double sigma_se = Rms(resid).se;  // without assuming normal residuals
       set("score_mean", beta(0), std::sqrt(cov(0, 0)), n,
-          "least squares of the found centre peaks' height on (1, 1 - v) (" + Count(n, "found objects") + ")");
+          "least squares of the found centre peaks' height on (1, 1 - v) (" + Count(n, "found objects") +
+              ")");
       if (with_occ) {
         set("score_occluded", beta(1), std::sqrt(cov(1, 1)), occluded,
             "least squares, slope on 1 - v (" + Count(occluded, "found objects with v < 0.95") + ")");
@@ -569,7 +582,8 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     if (d.size() >= 16 * 5) {
       const MeanSe m = RobustSigma(d, 16);
       set("disp_sigma", m.mean, m.se, m.n / 16,
-          "median |hps at the found peak - exact offset| / size / 0.6745 per axis and keypoint (robust normal sigma, "
+          "median |hps at the found peak - exact offset| / size / 0.6745 per axis and keypoint (robust "
+          "normal sigma, "
           "nearer of the two yaw assignments; bootstrap se over objects)");
     }
   }
@@ -604,25 +618,32 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
       }
     }
     const ProductFit f = FitProductModel(x, miss, 4);
-    const char* names[4] = {"missing_base", "missing_occluded", "missing_self_occluded", "missing_unsupported"};
-    const char* what[4] = {"corners with a target", "occluded corners", "self-occluded corners", "unsupported corners"};
+    const char* names[4] = {"missing_base", "missing_occluded", "missing_self_occluded",
+                            "missing_unsupported"};
+    const char* what[4] = {"corners with a target", "occluded corners", "self-occluded corners",
+                           "unsupported corners"};
     for (int k = 0; k < 4; ++k) {
       if (confounded[static_cast<size_t>(k)]) {
         set(names[k], 0.0, 0.0, nv, "not separable from missing_base",
-            std::string("every corner is ") + (k == 3 ? "unsupported" : k == 2 ? "self-occluded" : "occluded") +
+            std::string("every corner is ") +
+                (k == 3   ? "unsupported"
+                 : k == 2 ? "self-occluded"
+                          : "occluded") +
                 ": set to 0, missing_base holds its rate");
         got[names[k]].measured = false;
         continue;
       }
       if (f.n[static_cast<size_t>(k)] >= 5) {
-        set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)], f.n[static_cast<size_t>(k)],
+        set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)],
+            f.n[static_cast<size_t>(k)],
             "Bernoulli MLE of the keep formula (" + Count(f.n[static_cast<size_t>(k)], what[k]) + ")");
       }
     }
     if (err.size() >= 10) {
       const MeanSe m = RobustSigma(err, 2);
       set("vertex_sigma", m.mean, m.se, m.n / 2,
-          "median |found vertex peak position (cell + hp_offset) - corner| / 0.6745 per axis (robust normal sigma)");
+          "median |found vertex peak position (cell + hp_offset) - corner| / 0.6745 per axis (robust normal "
+          "sigma)");
     }
     // Heights of the found peaks, by moments. Peaks below the threshold count
     // as missing here and in the simulation alike, so the correction rounds
@@ -637,20 +658,24 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     };
     if (u.n >= 5) {
       set("vertex_score_mean", u.mean, u.se, u.n, "mean height of the found unflagged vertex peaks");
-      set("vertex_score_sigma", u.sd, Rms(deviations(unflagged_h, u.mean, 1.0)).se, u.n, "their standard deviation");
+      set("vertex_score_sigma", u.sd, Rms(deviations(unflagged_h, u.mean, 1.0)).se, u.n,
+          "their standard deviation");
       if (fl.n >= 5 && u.mean > 0.0) {
         const double ratio = fl.mean / u.mean;
-        const double se = ratio * std::sqrt(std::pow(fl.se / std::max(1e-12, fl.mean), 2) + std::pow(u.se / u.mean, 2));
-        set("weak_factor", ratio, se, fl.n, "mean height of found flagged peaks / mean height of unflagged ones");
+        const double se =
+            ratio * std::sqrt(std::pow(fl.se / std::max(1e-12, fl.mean), 2) + std::pow(u.se / u.mean, 2));
+        set("weak_factor", ratio, se, fl.n,
+            "mean height of found flagged peaks / mean height of unflagged ones");
       }
     } else if (fl.n >= 5) {
       // Only flagged corners (every cuboid corner of a round object is unsupported):
       // height = vertex_score_mean * weak_factor cannot be split; weak_factor keeps
       // the base value (1 if that would need a mean above 1).
       const double wf = fl.mean / std::max(1e-9, base.weak_factor) <= 1.0 ? base.weak_factor : 1.0;
-      const std::string note = "no unflagged corners: weak_factor fixed at " + std::to_string(wf).substr(0, 4);
-      set("vertex_score_mean", fl.mean / wf, fl.se / wf, fl.n, "mean height of the found flagged vertex peaks / weak_factor",
-          note);
+      const std::string note =
+          "no unflagged corners: weak_factor fixed at " + std::to_string(wf).substr(0, 4);
+      set("vertex_score_mean", fl.mean / wf, fl.se / wf, fl.n,
+          "mean height of the found flagged vertex peaks / weak_factor", note);
       set("vertex_score_sigma", fl.sd / wf, Rms(deviations(flagged_h, fl.mean, wf)).se, fl.n,
           "their standard deviation / weak_factor", note);
     }
@@ -659,8 +684,8 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     const long long n_out = static_cast<long long>(s.outside.size());
     if (n_out >= 5) {
       const double p = static_cast<double>(out_found) / static_cast<double>(n_out);
-      set("outside_peak", p, std::sqrt(std::max(p * (1 - p), 1.0 / n_out) / static_cast<double>(n_out)), n_out,
-          "fraction of corners outside the image (inside the grid) with a vertex peak (binomial)");
+      set("outside_peak", p, std::sqrt(std::max(p * (1 - p), 1.0 / n_out) / static_cast<double>(n_out)),
+          n_out, "fraction of corners outside the image (inside the grid) with a vertex peak (binomial)");
     }
   }
   // Relative dims: (e_x, e_z) ~ N(0, sigma^2 C), C = [[mx^2+my^2, my^2], [my^2, mz^2+my^2]].
@@ -696,11 +721,13 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     if (q >= 5) {
       const double p = static_cast<double>(flipped) / static_cast<double>(q);
       set("yaw_flip", p, std::sqrt(std::max(p * (1 - p), 1.0 / q) / static_cast<double>(q)), q,
-          "fraction of found near-square objects whose displacement set is nearer the 180-degree-flipped one");
+          "fraction of found near-square objects whose displacement set is nearer the 180-degree-flipped "
+          "one");
       if (flipped >= 5) {
         const double ph = static_cast<double>(hm_flipped) / static_cast<double>(flipped);
-        set("yaw_flip_heatmap", ph, std::sqrt(std::max(ph * (1 - ph), 1.0 / flipped) / static_cast<double>(flipped)),
-            flipped, "fraction of those whose vertex peaks follow the flipped corners");
+        set("yaw_flip_heatmap", ph,
+            std::sqrt(std::max(ph * (1 - ph), 1.0 / flipped) / static_cast<double>(flipped)), flipped,
+            "fraction of those whose vertex peaks follow the flipped corners");
       }
     }
   }
@@ -709,22 +736,26 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     long long total = 0;
     for (int c : s.fp_per_frame) total += c;
     const double lambda = static_cast<double>(total) / static_cast<double>(s.frames);
-    set("fp_rate", lambda, std::sqrt(std::max(lambda, 1.0 / s.frames) / static_cast<double>(s.frames)), s.frames,
+    set("fp_rate", lambda, std::sqrt(std::max(lambda, 1.0 / s.frames) / static_cast<double>(s.frames)),
+        s.frames,
         "mean count of unmatched centre peaks per frame (Poisson MLE, " + Count(s.frames, "frames") + ")");
     const long long nfp = static_cast<long long>(s.fp_scores.size());
     if (nfp >= 5) {
       const MeanSe m = Moments(s.fp_scores);
       const double half = std::sqrt(3.0) * m.sd;  // U(a, b): mean (a+b)/2, sd (b-a)/sqrt(12)
-      set("fp_score_min", m.mean - half, std::sqrt(m.se * m.se + 0.5 * half * half / static_cast<double>(nfp)), nfp,
+      set("fp_score_min", m.mean - half,
+          std::sqrt(m.se * m.se + 0.5 * half * half / static_cast<double>(nfp)), nfp,
           "uniform fit by moments: mean - sqrt(3) sd of the false positives' heights");
-      set("fp_score_max", m.mean + half, std::sqrt(m.se * m.se + 0.5 * half * half / static_cast<double>(nfp)), nfp,
+      set("fp_score_max", m.mean + half,
+          std::sqrt(m.se * m.se + 0.5 * half * half / static_cast<double>(nfp)), nfp,
           "uniform fit by moments: mean + sqrt(3) sd");
       const double area = s.near_area_sum / static_cast<double>(nfp);
       const double pn = static_cast<double>(s.fp_near) / static_cast<double>(nfp);
       if (area < 0.95) {
         const double f = (pn - area) / (1.0 - area);
-        set("fp_near_object", f, std::sqrt(std::max(pn * (1 - pn), 1.0 / nfp) / static_cast<double>(nfp)) / (1.0 - area),
-            nfp, "fraction within 1.5 sizes of an object, corrected for the uniform ones landing there by chance");
+        set("fp_near_object", f,
+            std::sqrt(std::max(pn * (1 - pn), 1.0 / nfp) / static_cast<double>(nfp)) / (1.0 - area), nfp,
+            "fraction within 1.5 sizes of an object, corrected for the uniform ones landing there by chance");
       }
     }
   }
@@ -747,7 +778,8 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
       p.value = p.closed_form = GetSyntheticParameter(base, name);
       p.measured = false;
       p.method = "base preset";
-      if (name == "small_size" || name == "score_min" || name == "dims_thin_power" || name == "yaw_flip_tolerance") {
+      if (name == "small_size" || name == "score_min" || name == "dims_thin_power" ||
+          name == "yaw_flip_tolerance") {
         p.note = "a shape setting the measurement is conditioned on, not fitted";
       } else {
         p.note = "too few samples in the calibration frames";
@@ -755,7 +787,8 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     }
     fit.parameters.push_back(p);
   }
-  if (fit.options.fp_score_max < fit.options.fp_score_min) std::swap(fit.options.fp_score_min, fit.options.fp_score_max);
+  if (fit.options.fp_score_max < fit.options.fp_score_min)
+    std::swap(fit.options.fp_score_min, fit.options.fp_score_max);
   fit.diagnostics = MeasureDiagnostics(s, fit);
   return fit;
 }
@@ -817,12 +850,13 @@ std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s,
   add("centre_bias_y", "mean decoded centre error along y (grid cells); the model has none", Moments(by));
   add("wh_log_bias_w", "mean log(predicted / true box width); the model has none", Moments(bw));
   add("wh_log_bias_h", "mean log(predicted / true box height); the model has none", Moments(bh));
-  const char* size_names[3] = {"disp_sigma_size_below_12", "disp_sigma_size_12_to_24", "disp_sigma_size_24_up"};
+  const char* size_names[3] = {"disp_sigma_size_below_12", "disp_sigma_size_12_to_24",
+                               "disp_sigma_size_24_up"};
   for (int b = 0; b < 3; ++b) {
     MeanSe m = Rms(disp_by_size[static_cast<size_t>(b)], 16);
     m.n /= 16;
-    add(size_names[b], "displacement RMS / size for objects of that size (grid cells): the model scales with size alone",
-        m);
+    add(size_names[b],
+        "displacement RMS / size for objects of that size (grid cells): the model scales with size alone", m);
   }
   {
     MeanSe m = Rms(disp_unflagged, 2);
@@ -830,8 +864,10 @@ std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s,
     add("disp_sigma_unflagged_corners", "displacement RMS / size at visible, supported corners", m);
     m = Rms(disp_flagged, 2);
     m.n /= 2;
-    add("disp_sigma_flagged_corners", "displacement RMS / size at occluded, self-occluded or unsupported corners "
-        "(the model does not depend on the flags)", m);
+    add("disp_sigma_flagged_corners",
+        "displacement RMS / size at occluded, self-occluded or unsupported corners "
+        "(the model does not depend on the flags)",
+        m);
   }
   {
     std::vector<double> all;
@@ -868,9 +904,11 @@ std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s,
     if (m.n >= 2) {
       const MeanSe a = Moments(common), b = Moments(total);
       m.mean = a.mean / std::max(1e-12, b.mean);
-      m.se = m.mean * std::sqrt(std::pow(a.se / std::max(1e-12, a.mean), 2) + std::pow(b.se / std::max(1e-12, b.mean), 2));
+      m.se = m.mean * std::sqrt(std::pow(a.se / std::max(1e-12, a.mean), 2) +
+                                std::pow(b.se / std::max(1e-12, b.mean), 2));
     }
-    add("disp_common_fraction", "share of the displacement error common to an object's 8 keypoints (independent: 0.125)", m);
+    add("disp_common_fraction",
+        "share of the displacement error common to an object's 8 keypoints (independent: 0.125)", m);
   }
   {
     MeanSe m;
@@ -879,9 +917,11 @@ std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s,
       m.mean = static_cast<double>(s.vertex_peaks_free) / static_cast<double>(s.frames);
       m.se = std::sqrt(std::max(m.mean, 1.0 / s.frames) / static_cast<double>(s.frames));
     }
-    add("vertex_false_peaks", "hm_hp peaks above the vertex threshold near no corner, per frame (the model has no such term)", m);
+    add("vertex_false_peaks",
+        "hm_hp peaks above the vertex threshold near no corner, per frame (the model has no such term)", m);
   }
-  add("disp_tail_3sigma", "fraction of displacement errors beyond 3 disp_sigma (normal: 0.011)", proportion(tail, tail_n));
+  add("disp_tail_3sigma", "fraction of displacement errors beyond 3 disp_sigma (normal: 0.011)",
+      proportion(tail, tail_n));
   (void)kNormalTail3;
   add("yaw_flip_not_square", "flip rate of objects that are not near-square (the model flips none)",
       proportion(nq_flipped, nq));
@@ -909,7 +949,8 @@ std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s,
       m.mean = 2.0 * s.bg_hm_hp_sum / static_cast<double>(s.bg_hm_hp_cells);
       m.se = m.mean / std::sqrt(3.0 * static_cast<double>(s.frames));
     }
-    add("heatmap_noise_hm_hp", "twice the mean hm_hp value away from objects (the model uses heatmap_noise for both)", m);
+    add("heatmap_noise_hm_hp",
+        "twice the mean hm_hp value away from objects (the model uses heatmap_noise for both)", m);
   }
   {
     MeanSe m;
@@ -930,8 +971,10 @@ std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s,
 
 namespace {
 
-CalibrationSamples SimulateAndMeasure(const SyntheticNetworkOptions& net, const std::vector<FrameAnnotation>& frames,
-                                      const std::vector<LetterboxTransform>& transforms, const CalibrationOptions& o) {
+CalibrationSamples SimulateAndMeasure(const SyntheticNetworkOptions& net,
+                                      const std::vector<FrameAnnotation>& frames,
+                                      const std::vector<LetterboxTransform>& transforms,
+                                      const CalibrationOptions& o) {
   std::vector<CalibrationSamples> per(frames.size());
   const SyntheticNetwork network(net);
   ParallelFor(static_cast<long long>(frames.size()), o.threads, [&](long long n) {
@@ -967,8 +1010,8 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
     return std::clamp(v, lo, hi);
   };
   SyntheticNetworkOptions theta = closed.options;
-  auto simulate = [&](const SyntheticNetworkOptions& at, int round, std::map<std::string, double>* mean_estimate,
-                      std::vector<DiagnosticStatistic>* diag) {
+  auto simulate = [&](const SyntheticNetworkOptions& at, int round,
+                      std::map<std::string, double>* mean_estimate, std::vector<DiagnosticStatistic>* diag) {
     std::map<std::string, double> sum;
     std::vector<std::vector<DiagnosticStatistic>> diags;
     for (int rep = 0; rep < o.simulation_repeats; ++rep) {
@@ -990,7 +1033,8 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
         // The spread of one repeat around its mean estimates one repeat's error; the mean's is smaller.
         double se = 0.0;
         for (const auto& d : diags) se += d[i].real_se;
-        (*diag)[i].real_se = se / static_cast<double>(diags.size()) / std::sqrt(static_cast<double>(diags.size()));
+        (*diag)[i].real_se =
+            se / static_cast<double>(diags.size()) / std::sqrt(static_cast<double>(diags.size()));
         (*diag)[i].defined = diags.front()[i].defined;
       }
     }
@@ -1005,7 +1049,8 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
         }
         return 0.0;
       }();
-      SetSyntheticParameter(&theta, name, clamp_param(name, GetSyntheticParameter(theta, name) + real_value - est[name]));
+      SetSyntheticParameter(&theta, name,
+                            clamp_param(name, GetSyntheticParameter(theta, name) + real_value - est[name]));
     }
     if (theta.fp_score_max < theta.fp_score_min) std::swap(theta.fp_score_min, theta.fp_score_max);
   }
@@ -1024,7 +1069,8 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
     result.residual.emplace_back(p.name, (p.closed_form - est[p.name]) / se);
   }
   // Diagnostics: the real ones with the model's side from the final simulation.
-  result.fit.diagnostics = MeasureDiagnostics(real, closed);  // thresholds from the closed form, as the simulation's
+  result.fit.diagnostics =
+      MeasureDiagnostics(real, closed);  // thresholds from the closed form, as the simulation's
   for (size_t i = 0; i < result.fit.diagnostics.size() && i < model_diag.size(); ++i) {
     auto& d = result.fit.diagnostics[i];
     d.model = model_diag[i].real;
@@ -1068,7 +1114,8 @@ SyntheticPresetFile CalibrationPreset(const CalibrationResult& r, const std::str
     p.listed.push_back(fp.name);
     if (fp.measured) {
       p.uncertainty.emplace_back(fp.name, Round4(fp.se));
-      p.comments.emplace_back(fp.name, "fitted, n = " + std::to_string(fp.n) + " (closed form " + Sig(fp.closed_form) + ")");
+      p.comments.emplace_back(
+          fp.name, "fitted, n = " + std::to_string(fp.n) + " (closed form " + Sig(fp.closed_form) + ")");
     } else {
       p.comments.emplace_back(fp.name, "not measured: " + fp.note);
     }
@@ -1085,15 +1132,17 @@ std::string CalibrationReportMarkdown(const CalibrationResult& r, const std::str
   os << r.real.frames << " frames, " << r.objects << " target objects, " << r.real.vertices.size()
      << " corners with a vertex target.\n\n";
   os << "### Fitted parameters\n\n";
-  os << "| parameter | value | ± se | closed form | n | (closed form − simulated) / se | how |\n|---|---|---|---|---|---|---|\n";
+  os << "| parameter | value | ± se | closed form | n | (closed form − simulated) / se | how "
+        "|\n|---|---|---|---|---|---|---|\n";
   for (const auto& p : r.fit.parameters) {
     std::string resid = "";
     for (const auto& [k, v] : r.residual) {
       if (k == p.name) resid = Sig(v, 2);
     }
     if (p.measured) {
-      os << "| `" << p.name << "` | " << Sig(p.value) << " | " << Sig(p.se, 2) << " | " << Sig(p.closed_form) << " | "
-         << p.n << " | " << resid << " | " << p.method << (p.note.empty() ? "" : " (" + p.note + ")") << " |\n";
+      os << "| `" << p.name << "` | " << Sig(p.value) << " | " << Sig(p.se, 2) << " | " << Sig(p.closed_form)
+         << " | " << p.n << " | " << resid << " | " << p.method << (p.note.empty() ? "" : " (" + p.note + ")")
+         << " |\n";
     } else {
       os << "| `" << p.name << "` | " << Sig(p.value) << " | – | – | – | – | not measured (" << p.note << ")"
          << (p.method == "base preset" ? ": base preset" : "") << " |\n";
@@ -1106,8 +1155,8 @@ std::string CalibrationReportMarkdown(const CalibrationResult& r, const std::str
   for (const auto& d : r.fit.diagnostics) {
     os << "| `" << d.name << "` | ";
     if (d.defined) {
-      os << Sig(d.real) << " ± " << Sig(d.real_se, 2) << " | " << Sig(d.model) << " ± " << Sig(d.model_se, 2) << " | "
-         << d.n << " | " << (d.Differs() ? "**differs: not expressed by the model**" : "consistent");
+      os << Sig(d.real) << " ± " << Sig(d.real_se, 2) << " | " << Sig(d.model) << " ± " << Sig(d.model_se, 2)
+         << " | " << d.n << " | " << (d.Differs() ? "**differs: not expressed by the model**" : "consistent");
     } else {
       os << "– | – | " << d.n << " | too few samples";
     }

@@ -80,7 +80,7 @@ struct CalibrationSamples {
   long long frames = 0;
   std::vector<CentreSample> centres;
   std::vector<VertexSample> vertices;
-  std::vector<bool> outside;  // corners outside the image, inside the grid: a peak found
+  std::vector<bool> outside;        // corners outside the image, inside the grid: a peak found
   long long vertex_peaks = 0;       // hm_hp peaks above the vertex threshold, all channels
   long long vertex_peaks_free = 0;  // ... farther than vertex_radius from every corner of its channel
   std::vector<int> fp_per_frame;
@@ -102,20 +102,20 @@ CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads
 // One fitted parameter of the error model.
 struct FittedParameter {
   std::string name;
-  double value = 0.0;          // final (after the bias correction)
-  double closed_form = 0.0;    // the closed-form estimate on the real heads
-  double se = 0.0;             // standard error (sampling, including the simulation's share)
-  long long n = 0;             // samples it rests on
-  bool measured = false;       // false: kept at the base preset (no samples, or not measurable)
-  std::string method;          // how: "binomial MLE ...", "least squares ...", ...
-  std::string note;            // why not measured, bounds hit, ...
+  double value = 0.0;        // final (after the bias correction)
+  double closed_form = 0.0;  // the closed-form estimate on the real heads
+  double se = 0.0;           // standard error (sampling, including the simulation's share)
+  long long n = 0;           // samples it rests on
+  bool measured = false;     // false: kept at the base preset (no samples, or not measurable)
+  std::string method;        // how: "binomial MLE ...", "least squares ...", ...
+  std::string note;          // why not measured, bounds hit, ...
 };
 
 // A statistic the model fixes (or has no term for), measured on the real heads
 // and on the calibrated synthetic network's heads of the same frames.
 struct DiagnosticStatistic {
   std::string name;
-  std::string what;      // one line
+  std::string what;  // one line
   double real = 0.0, real_se = 0.0;
   double model = 0.0, model_se = 0.0;  // the calibrated synthetic network
   long long n = 0;
@@ -135,20 +135,23 @@ struct CalibrationFit {
 CalibrationFit FitSamples(const CalibrationSamples& samples, const SyntheticNetworkOptions& base,
                           double vertex_threshold = 0.1);
 // The diagnostic statistics of `samples` (model side left 0), given the fit.
-std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& samples, const CalibrationFit& fit);
+std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& samples,
+                                                    const CalibrationFit& fit);
 
 struct CalibrationResult {
-  CalibrationFit fit;              // final parameters and diagnostics
-  CalibrationSamples real;         // what was measured on the real heads
-  long long objects = 0;           // target objects measured
-  std::vector<std::pair<std::string, double>> residual;  // per measured parameter: (real - simulated) / se at the end
+  CalibrationFit fit;       // final parameters and diagnostics
+  CalibrationSamples real;  // what was measured on the real heads
+  long long objects = 0;    // target objects measured
+  std::vector<std::pair<std::string, double>>
+      residual;  // per measured parameter: (real - simulated) / se at the end
 };
 
 // The whole calibration: `real` measured on the frames' real heads
 // (`transforms`: each frame's heads transform), the closed-form fit, then
 // options.refine_rounds rounds of simulation-based correction.
 CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<FrameAnnotation>& frames,
-                            const std::vector<LetterboxTransform>& transforms, const CalibrationOptions& options);
+                            const std::vector<LetterboxTransform>& transforms,
+                            const CalibrationOptions& options);
 
 // The preset file of a result (every parameter; uncertainty of the measured
 // ones; a comment per parameter saying how it was obtained).

@@ -11,9 +11,12 @@ namespace cpsim {
 
 std::string Symmetry::TypeName() const {
   switch (type) {
-    case Type::kNone: return "none";
-    case Type::kContinuousY: return "continuous_y";
-    case Type::kDiscreteY: return "discrete_y";
+    case Type::kNone:
+      return "none";
+    case Type::kContinuousY:
+      return "continuous_y";
+    case Type::kDiscreteY:
+      return "discrete_y";
   }
   return "none";
 }
@@ -38,9 +41,9 @@ namespace {
 // Plausibility bounds of the reader (docs/formats.md, "Bounds and consistency"):
 // far beyond any real scene, low enough that products and squares of these
 // values (volumes, squared distances) stay finite downstream.
-constexpr double kMaxMetres = 1e6;       // |coordinate| of any 3D point or translation, metres
-constexpr double kMaxObjectSize = 1e3;   // largest cuboid side, metres
-constexpr double kMaxPixels = 1e15;      // |coordinate| of a 2D keypoint or box, pixels
+constexpr double kMaxMetres = 1e6;      // |coordinate| of any 3D point or translation, metres
+constexpr double kMaxObjectSize = 1e3;  // largest cuboid side, metres
+constexpr double kMaxPixels = 1e15;     // |coordinate| of a 2D keypoint or box, pixels
 // Relative tolerance of the consistency checks between redundant fields.
 constexpr double kConsistencyTolerance = 1e-4;
 
@@ -52,13 +55,15 @@ std::string Num(double x) {
 }
 
 void CheckMagnitude(const Vec3& v, double bound, const JsonPath& at, const char* what) {
-  if (!(v.cwiseAbs().maxCoeff() <= bound)) at.Fail(std::string(what) + " with coordinates within +-" + Num(bound));
+  if (!(v.cwiseAbs().maxCoeff() <= bound))
+    at.Fail(std::string(what) + " with coordinates within +-" + Num(bound));
 }
 
 template <typename Array>
 void CheckMagnitudes(const Array& pts, double bound, const JsonPath& at, const char* what) {
   for (size_t i = 0; i < pts.size(); ++i) {
-    if (!(pts[i].cwiseAbs().maxCoeff() <= bound)) at[i].Fail(std::string(what) + " with coordinates within +-" + Num(bound));
+    if (!(pts[i].cwiseAbs().maxCoeff() <= bound))
+      at[i].Fail(std::string(what) + " with coordinates within +-" + Num(bound));
   }
 }
 
@@ -69,7 +74,8 @@ Box2 BoxFromJson(const Json& v, const JsonPath& at) {
   Box2 b{x[0], x[1], x[2], x[3]};
   if (b.x_max < b.x_min || b.y_max < b.y_min) at.Fail("a box [x_min, y_min, x_max, y_max] with min <= max");
   for (double v : x) {
-    if (!(std::abs(v) <= kMaxPixels)) at.Fail("a box with coordinates within +-" + Num(kMaxPixels) + " pixels");
+    if (!(std::abs(v) <= kMaxPixels))
+      at.Fail("a box with coordinates within +-" + Num(kMaxPixels) + " pixels");
   }
   return b;
 }
@@ -177,16 +183,17 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
   o.dims = GetVec3(Member(v, "dims", at), at / "dims");
   if (!(o.dims.minCoeff() > 0.0)) (at / "dims").Fail("positive dims (x, y, z) in metres");
   if (!(o.dims.maxCoeff() <= kMaxObjectSize)) {
-    (at / "dims").Fail("dims (x, y, z) of at most " + Num(kMaxObjectSize) + " m, got [" + Num(o.dims.x()) + ", " +
-                       Num(o.dims.y()) + ", " + Num(o.dims.z()) + "]");
+    (at / "dims")
+        .Fail("dims (x, y, z) of at most " + Num(kMaxObjectSize) + " m, got [" + Num(o.dims.x()) + ", " +
+              Num(o.dims.y()) + ", " + Num(o.dims.z()) + "]");
   }
   o.relative_dims = GetVec3(Member(v, "relative_dims", at), at / "relative_dims");
   if (!(o.relative_dims.minCoeff() > 0.0)) (at / "relative_dims").Fail("positive relative dims");
   {
     const Vec3 r = RelativeDims(o.dims);
     if (!((o.relative_dims - r).cwiseAbs().maxCoeff() <= kConsistencyTolerance * r.cwiseAbs().maxCoeff())) {
-      (at / "relative_dims").Fail("relative dims (x/y, 1, z/y) of 'dims', i.e. [" + Num(r.x()) + ", 1, " + Num(r.z()) +
-                                  "]");
+      (at / "relative_dims")
+          .Fail("relative dims (x/y, 1, z/y) of 'dims', i.e. [" + Num(r.x()) + ", 1, " + Num(r.z()) + "]");
     }
   }
   o.keypoints_3d = GetKeypoints3(Member(v, "keypoints_3d", at), at / "keypoints_3d");
@@ -198,7 +205,8 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
       if (!((o.keypoints_3d[i] - expected[i]).norm() <= tol)) {
         ((at / "keypoints_3d")[static_cast<size_t>(i)])
             .Fail("keypoint " + std::to_string(i) +
-                  " of the cuboid given by 'cam_from_object' and 'dims' (Objectron order, camera frame), i.e. [" +
+                  " of the cuboid given by 'cam_from_object' and 'dims' (Objectron order, camera frame), "
+                  "i.e. [" +
                   Num(expected[i].x()) + ", " + Num(expected[i].y()) + ", " + Num(expected[i].z()) + "]");
       }
     }
@@ -212,15 +220,16 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
     const Vec2 expected = intrinsics.Project(p);
     if (!((o.keypoints_2d[i] - expected).norm() <= kConsistencyTolerance * (1.0 + expected.norm()))) {
       ((at / "keypoints_2d")[static_cast<size_t>(i)])
-          .Fail("the projection of keypoints_3d[" + std::to_string(i) + "] with the frame's intrinsics, i.e. [" +
-                Num(expected.x()) + ", " + Num(expected.y()) + "]");
+          .Fail("the projection of keypoints_3d[" + std::to_string(i) +
+                "] with the frame's intrinsics, i.e. [" + Num(expected.x()) + ", " + Num(expected.y()) + "]");
     }
   }
   o.keypoint_flags = FlagsFromJson(Member(v, "keypoint_flags", at), at / "keypoint_flags");
   o.visible_fraction = GetNumber(Member(v, "visible_fraction", at), at / "visible_fraction", 0.0, 1.0);
-  o.truncation_fraction = GetNumber(Member(v, "truncation_fraction", at), at / "truncation_fraction", 0.0, 1.0);
-  o.visibility_exact = HasMember(v, "visibility_exact") &&
-                       GetBool(Member(v, "visibility_exact", at), at / "visibility_exact");
+  o.truncation_fraction =
+      GetNumber(Member(v, "truncation_fraction", at), at / "truncation_fraction", 0.0, 1.0);
+  o.visibility_exact =
+      HasMember(v, "visibility_exact") && GetBool(Member(v, "visibility_exact", at), at / "visibility_exact");
   o.visible_pixels = GetInt(Member(v, "visible_pixels", at), at / "visible_pixels", 0, 1LL << 40);
   o.bbox_modal = BoxFromJson(Member(v, "bbox_modal", at), at / "bbox_modal");
   o.bbox_amodal = BoxFromJson(Member(v, "bbox_amodal", at), at / "bbox_amodal");
@@ -245,13 +254,10 @@ OrderedJson ToJson(const FrameAnnotation& f) {
   j["seed"] = f.seed;
   j["frame_index"] = f.frame_index;
   j["sequence_index"] = f.sequence_index;
-  j["image"] = {{"width", f.intrinsics.width},
-                {"height", f.intrinsics.height},
-                {"rgb", f.rgb_file},
-                {"depth", f.depth_file},
-                {"instance", f.instance_file},
-                {"normals", f.normals_file}};
-  j["intrinsics"] = {{"fx", f.intrinsics.fx}, {"fy", f.intrinsics.fy}, {"cx", f.intrinsics.cx}, {"cy", f.intrinsics.cy}};
+  j["image"] = {{"width", f.intrinsics.width}, {"height", f.intrinsics.height}, {"rgb", f.rgb_file},
+                {"depth", f.depth_file},       {"instance", f.instance_file},   {"normals", f.normals_file}};
+  j["intrinsics"] = {
+      {"fx", f.intrinsics.fx}, {"fy", f.intrinsics.fy}, {"cx", f.intrinsics.cx}, {"cy", f.intrinsics.cy}};
   j["cam_from_world"] = ToJson(f.cam_from_world);
   j["ground_plane"] = PlaneToJson(f.ground_plane);
   OrderedJson objects = OrderedJson::array();
@@ -265,17 +271,21 @@ FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at) {
             {"format", "version", "scene", "category", "seed", "frame_index", "sequence_index", "image",
              "intrinsics", "cam_from_world", "ground_plane", "objects"},
             at);
-  if (GetString(Member(j, "format", at), at / "format") != "cpsim-frame") (at / "format").Fail("\"cpsim-frame\"");
+  if (GetString(Member(j, "format", at), at / "format") != "cpsim-frame")
+    (at / "format").Fail("\"cpsim-frame\"");
   FrameAnnotation f;
   f.version = static_cast<int>(GetInt(Member(j, "version", at), at / "version", 1, 1000));
   if (f.version != kAnnotationVersion) {
-    (at / "version").Fail("annotation version " + std::to_string(kAnnotationVersion) + ", got " + std::to_string(f.version));
+    (at / "version")
+        .Fail("annotation version " + std::to_string(kAnnotationVersion) + ", got " +
+              std::to_string(f.version));
   }
   f.scene = GetString(Member(j, "scene", at), at / "scene");
   f.category = GetString(Member(j, "category", at), at / "category");
   {
     const Json& s = Member(j, "seed", at);
-    if (!s.is_number_unsigned() && !(s.is_number_integer() && s.get<long long>() >= 0)) (at / "seed").Fail("a non-negative integer seed");
+    if (!s.is_number_unsigned() && !(s.is_number_integer() && s.get<long long>() >= 0))
+      (at / "seed").Fail("a non-negative integer seed");
     f.seed = s.get<unsigned long long>();
   }
   f.frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", 0, 1LL << 40);
@@ -292,8 +302,9 @@ FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at) {
     auto file_name = [&](const char* key, bool required) {
       std::string name = GetString(Member(im, key, ip), ip / key);
       if ((required || !name.empty()) && !IsValidNameComponent(name)) {
-        (ip / key).Fail("a file name inside the frames folder (one path component of [A-Za-z0-9._-], not "
-                        "starting with '.')");
+        (ip / key).Fail(
+            "a file name inside the frames folder (one path component of [A-Za-z0-9._-], not "
+            "starting with '.')");
       }
       return name;
     };
@@ -318,7 +329,8 @@ FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at) {
   f.ground_plane = PlaneFromJson(Member(j, "ground_plane", at), at / "ground_plane");
   const Json& objects = Member(j, "objects", at);
   if (!objects.is_array()) (at / "objects").Fail("a list of objects");
-  for (size_t i = 0; i < objects.size(); ++i) f.objects.push_back(ObjectFromJson(objects[i], (at / "objects")[i], f.intrinsics));
+  for (size_t i = 0; i < objects.size(); ++i)
+    f.objects.push_back(ObjectFromJson(objects[i], (at / "objects")[i], f.intrinsics));
   return f;
 }
 

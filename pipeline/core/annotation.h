@@ -24,7 +24,7 @@ inline constexpr int kAnnotationVersion = 1;
 struct Symmetry {
   enum class Type { kNone, kContinuousY, kDiscreteY };
   Type type = Type::kNone;
-  int order = 1;              // rotations in the discrete group (kDiscreteY), else 1
+  int order = 1;               // rotations in the discrete group (kDiscreteY), else 1
   int training_rotations = 1;  // CenterPose's training copies
 
   bool IsSymmetric() const { return type != Type::kNone; }
@@ -42,13 +42,13 @@ struct KeypointFlags {
 };
 
 struct ObjectAnnotation {
-  std::string category;          // one of the Objectron categories ("mug", ...)
-  int instance_id = 0;           // >= 1; the value in the instance-id image
-  bool is_target = true;         // false for distractors of other categories
+  std::string category;   // one of the Objectron categories ("mug", ...)
+  int instance_id = 0;    // >= 1; the value in the instance-id image
+  bool is_target = true;  // false for distractors of other categories
   Symmetry symmetry;
-  Rigid3 cam_from_object;        // object (cuboid) frame -> camera frame
-  Vec3 dims = Vec3::Ones();      // metric cuboid size (x, y, z), metres
-  Vec3 relative_dims = Vec3::Ones();  // (x/y, 1, z/y)
+  Rigid3 cam_from_object;                      // object (cuboid) frame -> camera frame
+  Vec3 dims = Vec3::Ones();                    // metric cuboid size (x, y, z), metres
+  Vec3 relative_dims = Vec3::Ones();           // (x/y, 1, z/y)
   Keypoints3 keypoints_3d = ZeroKeypoints3();  // camera frame, metres
   Keypoints2 keypoints_2d = ZeroKeypoints2();  // pixels
   std::array<KeypointFlags, kNumKeypoints> keypoint_flags{};
@@ -60,20 +60,20 @@ struct ObjectAnnotation {
   // renderer's budget: then over a window around the image, and false).
   // Optional in files (absent = false: not known to be exact).
   bool visibility_exact = false;
-  long long visible_pixels = 0;      // pixels whose instance id is this object
-  Box2 bbox_modal;        // bounds of the visible pixels (empty box if none)
-  Box2 bbox_amodal;       // bounds of the object rendered alone, clipped to the image
-  Box2 bbox_centerpose;   // bounds of the 8 projected corners clipped to the image
-                          // (docs/reference.md#training-targets)
-  Plane supporting_plane; // plane the object rests on, camera frame
+  long long visible_pixels = 0;  // pixels whose instance id is this object
+  Box2 bbox_modal;               // bounds of the visible pixels (empty box if none)
+  Box2 bbox_amodal;              // bounds of the object rendered alone, clipped to the image
+  Box2 bbox_centerpose;          // bounds of the 8 projected corners clipped to the image
+                                 // (docs/reference.md#training-targets)
+  Plane supporting_plane;        // plane the object rests on, camera frame
   OrderedJson attributes = OrderedJson::object();  // category-specific (hinge angle, mug, ...)
 };
 
 struct FrameAnnotation {
   int version = kAnnotationVersion;
-  std::string scene;             // scene name (file stem)
-  std::string category;          // the scene's target category
-  unsigned long long seed = 0;   // scene seed
+  std::string scene;            // scene name (file stem)
+  std::string category;         // the scene's target category
+  unsigned long long seed = 0;  // scene seed
   long long frame_index = 0;
   long long sequence_index = -1;  // video-like sequences: which sequence, else -1
   Intrinsics intrinsics;          // includes the image size

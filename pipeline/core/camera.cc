@@ -44,8 +44,8 @@ void Intrinsics::Check(const std::string& source, const std::string& key) const 
 std::string Intrinsics::ToString() const {
   std::ostringstream os;
   os.precision(9);
-  os << "Intrinsics(fx=" << fx << ", fy=" << fy << ", cx=" << cx << ", cy=" << cy << ", " << width
-     << "x" << height << ")";
+  os << "Intrinsics(fx=" << fx << ", fy=" << fy << ", cx=" << cx << ", cy=" << cy << ", " << width << "x"
+     << height << ")";
   return os.str();
 }
 

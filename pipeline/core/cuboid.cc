@@ -16,8 +16,8 @@ Keypoints3 CuboidKeypoints(const Vec3& dims) {
     for (int ys = 0; ys < 2; ++ys) {
       for (int zs = 0; zs < 2; ++zs) {
         const int i = CornerKeypointIndex(xs == 1, ys == 1, zs == 1);
-        kps[i] = Vec3((xs ? 0.5 : -0.5) * dims.x(), (ys ? 0.5 : -0.5) * dims.y(),
-                      (zs ? 0.5 : -0.5) * dims.z());
+        kps[i] =
+            Vec3((xs ? 0.5 : -0.5) * dims.x(), (ys ? 0.5 : -0.5) * dims.y(), (zs ? 0.5 : -0.5) * dims.z());
       }
     }
   }

@@ -22,9 +22,18 @@ constexpr int CornerKeypointIndex(bool x_pos, bool y_pos, bool z_pos) {
 
 // The 12 edges as keypoint-index pairs: 4 along x, then 4 along y, then 4 along z.
 inline constexpr std::array<std::array<int, 2>, 12> kCuboidEdges = {{
-    {1, 5}, {2, 6}, {3, 7}, {4, 8},  // along x
-    {1, 3}, {5, 7}, {2, 4}, {6, 8},  // along y
-    {1, 2}, {3, 4}, {5, 6}, {7, 8},  // along z
+    {1, 5},
+    {2, 6},
+    {3, 7},
+    {4, 8},  // along x
+    {1, 3},
+    {5, 7},
+    {2, 4},
+    {6, 8},  // along y
+    {1, 2},
+    {3, 4},
+    {5, 6},
+    {7, 8},  // along z
 }};
 
 // The 6 faces as keypoint-index quads in cyclic order:

@@ -25,17 +25,22 @@ OrderedJson ToJson(const DatasetManifest& m) {
 
 DatasetManifest DatasetManifestFromJson(const Json& j, const JsonPath& at) {
   CheckKeys(j, {"format", "version", "scene", "category", "seed", "frame_count", "layout", "extra"}, at);
-  if (GetString(Member(j, "format", at), at / "format") != "cpsim-dataset") (at / "format").Fail("\"cpsim-dataset\"");
+  if (GetString(Member(j, "format", at), at / "format") != "cpsim-dataset")
+    (at / "format").Fail("\"cpsim-dataset\"");
   DatasetManifest m;
   m.version = static_cast<int>(GetInt(Member(j, "version", at), at / "version", 1, 1000));
-  if (m.version != kDatasetVersion) (at / "version").Fail("dataset version " + std::to_string(kDatasetVersion));
+  if (m.version != kDatasetVersion)
+    (at / "version").Fail("dataset version " + std::to_string(kDatasetVersion));
   // The scene name becomes folder names (--dump-heads, suites): one path component.
   m.scene = GetString(Member(j, "scene", at), at / "scene");
-  if (!IsValidNameComponent(m.scene)) (at / "scene").Fail("a scene name (one path component of [A-Za-z0-9._-], not starting with '.')");
+  if (!IsValidNameComponent(m.scene))
+    (at / "scene").Fail("a scene name (one path component of [A-Za-z0-9._-], not starting with '.')");
   m.category = GetString(Member(j, "category", at), at / "category");
-  if (!IsValidNameComponent(m.category)) (at / "category").Fail("a category name (one path component of [A-Za-z0-9._-])");
+  if (!IsValidNameComponent(m.category))
+    (at / "category").Fail("a category name (one path component of [A-Za-z0-9._-])");
   const Json& s = Member(j, "seed", at);
-  if (!s.is_number_unsigned() && !(s.is_number_integer() && s.get<long long>() >= 0)) (at / "seed").Fail("a non-negative integer");
+  if (!s.is_number_unsigned() && !(s.is_number_integer() && s.get<long long>() >= 0))
+    (at / "seed").Fail("a non-negative integer");
   m.seed = s.get<unsigned long long>();
   m.frame_count = GetInt(Member(j, "frame_count", at), at / "frame_count", 0, 100000000);
   m.layout = GetString(Member(j, "layout", at), at / "layout");
@@ -73,7 +78,8 @@ FrameAnnotation DatasetIndex::ReadFrame(long long frame_index) const {
 DatasetIndex OpenDataset(const fs::path& dir, bool require_complete) {
   const fs::path manifest_path = dir / "manifest.json";
   if (!fs::exists(manifest_path)) {
-    throw InputError(dir.string(), "", "a cpsim dataset folder with a manifest.json (made by 'cpsim render')");
+    throw InputError(dir.string(), "",
+                     "a cpsim dataset folder with a manifest.json (made by 'cpsim render')");
   }
   DatasetIndex index;
   index.root = dir;
@@ -99,7 +105,8 @@ std::vector<DatasetIndex> OpenDatasets(const fs::path& dir, bool require_complet
   const Json j = ReadJsonFile(suite);
   const JsonPath at(suite.string());
   CheckKeys(j, {"format", "version", "datasets"}, at);
-  if (GetString(Member(j, "format", at), at / "format") != "cpsim-suite") (at / "format").Fail("\"cpsim-suite\"");
+  if (GetString(Member(j, "format", at), at / "format") != "cpsim-suite")
+    (at / "format").Fail("\"cpsim-suite\"");
   const Json& list = Member(j, "datasets", at);
   if (!list.is_array() || list.empty()) (at / "datasets").Fail("a non-empty list of dataset sub-folders");
   std::vector<DatasetIndex> out;
@@ -107,7 +114,8 @@ std::vector<DatasetIndex> OpenDatasets(const fs::path& dir, bool require_complet
     const std::string name = GetString(list[i], (at / "datasets")[i]);
     if (!IsValidNameComponent(name)) (at / "datasets")[i].Fail("a sub-folder name (one path component)");
     for (size_t k = 0; k < i; ++k) {
-      if (list[k] == list[i]) (at / "datasets")[i].Fail("each dataset listed once ('" + name + "' is listed before)");
+      if (list[k] == list[i])
+        (at / "datasets")[i].Fail("each dataset listed once ('" + name + "' is listed before)");
     }
     out.push_back(OpenDataset(dir / name, require_complete));
   }

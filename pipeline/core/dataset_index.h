@@ -23,7 +23,7 @@ struct DatasetManifest {
   std::string category;
   unsigned long long seed = 0;
   long long frame_count = 0;
-  std::string layout = "cpsim";  // also "centerpose" or "dope" for exports
+  std::string layout = "cpsim";               // also "centerpose" or "dope" for exports
   OrderedJson extra = OrderedJson::object();  // writer info (renderer settings, ...)
 };
 

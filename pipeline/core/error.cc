@@ -5,8 +5,7 @@
 
 namespace cpsim {
 namespace {
-std::string Compose(const std::string& source, const std::string& location,
-                    const std::string& expectation) {
+std::string Compose(const std::string& source, const std::string& location, const std::string& expectation) {
   std::string out = source.empty() ? std::string("<input>") : source;
   if (!location.empty()) out += ":" + location;
   out += ": " + expectation;
@@ -32,8 +31,8 @@ InputError::InputError(std::string source, std::string location, std::string exp
       expectation_(std::move(expectation)) {}
 
 void CheckFailed(const char* file, int line, const char* condition, const std::string& message) {
-  std::fprintf(stderr, "cpsim: internal error at %s:%d: check '%s' failed: %s\n", file, line,
-               condition, message.c_str());
+  std::fprintf(stderr, "cpsim: internal error at %s:%d: check '%s' failed: %s\n", file, line, condition,
+               message.c_str());
   std::fflush(stderr);
   std::abort();
 }

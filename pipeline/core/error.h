@@ -29,14 +29,13 @@ class InputError : public std::runtime_error {
 };
 
 // Aborts the program: a bug in cpsim, not a user error.
-[[noreturn]] void CheckFailed(const char* file, int line, const char* condition,
-                              const std::string& message);
+[[noreturn]] void CheckFailed(const char* file, int line, const char* condition, const std::string& message);
 
 }  // namespace cpsim
 
-#define CPSIM_CHECK(condition, message)                                     \
-  do {                                                                      \
-    if (!(condition)) {                                                     \
-      ::cpsim::CheckFailed(__FILE__, __LINE__, #condition, (message));      \
-    }                                                                       \
+#define CPSIM_CHECK(condition, message)                                \
+  do {                                                                 \
+    if (!(condition)) {                                                \
+      ::cpsim::CheckFailed(__FILE__, __LINE__, #condition, (message)); \
+    }                                                                  \
   } while (false)

@@ -4,12 +4,12 @@
 #include <cstddef>
 
 #include <ImfChannelList.h>
+#include <ImfCompression.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfIO.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
-#include <ImfCompression.h>
 
 #include "pipeline/core/camera.h"
 #include "pipeline/core/error.h"
@@ -87,7 +87,8 @@ ExrImage ReadExr(const std::filesystem::path& file) {
     const long long w = static_cast<long long>(dw.max.x) - dw.min.x + 1;
     const long long h = static_cast<long long>(dw.max.y) - dw.min.y + 1;
     if (w < 1 || h < 1 || w > kMaxImageSide || h > kMaxImageSide || w * h > kMaxImagePixels) {
-      throw InputError(file.string(), "dataWindow", "an image of at most " + std::to_string(kMaxImagePixels) + " pixels");
+      throw InputError(file.string(), "dataWindow",
+                       "an image of at most " + std::to_string(kMaxImagePixels) + " pixels");
     }
     ExrImage image;
     image.width = static_cast<int>(w);
@@ -99,7 +100,10 @@ ExrImage ReadExr(const std::filesystem::path& file) {
       c.name = it.name();
       const bool is_uint = it.channel().type == Imf::UINT;
       c.type = is_uint ? ExrChannel::Type::kUint : ExrChannel::Type::kFloat;
-      if (is_uint) c.u.assign(n, 0); else c.f.assign(n, 0.0f);
+      if (is_uint)
+        c.u.assign(n, 0);
+      else
+        c.f.assign(n, 0.0f);
       image.channels.push_back(std::move(c));
     }
     for (auto& c : image.channels) {
@@ -107,8 +111,10 @@ ExrImage ReadExr(const std::filesystem::path& file) {
       const size_t elem = is_uint ? sizeof(std::uint32_t) : sizeof(float);
       char* base = is_uint ? reinterpret_cast<char*>(c.u.data()) : reinterpret_cast<char*>(c.f.data());
       // Shift so that the data window's origin maps to element 0.
-      base -= (static_cast<long long>(dw.min.x) + static_cast<long long>(dw.min.y) * w) * static_cast<long long>(elem);
-      fb.insert(c.name, Imf::Slice(is_uint ? Imf::UINT : Imf::FLOAT, base, elem, elem * static_cast<size_t>(w)));
+      base -= (static_cast<long long>(dw.min.x) + static_cast<long long>(dw.min.y) * w) *
+              static_cast<long long>(elem);
+      fb.insert(c.name,
+                Imf::Slice(is_uint ? Imf::UINT : Imf::FLOAT, base, elem, elem * static_cast<size_t>(w)));
     }
     in.setFrameBuffer(fb);
     in.readPixels(dw.min.y, dw.max.y);

@@ -37,7 +37,7 @@ void WriteExr(const std::filesystem::path& file, const ExrImage& image);
 // kMaxImagePixels.
 ExrImage ReadExr(const std::filesystem::path& file);
 // Reads one float channel; throws InputError if it is missing.
-std::vector<float> ReadExrFloatChannel(const std::filesystem::path& file, const std::string& name,
-                                       int* width, int* height);
+std::vector<float> ReadExrFloatChannel(const std::filesystem::path& file, const std::string& name, int* width,
+                                       int* height);
 
 }  // namespace cpsim

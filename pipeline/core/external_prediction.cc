@@ -30,11 +30,13 @@ ExternalObject ObjectFromJson(const Json& j, const JsonPath& at) {
   o.score = GetNumber(Member(j, "score", at), at / "score", 0.0, 1.0);
   if (HasMember(j, "category")) {
     o.category = GetString(Member(j, "category", at), at / "category");
-    if (!o.category.empty()) CheckNameComponent(o.category, at.file(), "key '" + (at / "category").path() + "'");
+    if (!o.category.empty())
+      CheckNameComponent(o.category, at.file(), "key '" + (at / "category").path() + "'");
   }
   const bool has_pose = HasMember(j, "pose") || HasMember(j, "dims");
   const bool has_kps = HasMember(j, "keypoints_3d");
-  if (has_pose == has_kps) at.Fail("either \"pose\" and \"dims\", or \"keypoints_3d\" (exactly one of the two)");
+  if (has_pose == has_kps)
+    at.Fail("either \"pose\" and \"dims\", or \"keypoints_3d\" (exactly one of the two)");
   if (has_pose) {
     o.box.target_from_box = GetRigid3(Member(j, "pose", at), at / "pose");
     CheckVec3Bound(o.box.target_from_box.translation, at / "pose" / "translation");
@@ -47,7 +49,8 @@ ExternalObject ObjectFromJson(const Json& j, const JsonPath& at) {
     const Keypoints3 kps = GetKeypoints3(Member(j, "keypoints_3d", at), kat);
     for (size_t i = 0; i < kps.size(); ++i) CheckVec3Bound(kps[i], kat[i]);
     o.box = FitBox(kps);
-    if (!(o.box.dims.minCoeff() > 0.0) || !o.box.target_from_box.IsFinite()) kat.Fail("the 9 keypoints of a box");
+    if (!(o.box.dims.minCoeff() > 0.0) || !o.box.target_from_box.IsFinite())
+      kat.Fail("the 9 keypoints of a box");
     const Keypoints3 fitted = o.box.Keypoints();
     double worst = 0.0;
     for (int i = 0; i < kNumKeypoints; ++i) worst = std::max(worst, (fitted[i] - kps[i]).norm());
@@ -132,7 +135,8 @@ ExternalFrame ExternalFrameFromJson(const Json& j, const JsonPath& at) {
   f.frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", 0, 1000000000000LL);
   const Json& objects = Member(j, "objects", at);
   if (!objects.is_array()) (at / "objects").Fail("a list (empty where nothing was detected)");
-  for (size_t i = 0; i < objects.size(); ++i) f.objects.push_back(ObjectFromJson(objects[i], (at / "objects")[i]));
+  for (size_t i = 0; i < objects.size(); ++i)
+    f.objects.push_back(ObjectFromJson(objects[i], (at / "objects")[i]));
   return f;
 }
 
@@ -141,7 +145,8 @@ void ForEachExternalPrediction(const fs::path& dir, const std::function<void(Ext
                   [&](const Json& j, const JsonPath& at) { fn(ExternalFrameFromJson(j, at)); });
 }
 
-PredictedObject ToPredictedObject(const ExternalObject& o, ExternalUnits units, const Intrinsics& intrinsics) {
+PredictedObject ToPredictedObject(const ExternalObject& o, ExternalUnits units,
+                                  const Intrinsics& intrinsics) {
   PredictedObject p;
   p.category = o.category;
   p.score = o.score;

@@ -8,12 +8,14 @@
 //                            "units": "metres" | "unit_height", "source": "free text" (optional)}
 //   PRED/predictions.jsonl  {"dataset": NAME, "frame_index": N, "objects": [OBJECT, ...]}, one line per frame
 //   OBJECT                  {"score": s,                          required, [0, 1]: what AP ranks by
-//                            "category": "mug",                   optional ("" or absent: the frame's category)
-//                            "pose": {"quaternion_xyzw": [x, y, z, w], "translation": [x, y, z]},
-//                            "dims": [x, y, z],                   the box: object -> OpenCV camera frame, its sides
+//                            "category": "mug",                   optional ("" or absent: the frame's
+//                            category) "pose": {"quaternion_xyzw": [x, y, z, w], "translation": [x, y, z]},
+//                            "dims": [x, y, z],                   the box: object -> OpenCV camera frame, its
+//                            sides
 //                              or
-//                            "keypoints_3d": 9 x [x, y, z],       centre + 8 corners, Objectron order, camera frame
-//                            "keypoints_2d": 9 x [u, v]}          optional, pixels; default: the box's projection
+//                            "keypoints_3d": 9 x [x, y, z],       centre + 8 corners, Objectron order, camera
+//                            frame "keypoints_2d": 9 x [u, v]}          optional, pixels; default: the box's
+//                            projection
 //
 // Frames and units: the OpenCV camera frame of the frame's annotation (x right,
 // y down, z forward), the object frame of docs/frames.md (y up along the box's
@@ -69,15 +71,18 @@ ExternalPredictionMeta ReadExternalPredictionMeta(const std::filesystem::path& d
 // cuboid; 2D values within +-1e15 px. Errors name the file, line and key.
 ExternalFrame ExternalFrameFromJson(const Json& j, const JsonPath& at);
 // Streams predictions.jsonl one frame at a time.
-void ForEachExternalPrediction(const std::filesystem::path& dir, const std::function<void(ExternalFrame&&)>& fn);
+void ForEachExternalPrediction(const std::filesystem::path& dir,
+                               const std::function<void(ExternalFrame&&)>& fn);
 
 // The PredictedObject cpsim's evaluator reads: pose ok, cam_from_object and
 // dims of the box, kps_3d_cam its keypoints, kps_pnp the given keypoints_2d or
 // the projection with `intrinsics`, ct = kps_pnp[0], the displacement keypoints
 // = kps_pnp[1..8], bbox their bounds, obj_scale the relative dims, scale_method
 // "external", scale_ok = (units == metres), scale_factor = dims.y.
-PredictedObject ToPredictedObject(const ExternalObject& object, ExternalUnits units, const Intrinsics& intrinsics);
-FramePrediction ToFramePrediction(const ExternalFrame& frame, ExternalUnits units, const Intrinsics& intrinsics);
+PredictedObject ToPredictedObject(const ExternalObject& object, ExternalUnits units,
+                                  const Intrinsics& intrinsics);
+FramePrediction ToFramePrediction(const ExternalFrame& frame, ExternalUnits units,
+                                  const Intrinsics& intrinsics);
 
 // Writes meta.json and predictions.jsonl (atomically, as WritePredictions);
 // objects are written with pose + dims (and keypoints_2d when set).

@@ -30,8 +30,7 @@ Rigid3 CvFromGlPose(const Rigid3& cam_from_object_gl);
 // The OpenGL projection matrix P of the landscape sensor such that CenterPose's
 // rule above, applied to GlFromCvPoint(X), gives exactly intrinsics.Project(X)
 // for every X in front of the camera. near/far in metres set the depth rows.
-Mat4 CenterPoseProjectionMatrix(const Intrinsics& intrinsics, double near_m = 0.01,
-                                double far_m = 100.0);
+Mat4 CenterPoseProjectionMatrix(const Intrinsics& intrinsics, double near_m = 0.01, double far_m = 100.0);
 
 // CenterPose's projection rule (docs/reference.md#camera-frames) of an OpenGL-frame point.
 Vec2 CenterPoseProject(const Mat4& projection, const Vec3& p_gl, int width, int height);

@@ -26,7 +26,8 @@ void WriteAtomicWith(const fs::path& file, const std::function<void(const fs::pa
   std::error_code ec;
   if (!file.parent_path().empty()) {
     fs::create_directories(file.parent_path(), ec);
-    if (ec) throw InputError(file.parent_path().string(), "", "a folder cpsim can create (" + ec.message() + ")");
+    if (ec)
+      throw InputError(file.parent_path().string(), "", "a folder cpsim can create (" + ec.message() + ")");
   }
   const fs::path tmp = TempPathFor(file);
   try {
@@ -54,15 +55,23 @@ void WriteFileAtomic(const fs::path& file, const std::string& bytes) {
 
 std::string AccessProblem(const std::error_code& ec) {
   switch (ec.value()) {
-    case ENOENT: return "no such file or folder";
-    case ELOOP: return "a loop of symbolic links";
-    case ENAMETOOLONG: return "the name is too long for the file system";
+    case ENOENT:
+      return "no such file or folder";
+    case ELOOP:
+      return "a loop of symbolic links";
+    case ENAMETOOLONG:
+      return "the name is too long for the file system";
     case EACCES:
-    case EPERM: return "permission denied";
-    case ENOTDIR: return "a part of the path is not a folder";
-    case ENOSPC: return "the disk is full";
-    case EROFS: return "the file system is read-only";
-    default: return "cannot access it";
+    case EPERM:
+      return "permission denied";
+    case ENOTDIR:
+      return "a part of the path is not a folder";
+    case ENOSPC:
+      return "the disk is full";
+    case EROFS:
+      return "the file system is read-only";
+    default:
+      return "cannot access it";
   }
 }
 
@@ -78,23 +87,28 @@ std::string SizeText(std::uintmax_t bytes) {
 std::string DisplayPath(const fs::path& path) {
   const std::string s = path.string();
   if (s.size() <= 300) return s;
-  return s.substr(0, 150) + "..." + s.substr(s.size() - 140) + " (" + std::to_string(s.size()) + " characters)";
+  return s.substr(0, 150) + "..." + s.substr(s.size() - 140) + " (" + std::to_string(s.size()) +
+         " characters)";
 }
 
 std::uintmax_t CheckReadableFile(const fs::path& file, std::uintmax_t max_bytes, const std::string& what) {
   std::error_code ec;
   const fs::file_status st = fs::status(file, ec);
-  if (st.type() == fs::file_type::not_found) throw InputError(DisplayPath(file), "", what + " (no such file)");
+  if (st.type() == fs::file_type::not_found)
+    throw InputError(DisplayPath(file), "", what + " (no such file)");
   if (ec) throw InputError(DisplayPath(file), "", what + " (" + AccessProblem(ec) + ")");
-  if (st.type() == fs::file_type::directory) throw InputError(DisplayPath(file), "", what + " (it is a folder)");
+  if (st.type() == fs::file_type::directory)
+    throw InputError(DisplayPath(file), "", what + " (it is a folder)");
   if (st.type() != fs::file_type::regular) {
-    throw InputError(DisplayPath(file), "", what + " (it is not a regular file but a device, FIFO or socket)");
+    throw InputError(DisplayPath(file), "",
+                     what + " (it is not a regular file but a device, FIFO or socket)");
   }
   const std::uintmax_t size = fs::file_size(file, ec);
   if (ec) throw InputError(DisplayPath(file), "", what + " (" + AccessProblem(ec) + ")");
   if (size > max_bytes) {
-    throw InputError(DisplayPath(file), "",
-                     what + " of at most " + SizeText(max_bytes) + " (it has " + std::to_string(size) + " bytes)");
+    throw InputError(
+        DisplayPath(file), "",
+        what + " of at most " + SizeText(max_bytes) + " (it has " + std::to_string(size) + " bytes)");
   }
   return size;
 }
@@ -106,8 +120,9 @@ std::string ReadFileBytes(const fs::path& file, std::uintmax_t max_bytes, const 
   std::string bytes(static_cast<size_t>(size), '\0');
   in.read(bytes.data(), static_cast<std::streamsize>(size));
   if (static_cast<std::uintmax_t>(in.gcount()) != size) {
-    throw InputError(DisplayPath(file), "", what + " (read " + std::to_string(in.gcount()) + " of its " +
-                                                std::to_string(size) + " bytes; did it change while cpsim read it?)");
+    throw InputError(DisplayPath(file), "",
+                     what + " (read " + std::to_string(in.gcount()) + " of its " + std::to_string(size) +
+                         " bytes; did it change while cpsim read it?)");
   }
   return bytes;
 }
@@ -128,9 +143,11 @@ void CheckNameComponent(const std::string& name, const std::string& source, cons
   for (char& c : shown) {
     if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
   }
-  throw InputError(source, location,
-                   "a name of 1 to 128 characters from [A-Za-z0-9._-], not starting with '.' (it becomes a file "
-                   "or folder name), got '" + shown + "'");
+  throw InputError(
+      source, location,
+      "a name of 1 to 128 characters from [A-Za-z0-9._-], not starting with '.' (it becomes a file "
+      "or folder name), got '" +
+          shown + "'");
 }
 
 fs::path ResolvedPath(const fs::path& path) {
@@ -187,7 +204,8 @@ void CheckOutputApart(const NamedPath& out, const std::vector<NamedPath>& inputs
                                                               : "it contains";
     throw InputError(out.option + " '" + DisplayPath(out.path) + "'", "",
                      "an output apart from what the command reads (" + relation + " " + in.option + " '" +
-                         DisplayPath(in.path) + "'; cpsim never writes over its input, with or without --force)");
+                         DisplayPath(in.path) +
+                         "'; cpsim never writes over its input, with or without --force)");
   }
 }
 
@@ -197,7 +215,8 @@ std::string OutputMarkerKind(const fs::path& dir) {
   if (!fs::is_regular_file(file, ec)) return "";
   try {
     const Json j = Json::parse(ReadFileBytes(file, 4096), nullptr, /*allow_exceptions=*/false);
-    if (!j.is_object() || j.value("format", "") != "cpsim-output" || !j.contains("kind") || !j["kind"].is_string()) {
+    if (!j.is_object() || j.value("format", "") != "cpsim-output" || !j.contains("kind") ||
+        !j["kind"].is_string()) {
       return "";
     }
     return j["kind"].get<std::string>();
@@ -231,7 +250,8 @@ void PrepareOutputDir(const fs::path& dir, bool force, bool resume, const std::s
     if (!empty && !force && !resume) {
       throw InputError(DisplayPath(dir), "",
                        "an empty or new output folder; it exists and is not empty (pass --force to replace a "
-                       "previous cpsim " + kind + " output there or --resume to continue)");
+                       "previous cpsim " +
+                           kind + " output there or --resume to continue)");
     }
     if (!empty && !marker.empty() && marker != kind) {
       throw InputError(DisplayPath(dir), "",
@@ -240,24 +260,27 @@ void PrepareOutputDir(const fs::path& dir, bool force, bool resume, const std::s
     }
     if (!empty && force && !resume) {
       if (marker.empty()) {
-        throw InputError(DisplayPath(dir), "",
-                         "a previous cpsim output folder for --force to replace (it has no " +
-                             std::string(kOutputMarkerName) +
-                             ", so its files are not cpsim's, and cpsim never deletes them: move them away or choose "
-                             "another folder)");
+        throw InputError(
+            DisplayPath(dir), "",
+            "a previous cpsim output folder for --force to replace (it has no " +
+                std::string(kOutputMarkerName) +
+                ", so its files are not cpsim's, and cpsim never deletes them: move them away or choose "
+                "another folder)");
       }
       for (const auto& entry : fs::directory_iterator(dir, ec)) {
         fs::remove_all(entry.path(), ec);
         if (ec) {
-          throw InputError(DisplayPath(entry.path()), "",
-                           "a file cpsim can remove to replace its previous output (" + AccessProblem(ec) + ")");
+          throw InputError(
+              DisplayPath(entry.path()), "",
+              "a file cpsim can remove to replace its previous output (" + AccessProblem(ec) + ")");
         }
       }
     }
     // Remove temporaries left by an interrupted run.
     std::vector<fs::path> stale;
     for (const auto& entry : fs::recursive_directory_iterator(dir, ec)) {
-      if (entry.is_regular_file() && IsTempName(entry.path().filename().string())) stale.push_back(entry.path());
+      if (entry.is_regular_file() && IsTempName(entry.path().filename().string()))
+        stale.push_back(entry.path());
     }
     for (const auto& p : stale) fs::remove(p, ec);
   }

@@ -2,8 +2,8 @@
 // interrupted run never leaves a partial file under a final name.
 #pragma once
 
-#include <filesystem>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -32,13 +32,14 @@ bool IsTempName(const std::string& name);
 // most the size its format allows; only then is it opened. Each limit is far
 // above what a valid file of that format can hold at cpsim's own limits.
 inline constexpr std::uintmax_t kMiB = std::uintmax_t{1} << 20;
-inline constexpr std::uintmax_t kMaxJsonBytes = 64 * kMiB;        // one annotation, manifest, meta or report file
-inline constexpr std::uintmax_t kMaxJsonLinesBytes = 4096 * kMiB; // predictions.jsonl, records.jsonl (streamed)
-inline constexpr std::uintmax_t kMaxSceneBytes = 16 * kMiB;       // a scene file (YAML)
-inline constexpr std::uintmax_t kMaxImageBytes = 1024 * kMiB;     // a PNG/JPEG/EXR file (64 Mpixel at 16 bytes)
-inline constexpr std::uintmax_t kMaxNpyBytes = 1024 * kMiB;       // one .npy head
-inline constexpr std::uintmax_t kMaxModelBytes = 2048 * kMiB;     // an ONNX model (protobuf's own 2 GiB limit)
-inline constexpr std::uintmax_t kMaxAssetBytes = 1024 * kMiB;     // a mesh, texture or environment map
+inline constexpr std::uintmax_t kMaxJsonBytes = 64 * kMiB;  // one annotation, manifest, meta or report file
+inline constexpr std::uintmax_t kMaxJsonLinesBytes =
+    4096 * kMiB;                                               // predictions.jsonl, records.jsonl (streamed)
+inline constexpr std::uintmax_t kMaxSceneBytes = 16 * kMiB;    // a scene file (YAML)
+inline constexpr std::uintmax_t kMaxImageBytes = 1024 * kMiB;  // a PNG/JPEG/EXR file (64 Mpixel at 16 bytes)
+inline constexpr std::uintmax_t kMaxNpyBytes = 1024 * kMiB;    // one .npy head
+inline constexpr std::uintmax_t kMaxModelBytes = 2048 * kMiB;  // an ONNX model (protobuf's own 2 GiB limit)
+inline constexpr std::uintmax_t kMaxAssetBytes = 1024 * kMiB;  // a mesh, texture or environment map
 
 // Throws InputError(file, "", ...) unless `file` names a regular file (symbolic
 // links followed) of at most `max_bytes` bytes; returns its size. `what` names

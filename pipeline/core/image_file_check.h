@@ -68,7 +68,8 @@ inline void CheckEncodedImage(const std::string& bytes, const std::string& sourc
                          "expected a complete PNG file (chunk '" + type + "' is truncated)");
       }
       if (first && type != "IHDR") {
-        throw InputError(source, "byte " + std::to_string(pos), "expected a PNG file starting with an IHDR chunk");
+        throw InputError(source, "byte " + std::to_string(pos),
+                         "expected a PNG file starting with an IHDR chunk");
       }
       const std::uint32_t stored = internal::BigEndian32(b + pos + 8 + length);
       if (internal::Crc32(b + pos + 4, length + 4) != stored) {
@@ -79,7 +80,8 @@ inline void CheckEncodedImage(const std::string& bytes, const std::string& sourc
       first = false;
       if (type == "IEND") {
         if (pos != n) {
-          throw InputError(source, "byte " + std::to_string(pos), "expected nothing after the PNG IEND chunk");
+          throw InputError(source, "byte " + std::to_string(pos),
+                           "expected nothing after the PNG IEND chunk");
         }
         return;
       }

@@ -16,7 +16,8 @@ namespace {
 
 std::string LowerExtension(const std::filesystem::path& file) {
   std::string ext = file.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
 }
 
@@ -31,9 +32,9 @@ cv::Mat ReadImageFileBgr(const std::filesystem::path& file, int expected_width, 
   const bool is_jpeg = bytes.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF;
   const std::string ext = LowerExtension(file);
   if (ext == ".png" && !is_png) {
-    throw InputError(shown, "byte 0", what + " in PNG format, as its name says (" +
-                                          (is_jpeg ? std::string("it holds a JPEG") : std::string("no PNG signature")) +
-                                          ")");
+    throw InputError(shown, "byte 0",
+                     what + " in PNG format, as its name says (" +
+                         (is_jpeg ? std::string("it holds a JPEG") : std::string("no PNG signature")) + ")");
   }
   if ((ext == ".jpg" || ext == ".jpeg") && !is_jpeg) {
     throw InputError(shown, "byte 0", what + " in JPEG format, as its name says (no JPEG marker)");
@@ -48,10 +49,12 @@ cv::Mat ReadImageFileBgr(const std::filesystem::path& file, int expected_width, 
     image.release();
   }
   if (image.empty()) throw InputError(shown, "", what + " that decodes (the decoder refused its pixel data)");
-  if ((expected_width > 0 && image.cols != expected_width) || (expected_height > 0 && image.rows != expected_height)) {
-    throw InputError(shown, "", what + " of " + std::to_string(expected_width) + "x" + std::to_string(expected_height) +
-                                    " pixels, as the annotation says (it is " + std::to_string(image.cols) + "x" +
-                                    std::to_string(image.rows) + ")");
+  if ((expected_width > 0 && image.cols != expected_width) ||
+      (expected_height > 0 && image.rows != expected_height)) {
+    throw InputError(shown, "",
+                     what + " of " + std::to_string(expected_width) + "x" + std::to_string(expected_height) +
+                         " pixels, as the annotation says (it is " + std::to_string(image.cols) + "x" +
+                         std::to_string(image.rows) + ")");
   }
   return image;
 }
@@ -60,12 +63,13 @@ cv::Mat ReadFrameRgb(const std::filesystem::path& dataset_root, const FrameAnnot
   if (frame.rgb_file.empty()) {
     // A frame rendered without pixels (ground truth only): refused here, the
     // one place every pixel reader goes through, before any file is touched.
-    throw InputError(DisplayPath(dataset_root / "frames" / (FrameStem(frame.frame_index) + ".json")), "key 'image.rgb'",
-                     "a frame with an RGB image (it was rendered without pixels; 'cpsim render --scene DATASET/scene.yaml "
-                     "--frames N --out DATASET --resume', N the manifest's frame_count, renders them)");
+    throw InputError(
+        DisplayPath(dataset_root / "frames" / (FrameStem(frame.frame_index) + ".json")), "key 'image.rgb'",
+        "a frame with an RGB image (it was rendered without pixels; 'cpsim render --scene DATASET/scene.yaml "
+        "--frames N --out DATASET --resume', N the manifest's frame_count, renders them)");
   }
-  return ReadImageFileBgr(dataset_root / "frames" / frame.rgb_file, frame.intrinsics.width, frame.intrinsics.height,
-                          "the frame's rgb image");
+  return ReadImageFileBgr(dataset_root / "frames" / frame.rgb_file, frame.intrinsics.width,
+                          frame.intrinsics.height, "the frame's rgb image");
 }
 
 }  // namespace cpsim

@@ -26,7 +26,8 @@ inline int ResolveThreads(int requested) {
 // increasing order, so every lower index was claimed before a failure and runs
 // to its end, and a bad input is reported by the same one line every time.
 inline void ParallelFor(long long n, int threads, const std::function<void(long long)>& fn) {
-  threads = std::max(1, std::min<int>(ResolveThreads(threads), static_cast<int>(std::min<long long>(n, 1 << 20))));
+  threads =
+      std::max(1, std::min<int>(ResolveThreads(threads), static_cast<int>(std::min<long long>(n, 1 << 20))));
   if (n <= 0) return;
   if (threads == 1) {
     for (long long i = 0; i < n; ++i) fn(i);

@@ -14,12 +14,18 @@ namespace cpsim {
 
 std::string PoseStatusName(PoseStatus s) {
   switch (s) {
-    case PoseStatus::kOk: return "ok";
-    case PoseStatus::kTooFewPoints: return "too_few_points";
-    case PoseStatus::kSolverFailed: return "solver_failed";
-    case PoseStatus::kBehindCamera: return "behind_camera";
-    case PoseStatus::kPostCheck: return "post_check";
-    case PoseStatus::kNotRun: return "not_run";
+    case PoseStatus::kOk:
+      return "ok";
+    case PoseStatus::kTooFewPoints:
+      return "too_few_points";
+    case PoseStatus::kSolverFailed:
+      return "solver_failed";
+    case PoseStatus::kBehindCamera:
+      return "behind_camera";
+    case PoseStatus::kPostCheck:
+      return "post_check";
+    case PoseStatus::kNotRun:
+      return "not_run";
   }
   return "not_run";
 }
@@ -29,7 +35,8 @@ PoseStatus ParsePoseStatus(const std::string& name, const JsonPath& at) {
                        PoseStatus::kBehindCamera, PoseStatus::kPostCheck, PoseStatus::kNotRun}) {
     if (PoseStatusName(s) == name) return s;
   }
-  at.Fail("a pose status (ok, too_few_points, solver_failed, behind_camera, post_check, not_run), got '" + name + "'");
+  at.Fail("a pose status (ok, too_few_points, solver_failed, behind_camera, post_check, not_run), got '" +
+          name + "'");
 }
 
 namespace {
@@ -57,7 +64,8 @@ constexpr double kMaxPixels = 1e15;  // |coordinate| of 2D points and boxes, pix
 template <typename V>
 void CheckBound(const V& v, double bound, const JsonPath& at) {
   if (!(v.cwiseAbs().maxCoeff() <= bound)) {
-    at.Fail("values within +-" + std::string(bound == kMaxPixels ? "1e15 (pixels)" : "1e6 (metres or units)"));
+    at.Fail("values within +-" +
+            std::string(bound == kMaxPixels ? "1e15 (pixels)" : "1e6 (metres or units)"));
   }
 }
 
@@ -98,9 +106,26 @@ OrderedJson ToJson(const PredictedObject& p) {
 
 PredictedObject PredictedObjectFromJson(const Json& j, const JsonPath& at) {
   CheckKeys(j,
-            {"category", "score", "ct", "bbox", "kps_displacement_mean", "kps_heatmap_mean", "obj_scale",
-             "pose_status", "pnp_points", "cam_from_object", "location", "quaternion_xyzw", "dims", "kps_pnp",
-             "kps_3d_cam", "reprojection_error_px", "scale_method", "scale_ok", "scale_status", "scale_factor"},
+            {"category",
+             "score",
+             "ct",
+             "bbox",
+             "kps_displacement_mean",
+             "kps_heatmap_mean",
+             "obj_scale",
+             "pose_status",
+             "pnp_points",
+             "cam_from_object",
+             "location",
+             "quaternion_xyzw",
+             "dims",
+             "kps_pnp",
+             "kps_3d_cam",
+             "reprojection_error_px",
+             "scale_method",
+             "scale_ok",
+             "scale_status",
+             "scale_factor"},
             at);
   PredictedObject p;
   p.category = GetString(Member(j, "category", at), at / "category");
@@ -110,10 +135,13 @@ PredictedObject PredictedObjectFromJson(const Json& j, const JsonPath& at) {
     const auto b = GetNumbers(Member(j, "bbox", at), at / "bbox", 4);
     p.bbox = Box2{b[0], b[1], b[2], b[3]};
   }
-  p.kps_displacement_mean = PointsFromJson<kNumVertices>(Member(j, "kps_displacement_mean", at), at / "kps_displacement_mean");
-  p.kps_heatmap_mean = PointsFromJson<kNumVertices>(Member(j, "kps_heatmap_mean", at), at / "kps_heatmap_mean");
+  p.kps_displacement_mean =
+      PointsFromJson<kNumVertices>(Member(j, "kps_displacement_mean", at), at / "kps_displacement_mean");
+  p.kps_heatmap_mean =
+      PointsFromJson<kNumVertices>(Member(j, "kps_heatmap_mean", at), at / "kps_heatmap_mean");
   p.obj_scale = GetVec3(Member(j, "obj_scale", at), at / "obj_scale");
-  p.pose_status = ParsePoseStatus(GetString(Member(j, "pose_status", at), at / "pose_status"), at / "pose_status");
+  p.pose_status =
+      ParsePoseStatus(GetString(Member(j, "pose_status", at), at / "pose_status"), at / "pose_status");
   p.pnp_points = static_cast<int>(GetInt(Member(j, "pnp_points", at), at / "pnp_points", 0, 100000));
   p.cam_from_object = GetRigid3(Member(j, "cam_from_object", at), at / "cam_from_object");
   p.dims = GetVec3(Member(j, "dims", at), at / "dims");
@@ -145,7 +173,8 @@ PredictedObject PredictedObjectFromJson(const Json& j, const JsonPath& at) {
   if (!(p.scale_factor > 0.0 && p.scale_factor <= kMaxMetres)) {
     (at / "scale_factor").Fail("a positive scale factor (metres per model unit, at most 1e6)");
   }
-  if (p.PoseOk() && !(p.kps_3d_cam[0].z() > 0.0)) (at / "kps_3d_cam").Fail("a box in front of the camera (z > 0) for pose_status ok");
+  if (p.PoseOk() && !(p.kps_3d_cam[0].z() > 0.0))
+    (at / "kps_3d_cam").Fail("a box in front of the camera (z > 0) for pose_status ok");
   return p;
 }
 
@@ -163,15 +192,18 @@ FramePrediction FramePredictionFromJson(const Json& j, const JsonPath& at) {
   CheckKeys(j, {"dataset", "frame_index", "objects"}, at);
   FramePrediction f;
   f.dataset = GetString(Member(j, "dataset", at), at / "dataset");
-  if (!IsValidNameComponent(f.dataset)) (at / "dataset").Fail("a dataset name (one path component of [A-Za-z0-9._-])");
+  if (!IsValidNameComponent(f.dataset))
+    (at / "dataset").Fail("a dataset name (one path component of [A-Za-z0-9._-])");
   f.frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", 0, 1LL << 40);
   const Json& objects = Member(j, "objects", at);
   if (!objects.is_array()) (at / "objects").Fail("a list of detections");
-  for (size_t i = 0; i < objects.size(); ++i) f.objects.push_back(PredictedObjectFromJson(objects[i], (at / "objects")[i]));
+  for (size_t i = 0; i < objects.size(); ++i)
+    f.objects.push_back(PredictedObjectFromJson(objects[i], (at / "objects")[i]));
   return f;
 }
 
-void WritePredictions(const fs::path& dir, const PredictionMeta& meta, const std::vector<FramePrediction>& frames) {
+void WritePredictions(const fs::path& dir, const PredictionMeta& meta,
+                      const std::vector<FramePrediction>& frames) {
   OrderedJson m;
   m["format"] = "cpsim-predictions";
   m["version"] = meta.version;
@@ -184,14 +216,17 @@ void WritePredictions(const fs::path& dir, const PredictionMeta& meta, const std
 
 PredictionMeta ReadPredictionMeta(const fs::path& dir) {
   const fs::path file = dir / "meta.json";
-  if (!fs::exists(file)) throw InputError(dir.string(), "", "a prediction folder with meta.json (made by 'cpsim infer')");
+  if (!fs::exists(file))
+    throw InputError(dir.string(), "", "a prediction folder with meta.json (made by 'cpsim infer')");
   const Json j = ReadJsonFile(file);
   const JsonPath at(file.string());
   CheckKeys(j, {"format", "version", "info"}, at);
-  if (GetString(Member(j, "format", at), at / "format") != "cpsim-predictions") (at / "format").Fail("\"cpsim-predictions\"");
+  if (GetString(Member(j, "format", at), at / "format") != "cpsim-predictions")
+    (at / "format").Fail("\"cpsim-predictions\"");
   PredictionMeta meta;
   meta.version = static_cast<int>(GetInt(Member(j, "version", at), at / "version", 1, 1000));
-  if (meta.version != kPredictionVersion) (at / "version").Fail("prediction version " + std::to_string(kPredictionVersion));
+  if (meta.version != kPredictionVersion)
+    (at / "version").Fail("prediction version " + std::to_string(kPredictionVersion));
   const Json& info = Member(j, "info", at);
   if (!info.is_object()) (at / "info").Fail("an object");
   meta.info = OrderedJson::parse(info.dump());

@@ -30,11 +30,11 @@ inline constexpr double kInvalidKeypoint = -10000.0;
 // Outcome of pose estimation for one detection (a counted result, never NaN).
 enum class PoseStatus {
   kOk,
-  kTooFewPoints,   // fewer than 4 points for PnP
-  kSolverFailed,   // the solver returned no solution or a non-finite one
-  kBehindCamera,   // t_z < 0
-  kPostCheck,      // rejected by the reference's post-checks (docs/reference.md#post-checks)
-  kNotRun,         // pose estimation disabled
+  kTooFewPoints,  // fewer than 4 points for PnP
+  kSolverFailed,  // the solver returned no solution or a non-finite one
+  kBehindCamera,  // t_z < 0
+  kPostCheck,     // rejected by the reference's post-checks (docs/reference.md#post-checks)
+  kNotRun,        // pose estimation disabled
 };
 std::string PoseStatusName(PoseStatus s);
 PoseStatus ParsePoseStatus(const std::string& name, const JsonPath& at);
@@ -46,21 +46,22 @@ struct PredictedObject {
   Vec2 ct = Vec2::Zero();
   Box2 bbox;
   std::array<Vec2, kNumVertices> kps_displacement_mean = ZeroArray<Vec2, kNumVertices>();
-  std::array<Vec2, kNumVertices> kps_heatmap_mean = ZeroArray<Vec2, kNumVertices>();  // kInvalidKeypoint where invalid
-  Vec3 obj_scale = Vec3::Ones();  // predicted relative dims (x/y, 1, z/y)
+  std::array<Vec2, kNumVertices> kps_heatmap_mean =
+      ZeroArray<Vec2, kNumVertices>();  // kInvalidKeypoint where invalid
+  Vec3 obj_scale = Vec3::Ones();        // predicted relative dims (x/y, 1, z/y)
   // Pose.
   PoseStatus pose_status = PoseStatus::kNotRun;
-  int pnp_points = 0;              // points given to PnP
-  Rigid3 cam_from_object;          // OpenCV; translation metric iff scale_ok
-  Vec3 dims = Vec3::Ones();        // box dims used (relative dims times scale_factor)
-  Keypoints2 kps_pnp = ZeroKeypoints2();            // reprojected keypoints, pixels (0 = projected centre)
-  Keypoints3 kps_3d_cam = ZeroKeypoints3();         // camera frame
-  double reprojection_error_px = 0.0;  // RMS over the PnP points
+  int pnp_points = 0;                        // points given to PnP
+  Rigid3 cam_from_object;                    // OpenCV; translation metric iff scale_ok
+  Vec3 dims = Vec3::Ones();                  // box dims used (relative dims times scale_factor)
+  Keypoints2 kps_pnp = ZeroKeypoints2();     // reprojected keypoints, pixels (0 = projected centre)
+  Keypoints3 kps_3d_cam = ZeroKeypoints3();  // camera frame
+  double reprojection_error_px = 0.0;        // RMS over the PnP points
   // Scale recovery.
   std::string scale_method = "none";  // plane | height | depth | gt | none
   bool scale_ok = false;
   std::string scale_status = "not_run";
-  double scale_factor = 1.0;       // metres per unit-height model unit
+  double scale_factor = 1.0;  // metres per unit-height model unit
 
   bool PoseOk() const { return pose_status == PoseStatus::kOk; }
 };

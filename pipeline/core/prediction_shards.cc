@@ -114,20 +114,23 @@ void MergePredictionShards(const std::vector<fs::path>& shards, const fs::path& 
     const JsonPath at = JsonPath((f.dir / "meta.json").string()) / "info" / "shard";
     const std::string first_meta = (first.dir / "meta.json").string();
     if (f.shard.count != first.shard.count) {
-      (at / "count").Fail("the shard count of " + first_meta + " (" + std::to_string(first.shard.count) + ")");
+      (at / "count")
+          .Fail("the shard count of " + first_meta + " (" + std::to_string(first.shard.count) + ")");
     }
     if (f.frames != first.frames) {
       (at / "frames").Fail("the frame count of " + first_meta + " (" + std::to_string(first.frames) + ")");
     }
     if (f.meta_text != first.meta_text) {
       throw InputError((f.dir / "meta.json").string(), "",
-                       "the metadata of " + first_meta + " apart from info.shard (shards of one inference: same "
-                       "--data, same options)");
+                       "the metadata of " + first_meta +
+                           " apart from info.shard (shards of one inference: same "
+                           "--data, same options)");
     }
     const auto [it, inserted] = by_index.emplace(f.shard.index, k);
     if (!inserted) {
-      (at / "index").Fail("each shard once: shard " + f.shard.ToString() + " is also " +
-                          folders[it->second].dir.string());
+      (at / "index")
+          .Fail("each shard once: shard " + f.shard.ToString() + " is also " +
+                folders[it->second].dir.string());
     }
   }
   for (int i = 0; i < first.shard.count; ++i) {

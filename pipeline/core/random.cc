@@ -24,11 +24,13 @@ std::uint64_t SeedFor(std::uint64_t seed, std::string_view purpose,
   return h;
 }
 
-Rng Rng::FromPcgState(std::uint64_t initstate, std::uint64_t initseq) { return Rng(RawTag{}, initstate, initseq); }
+Rng Rng::FromPcgState(std::uint64_t initstate, std::uint64_t initseq) {
+  return Rng(RawTag{}, initstate, initseq);
+}
 
 double Rng::Uniform() {
-  const std::uint64_t hi = NextU32() >> 5;  // 27 bits
-  const std::uint64_t lo = NextU32() >> 6;  // 26 bits
+  const std::uint64_t hi = NextU32() >> 5;                                   // 27 bits
+  const std::uint64_t lo = NextU32() >> 6;                                   // 26 bits
   return static_cast<double>((hi << 26) | lo) * (1.0 / 9007199254740992.0);  // / 2^53
 }
 

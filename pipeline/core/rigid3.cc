@@ -50,16 +50,14 @@ Rigid3 Rigid3::FromMatrix4(const Mat4& m) {
   return Rigid3(r, m.block<3, 1>(0, 3));
 }
 
-bool Rigid3::IsFinite() const {
-  return rotation.coeffs().allFinite() && translation.allFinite();
-}
+bool Rigid3::IsFinite() const { return rotation.coeffs().allFinite() && translation.allFinite(); }
 
 std::string Rigid3::ToString() const {
   std::ostringstream os;
   os.precision(9);
   os << "Rigid3(q_xyzw=[" << rotation.x() << ", " << rotation.y() << ", " << rotation.z() << ", "
-     << rotation.w() << "], t=[" << translation.x() << ", " << translation.y() << ", "
-     << translation.z() << "])";
+     << rotation.w() << "], t=[" << translation.x() << ", " << translation.y() << ", " << translation.z()
+     << "])";
   return os.str();
 }
 

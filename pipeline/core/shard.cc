@@ -55,8 +55,9 @@ std::string Assign(const std::string& name, long long value) { return name + "="
 
 ResolvedShard Checked(long long index, long long count, const std::string& count_source, std::string origin) {
   if (count < 1 || count > kMaxShards) {
-    throw InputError(count_source, "",
-                     "a shard count in [1, " + std::to_string(kMaxShards) + "], got " + std::to_string(count));
+    throw InputError(
+        count_source, "",
+        "a shard count in [1, " + std::to_string(kMaxShards) + "], got " + std::to_string(count));
   }
   if (index >= count) {
     throw InputError(count_source, "",
@@ -72,15 +73,16 @@ ResolvedShard FromSlurm(int count, const EnvLookup& env) {
     // The array index is the shard index: what a resubmission of selected tasks
     // (--array=3,7 of a 0-based array of N) needs.
     return Checked(id, count, "--shard-count",
-                   "Slurm array task " + Assign("SLURM_ARRAY_TASK_ID", id) + " as shard index, --shard-count " +
-                       std::to_string(count));
+                   "Slurm array task " + Assign("SLURM_ARRAY_TASK_ID", id) +
+                       " as shard index, --shard-count " + std::to_string(count));
   }
   const long long n = EnvInt(env, "SLURM_ARRAY_TASK_COUNT", why);
   const long long lo = EnvInt(env, "SLURM_ARRAY_TASK_MIN", why);
   const long long hi = EnvInt(env, "SLURM_ARRAY_TASK_MAX", why);
   const long long step = env("SLURM_ARRAY_TASK_STEP") ? EnvInt(env, "SLURM_ARRAY_TASK_STEP", why) : 1;
-  const std::string array = Assign("SLURM_ARRAY_TASK_MIN", lo) + ", " + Assign("SLURM_ARRAY_TASK_MAX", hi) + ", " +
-                            Assign("SLURM_ARRAY_TASK_STEP", step) + ", " + Assign("SLURM_ARRAY_TASK_COUNT", n);
+  const std::string array = Assign("SLURM_ARRAY_TASK_MIN", lo) + ", " + Assign("SLURM_ARRAY_TASK_MAX", hi) +
+                            ", " + Assign("SLURM_ARRAY_TASK_STEP", step) + ", " +
+                            Assign("SLURM_ARRAY_TASK_COUNT", n);
   if (n < 1 || step < 1 || lo > hi || lo + (n - 1) * step != hi) {
     throw InputError("SLURM_ARRAY_TASK_COUNT", "",
                      "an evenly spaced Slurm array (--array=A-B or A-B:S) for --shard auto, got " + array +
@@ -99,7 +101,8 @@ ResolvedShard FromSlurm(int count, const EnvLookup& env) {
 ResolvedShard FromKubernetes(int count, const EnvLookup& env) {
   const long long index = EnvInt(env, "JOB_COMPLETION_INDEX", "a Kubernetes Indexed Job's pod has it");
   const std::string origin = "Kubernetes Indexed Job " + Assign("JOB_COMPLETION_INDEX", index);
-  if (count > 0) return Checked(index, count, "--shard-count", origin + ", --shard-count " + std::to_string(count));
+  if (count > 0)
+    return Checked(index, count, "--shard-count", origin + ", --shard-count " + std::to_string(count));
   if (!env("CPSIM_SHARD_COUNT")) {
     throw InputError("--shard-count", "",
                      "the shard count of a Kubernetes Indexed Job (JOB_COMPLETION_INDEX is set): pass "
@@ -111,21 +114,25 @@ ResolvedShard FromKubernetes(int count, const EnvLookup& env) {
 
 }  // namespace
 
-ResolvedShard ResolveShard(const std::string& text, int count, const EnvLookup& env, const std::string& source) {
+ResolvedShard ResolveShard(const std::string& text, int count, const EnvLookup& env,
+                           const std::string& source) {
   if (count < 0 || count > kMaxShards) {
-    throw InputError("--shard-count", "",
-                     "a shard count in [1, " + std::to_string(kMaxShards) + "], got " + std::to_string(count));
+    throw InputError(
+        "--shard-count", "",
+        "a shard count in [1, " + std::to_string(kMaxShards) + "], got " + std::to_string(count));
   }
   if (text != "auto") {
-    if (count > 0) throw InputError("--shard-count", "", "--shard auto (--shard " + text + " gives the count)");
+    if (count > 0)
+      throw InputError("--shard-count", "", "--shard auto (--shard " + text + " gives the count)");
     return {Shard::Parse(text, source), source + " " + text};
   }
   const bool slurm = env("SLURM_ARRAY_TASK_ID").has_value();
   const bool k8s = env("JOB_COMPLETION_INDEX").has_value();
   if (slurm && k8s) {
-    throw InputError(source, "",
-                     "one scheduler for --shard auto, but both SLURM_ARRAY_TASK_ID and JOB_COMPLETION_INDEX are set "
-                     "(pass --shard I/N)");
+    throw InputError(
+        source, "",
+        "one scheduler for --shard auto, but both SLURM_ARRAY_TASK_ID and JOB_COMPLETION_INDEX are set "
+        "(pass --shard I/N)");
   }
   if (slurm) return FromSlurm(count, env);
   if (k8s) return FromKubernetes(count, env);
@@ -134,9 +141,10 @@ ResolvedShard ResolveShard(const std::string& text, int count, const EnvLookup& 
                      "a Slurm array task for --shard auto, but this Slurm job is not an array (no "
                      "SLURM_ARRAY_TASK_ID): submit with sbatch --array=0-N-1, or pass --shard I/N");
   }
-  throw InputError(source, "",
-                   "a batch scheduler's environment for --shard auto: SLURM_ARRAY_TASK_ID (a Slurm array job) or "
-                   "JOB_COMPLETION_INDEX (a Kubernetes Indexed Job), neither is set; pass --shard I/N otherwise");
+  throw InputError(
+      source, "",
+      "a batch scheduler's environment for --shard auto: SLURM_ARRAY_TASK_ID (a Slurm array job) or "
+      "JOB_COMPLETION_INDEX (a Kubernetes Indexed Job), neither is set; pass --shard I/N otherwise");
 }
 
 }  // namespace cpsim

@@ -9,11 +9,13 @@ namespace cpsim {
 
 bool StrategyRunsOnDecodedRows(Strategy strategy) { return strategy != Strategy::kSampling; }
 
-size_t TaoRowsToDetections(const Heads& heads, const DecodeOptions& o, double min_score, std::vector<Detection>* out) {
+size_t TaoRowsToDetections(const Heads& heads, const DecodeOptions& o, double min_score,
+                           std::vector<Detection>* out) {
   CPSIM_CHECK(heads.decoded != nullptr && out != nullptr, "decoded heads");
   if (!StrategyRunsOnDecodedRows(o.strategy)) {
     throw InputError("decoded heads", "strategy '" + StrategyName(o.strategy) + "'",
-                     "expected displacement, disp_heatmap, heatmap or distance for a model in the decoded layout (sampling "
+                     "expected displacement, disp_heatmap, heatmap or distance for a model in the decoded "
+                     "layout (sampling "
                      "needs the dense vertex heatmaps, which such a model does not output)");
   }
   const std::vector<TaoDecodedRow>& rows = heads.decoded->rows;

@@ -1,10 +1,10 @@
 #include "pipeline/eval/evaluator.h"
 
 #include <algorithm>
-#include <set>
-#include <tuple>
 #include <cmath>
 #include <numeric>
+#include <set>
+#include <tuple>
 
 #include "pipeline/core/error.h"
 #include "pipeline/eval/ap.h"
@@ -430,7 +430,8 @@ CategoryReport ReportCategory(const RecordSet& set, int cidx,
         ap[t] = FrameOrderAveragePrecision(per_frame, num_gt);
       } else {
         std::vector<char> hits(ranked.size());
-        for (size_t k = 0; k < ranked.size(); ++k) hits[k] = IsHit(ranked[k]->values[mi], thr, higher) ? 1 : 0;
+        for (size_t k = 0; k < ranked.size(); ++k)
+          hits[k] = IsHit(ranked[k]->values[mi], thr, higher) ? 1 : 0;
         ap[t] = RankedAveragePrecision(hits, num_gt);
       }
     }

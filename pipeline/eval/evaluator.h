@@ -61,7 +61,7 @@ struct PredictionCounts {
   long long evaluated = 0;  // in counted frames
   long long matched = 0;    // outcome matched (metrics measured)
   long long unmatched = 0;
-  long long duplicates = 0;                        // strict protocol
+  long long duplicates = 0;  // strict protocol
   // Matched predictions whose GT a higher-ranked matched prediction of the same
   // frame had already matched: possible only under nearest matching (centerpose,
   // objectron), where each still counts as a true positive (recall can exceed 1).

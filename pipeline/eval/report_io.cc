@@ -19,11 +19,15 @@ OrderedJson CategoryJson(const CategoryReport& c) {
       {"predictions", c.frames.predictions}, {"predictions_skipped", c.frames.predictions_skipped}};
   OrderedJson failures = OrderedJson::object();
   for (const auto& [k, v] : c.predictions.pose_failures) failures[k] = v;
-  j["predictions"] = {{"evaluated", c.predictions.evaluated},       {"matched", c.predictions.matched},
-                      {"unmatched", c.predictions.unmatched},       {"duplicates", c.predictions.duplicates},
+  j["predictions"] = {{"evaluated", c.predictions.evaluated},
+                      {"matched", c.predictions.matched},
+                      {"unmatched", c.predictions.unmatched},
+                      {"duplicates", c.predictions.duplicates},
                       {"shared_gt", c.predictions.shared_gt},
-                      {"pose_failed", c.predictions.pose_failed},   {"invalid", c.predictions.invalid},
-                      {"scale_failed", c.predictions.scale_failed}, {"pose_failures", failures}};
+                      {"pose_failed", c.predictions.pose_failed},
+                      {"invalid", c.predictions.invalid},
+                      {"scale_failed", c.predictions.scale_failed},
+                      {"pose_failures", failures}};
   j["gt_denominator"] = c.gt_denominator;
   j["headline"] = {{"ap_iou_50", OptJson(c.ApIou50())},
                    {"mean_error_2d", OptJson(c.MeanError2d())},
@@ -124,21 +128,24 @@ std::string ApAboveOneNote(const EvalReport& report) {
   }
   if (!any) return "";
   const PredictionCounts& p = report.mean.predictions;
-  std::string note = "some AP values exceed 1: more predictions counted as hits than there are GT, which the "
-                     "reference's AP formula allows (recall above 1).";
+  std::string note =
+      "some AP values exceed 1: more predictions counted as hits than there are GT, which the "
+      "reference's AP formula allows (recall above 1).";
   auto predictions = [](long long n, const char* what) {
     return std::to_string(n) + " " + what + (n == 1 ? " prediction" : " predictions");
   };
   if (p.shared_gt > 0) {
-    note += " " + predictions(p.shared_gt, "matched") +
-            " landed on a GT already matched in its frame; nearest matching counts each as a true positive (the "
-            "strict protocol counts them as false positives).";
+    note +=
+        " " + predictions(p.shared_gt, "matched") +
+        " landed on a GT already matched in its frame; nearest matching counts each as a true positive (the "
+        "strict protocol counts them as false positives).";
   }
   if (at_worst_threshold && p.evaluated > p.matched) {
-    note += " At the thresholds that a worst value passes (IoU 0, each error metric's largest threshold) the " +
-            predictions(p.evaluated - p.matched, "unmatched, duplicate, failed or invalid") +
-            (p.evaluated - p.matched == 1 ? " counts" : " count") +
-            " as hits with their worst values, under every protocol, as in the reference.";
+    note +=
+        " At the thresholds that a worst value passes (IoU 0, each error metric's largest threshold) the " +
+        predictions(p.evaluated - p.matched, "unmatched, duplicate, failed or invalid") +
+        (p.evaluated - p.matched == 1 ? " counts" : " count") +
+        " as hits with their worst values, under every protocol, as in the reference.";
   }
   return note;
 }
@@ -186,7 +193,8 @@ std::string ReportToMarkdown(const EvalReport& report) {
   os << "\n## Counts\n\n";
   os << "| category | frames | counted | GT | GT kept | recall denominator | predictions | skipped | "
         "evaluated | "
-        "matched | of which on an already matched GT | unmatched | duplicates (strict: FP) | pose failed | invalid | "
+        "matched | of which on an already matched GT | unmatched | duplicates (strict: FP) | pose failed | "
+        "invalid | "
         "scale failed |\n";
   os << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const CategoryReport* c : rows) {
@@ -195,7 +203,8 @@ std::string ReportToMarkdown(const EvalReport& report) {
     os << "| " << c->category << " | " << f.frames << " | " << f.frames_counted << " | " << f.gt_objects
        << " | " << f.gt_kept << " | " << c->gt_denominator << " | " << f.predictions << " | "
        << f.predictions_skipped << " | " << p.evaluated << " | " << p.matched << " | " << p.shared_gt << " | "
-       << p.unmatched << " | " << p.duplicates << " | " << p.pose_failed << " | " << p.invalid << " | " << p.scale_failed << " |\n";
+       << p.unmatched << " | " << p.duplicates << " | " << p.pose_failed << " | " << p.invalid << " | "
+       << p.scale_failed << " |\n";
   }
   os << "\nPose failures by status (all categories):";
   if (report.mean.predictions.pose_failures.empty()) os << " none";
@@ -218,7 +227,8 @@ std::string ReportToMarkdown(const EvalReport& report) {
 std::string ReportToCsv(const EvalReport& report) {
   std::ostringstream os;
   os << "category,protocol,frames,frames_counted,gt_objects,gt_kept,gt_denominator,predictions,"
-        "predictions_skipped,evaluated,matched,shared_gt,unmatched,duplicates,pose_failed,invalid,scale_failed,"
+        "predictions_skipped,evaluated,matched,shared_gt,unmatched,duplicates,pose_failed,invalid,scale_"
+        "failed,"
         "ap_iou_50,mean_error_2d,ap_azimuth_15,ap_elevation_10,mean_error_2d_all";
   for (int m = 0; m < kNumMetrics; ++m) {
     if (m != kMetricError2d)
@@ -241,8 +251,8 @@ std::string ReportToCsv(const EvalReport& report) {
     os << CsvField(c->category) << "," << ProtocolName(report.options.protocol) << "," << f.frames << ","
        << f.frames_counted << "," << f.gt_objects << "," << f.gt_kept << "," << c->gt_denominator << ","
        << f.predictions << "," << f.predictions_skipped << "," << p.evaluated << "," << p.matched << ","
-       << p.shared_gt << "," << p.unmatched << "," << p.duplicates << "," << p.pose_failed << "," << p.invalid << ","
-       << p.scale_failed << "," << Full(c->ApIou50()) << "," << Full(c->MeanError2d()) << ","
+       << p.shared_gt << "," << p.unmatched << "," << p.duplicates << "," << p.pose_failed << "," << p.invalid
+       << "," << p.scale_failed << "," << Full(c->ApIou50()) << "," << Full(c->MeanError2d()) << ","
        << Full(c->ApAzimuth15()) << "," << Full(c->ApElevation10()) << "," << Full(c->mean_error_2d_all);
     for (int m = 0; m < kNumMetrics; ++m) {
       if (m != kMetricError2d) os << "," << Full(c->metrics[m].mean);

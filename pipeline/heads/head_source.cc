@@ -42,13 +42,16 @@ HeadSourceSpec ParseHeadSourceSpec(const std::string& text, const std::string& s
     spec.preset = has_arg ? arg : "typical";
     const auto& names = SyntheticPresetNames();
     auto ends_with = [&](const std::string& suffix) {
-      return arg.size() > suffix.size() && arg.compare(arg.size() - suffix.size(), suffix.size(), suffix) == 0;
+      return arg.size() > suffix.size() &&
+             arg.compare(arg.size() - suffix.size(), suffix.size(), suffix) == 0;
     };
     if (std::find(names.begin(), names.end(), spec.preset) == names.end()) {
       if (arg.find('/') == std::string::npos && !ends_with(".yaml") && !ends_with(".yml")) {
-        throw InputError(source, where,
-                         "expected a synthetic preset among oracle, clean, typical, hard, or a preset file (a path "
-                         "with a '/' or ending in .yaml), got '" + spec.preset + "'");
+        throw InputError(
+            source, where,
+            "expected a synthetic preset among oracle, clean, typical, hard, or a preset file (a path "
+            "with a '/' or ending in .yaml), got '" +
+                spec.preset + "'");
       }
       spec.preset.clear();
       spec.preset_file = arg;

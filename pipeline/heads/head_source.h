@@ -28,9 +28,9 @@ namespace cpsim {
 struct HeadSourceSpec {
   enum class Kind { kOracle, kSynthetic, kNpy, kOnnx };
   Kind kind = Kind::kOracle;
-  std::string preset;          // kSynthetic: the preset name ("" when preset_file is set)
+  std::string preset;                 // kSynthetic: the preset name ("" when preset_file is set)
   std::filesystem::path preset_file;  // kSynthetic: a preset file (synthetic:FILE), or empty
-  std::filesystem::path path;  // kNpy: the folder; kOnnx: the model file
+  std::filesystem::path path;         // kNpy: the folder; kOnnx: the model file
 
   // Canonical text ("synthetic:typical", "npy:/data/heads", ...).
   std::string ToString() const;

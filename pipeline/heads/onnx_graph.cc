@@ -22,7 +22,9 @@ std::string OnnxValueInfo::ShapeString() const {
   return s.empty() ? "(a scalar)" : s;
 }
 
-std::string NetworkInputSize::ToString() const { return std::to_string(width) + "x" + std::to_string(height); }
+std::string NetworkInputSize::ToString() const {
+  return std::to_string(width) + "x" + std::to_string(height);
+}
 
 namespace {
 
@@ -62,7 +64,8 @@ OnnxGraphInfo ReadOnnxGraphInfo(const std::filesystem::path& model) {
   // (and the whole message by 2 GiB): a truncated or garbage file fails here.
   onnx::ModelProto proto;
   if (!proto.ParseFromIstream(&in)) {
-    throw InputError(file, "", "expected an ONNX model (the file is not a valid ONNX protobuf: truncated or not a model)");
+    throw InputError(
+        file, "", "expected an ONNX model (the file is not a valid ONNX protobuf: truncated or not a model)");
   }
   if (!proto.has_graph()) throw InputError(file, "", "expected an ONNX model (the file holds no graph)");
   const onnx::GraphProto& graph = proto.graph();
@@ -74,11 +77,13 @@ OnnxGraphInfo ReadOnnxGraphInfo(const std::filesystem::path& model) {
     if (initializers.count(v.name()) == 0) info.inputs.push_back(Info(v));
   }
   for (const auto& v : graph.output()) info.outputs.push_back(Info(v));
-  if (info.inputs.empty()) throw InputError(file, "graph inputs", "expected an ONNX model with an image input (the graph has none)");
+  if (info.inputs.empty())
+    throw InputError(file, "graph inputs", "expected an ONNX model with an image input (the graph has none)");
   return info;
 }
 
-std::optional<NetworkInputSize> DeclaredInputSize(const OnnxGraphInfo& graph, const std::filesystem::path& model) {
+std::optional<NetworkInputSize> DeclaredInputSize(const OnnxGraphInfo& graph,
+                                                  const std::filesystem::path& model) {
   const std::string file = DisplayPath(model);
   CPSIM_CHECK(!graph.inputs.empty(), "ReadOnnxGraphInfo guarantees an input");
   const OnnxValueInfo& in = graph.inputs.front();
@@ -109,13 +114,15 @@ std::vector<std::string> OutputNames(const OnnxGraphInfo& graph) {
   return names;
 }
 
-NetworkInputSize ResolveOnnxInputSize(const std::filesystem::path& model, const std::optional<NetworkInputSize>& given,
+NetworkInputSize ResolveOnnxInputSize(const std::filesystem::path& model,
+                                      const std::optional<NetworkInputSize>& given,
                                       const std::string& option) {
   return ResolveOnnxInputSize(ReadOnnxGraphInfo(model), model, given, option);
 }
 
 NetworkInputSize ResolveOnnxInputSize(const OnnxGraphInfo& graph, const std::filesystem::path& model,
-                                      const std::optional<NetworkInputSize>& given, const std::string& option) {
+                                      const std::optional<NetworkInputSize>& given,
+                                      const std::string& option) {
   const std::optional<NetworkInputSize> declared = DeclaredInputSize(graph, model);
   const std::string file = DisplayPath(model);
   const OnnxValueInfo& in = graph.inputs.front();
@@ -123,8 +130,8 @@ NetworkInputSize ResolveOnnxInputSize(const OnnxGraphInfo& graph, const std::fil
   if (declared) {
     if (given && !(*given == *declared)) {
       throw InputError(option, "",
-                       "expected the input size that " + file + " declares, " + declared->ToString() + " (WxH; its " +
-                           input + "), or no " + option + "; got " + given->ToString());
+                       "expected the input size that " + file + " declares, " + declared->ToString() +
+                           " (WxH; its " + input + "), or no " + option + "; got " + given->ToString());
     }
     return *declared;
   }

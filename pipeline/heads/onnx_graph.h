@@ -59,7 +59,8 @@ struct NetworkInputSize {
 // not an image batch cpsim can feed: rank other than 4, a fixed batch other
 // than 1, a fixed channel count other than 3, or fixed sides that are not
 // positive multiples of 32 up to kMaxInputSide.
-std::optional<NetworkInputSize> DeclaredInputSize(const OnnxGraphInfo& graph, const std::filesystem::path& model);
+std::optional<NetworkInputSize> DeclaredInputSize(const OnnxGraphInfo& graph,
+                                                  const std::filesystem::path& model);
 
 // The network input size to run `model` at, given the size the user asked for
 // (`given`, named `option` in messages; nullopt when the option was not given):

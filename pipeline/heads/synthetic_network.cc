@@ -300,7 +300,8 @@ constexpr char kPresetFormat[] = "cpsim-synthetic-preset";
 constexpr int kPresetVersion = 1;
 
 std::string At(const YAML::Mark& m, const std::string& key) {
-  std::string s = std::to_string(m.line < 0 ? 1 : m.line + 1) + ":" + std::to_string(m.column < 0 ? 1 : m.column + 1);
+  std::string s =
+      std::to_string(m.line < 0 ? 1 : m.line + 1) + ":" + std::to_string(m.column < 0 ? 1 : m.column + 1);
   if (!key.empty()) s += " (key '" + key + "')";
   return s;
 }
@@ -316,8 +317,9 @@ std::string Shown(const YAML::Node& n) {
 
 // The entries of a mapping node, refusing non-scalar and repeated keys.
 std::vector<std::pair<std::string, YAML::Node>> MapEntries(const YAML::Node& node, const std::string& source,
-                                                          const std::string& path) {
-  if (!node.IsMap()) throw InputError(source, At(node.Mark(), path), "expected a mapping of keys, got " + Shown(node));
+                                                           const std::string& path) {
+  if (!node.IsMap())
+    throw InputError(source, At(node.Mark(), path), "expected a mapping of keys, got " + Shown(node));
   std::vector<std::pair<std::string, YAML::Node>> out;
   std::set<std::string> seen;
   for (auto it = node.begin(); it != node.end(); ++it) {
@@ -326,14 +328,17 @@ std::vector<std::pair<std::string, YAML::Node>> MapEntries(const YAML::Node& nod
       throw InputError(source, At(it->first.Mark(), path), "expected plain keys, got " + Shown(it->first));
     }
     const std::string k = it->first.Scalar();
-    if (!seen.insert(k).second) throw InputError(source, At(it->first.Mark(), key_path + k), "expected each key once");
+    if (!seen.insert(k).second)
+      throw InputError(source, At(it->first.Mark(), key_path + k), "expected each key once");
     out.emplace_back(k, it->second);
   }
   return out;
 }
 
-std::string ScalarText(const YAML::Node& n, const std::string& source, const std::string& key, const char* what) {
-  if (!n.IsScalar()) throw InputError(source, At(n.Mark(), key), std::string("expected ") + what + ", got " + Shown(n));
+std::string ScalarText(const YAML::Node& n, const std::string& source, const std::string& key,
+                       const char* what) {
+  if (!n.IsScalar())
+    throw InputError(source, At(n.Mark(), key), std::string("expected ") + what + ", got " + Shown(n));
   return n.Scalar();
 }
 
@@ -379,9 +384,11 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
       void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
       void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
       void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
-      void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+      void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                           YAML::EmitterStyle::value) override {}
       void OnSequenceEnd() override {}
-      void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+      void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                      YAML::EmitterStyle::value) override {}
       void OnMapEnd() override {}
     } counter(&documents);
     for (int k = 0; k < 2 && parser.HandleNextDocument(counter); ++k) {
@@ -392,7 +399,8 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
   }
   if (documents > 1) throw InputError(source, "", "expected one YAML document, got more");
   if (!doc.IsDefined() || doc.IsNull()) {
-    throw InputError(source, "1:1", "expected a synthetic-network preset (format: " + std::string(kPresetFormat) + ")");
+    throw InputError(source, "1:1",
+                     "expected a synthetic-network preset (format: " + std::string(kPresetFormat) + ")");
   }
   SyntheticPresetFile out;
   const auto entries = MapEntries(doc, source, "");
@@ -402,12 +410,14 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
   for (const auto& [key, value] : entries) {
     if (key == "format") {
       if (ScalarText(value, source, key, "a string") != kPresetFormat) {
-        throw InputError(source, At(value.Mark(), key), std::string("expected '") + kPresetFormat + "', got " + Shown(value));
+        throw InputError(source, At(value.Mark(), key),
+                         std::string("expected '") + kPresetFormat + "', got " + Shown(value));
       }
       has_format = true;
     } else if (key == "version") {
       if (ScalarText(value, source, key, "an integer") != std::to_string(kPresetVersion)) {
-        throw InputError(source, At(value.Mark(), key), "expected version " + std::to_string(kPresetVersion) + ", got " + Shown(value));
+        throw InputError(source, At(value.Mark(), key),
+                         "expected version " + std::to_string(kPresetVersion) + ", got " + Shown(value));
       }
       has_version = true;
     } else if (key == "description") {
@@ -415,21 +425,26 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
     } else if (key == "base") {
       out.base = ScalarText(value, source, key, "a preset name");
       if (std::find(kPresetNames.begin(), kPresetNames.end(), out.base) == kPresetNames.end()) {
-        throw InputError(source, At(value.Mark(), key), "expected one of oracle, clean, typical, hard, got " + Shown(value));
+        throw InputError(source, At(value.Mark(), key),
+                         "expected one of oracle, clean, typical, hard, got " + Shown(value));
       }
     } else if (key == "parameters") {
       parameters = &value;
     } else if (key == "uncertainty") {
       uncertainty = &value;
     } else {
-      throw InputError(source, At(value.Mark(), key),
-                       "expected one of the keys format, version, description, base, parameters, uncertainty; "
-                       "unknown key");
+      throw InputError(
+          source, At(value.Mark(), key),
+          "expected one of the keys format, version, description, base, parameters, uncertainty; "
+          "unknown key");
     }
   }
-  if (!has_format) throw InputError(source, "key 'format'", std::string("expected 'format: ") + kPresetFormat + "'");
-  if (!has_version) throw InputError(source, "key 'version'", "expected 'version: " + std::to_string(kPresetVersion) + "'");
-  if (parameters == nullptr) throw InputError(source, "key 'parameters'", "expected a mapping of error-model parameters");
+  if (!has_format)
+    throw InputError(source, "key 'format'", std::string("expected 'format: ") + kPresetFormat + "'");
+  if (!has_version)
+    throw InputError(source, "key 'version'", "expected 'version: " + std::to_string(kPresetVersion) + "'");
+  if (parameters == nullptr)
+    throw InputError(source, "key 'parameters'", "expected a mapping of error-model parameters");
   out.options = SyntheticPreset(out.base.empty() ? "typical" : out.base, source);
   std::string known;
   for (const Param& p : kParams) known += (known.empty() ? "" : ", ") + std::string(p.name);
@@ -437,11 +452,13 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
     const std::string path = "parameters." + key;
     const Param* p = FindParam(key);
     if (p == nullptr) {
-      throw InputError(source, At(value.Mark(), path), "expected an error-model parameter (" + known + "); unknown key");
+      throw InputError(source, At(value.Mark(), path),
+                       "expected an error-model parameter (" + known + "); unknown key");
     }
     const double d = ScalarNumber(value, source, path);
     if (!(d >= p->lo && d <= p->hi)) {
-      throw InputError(source, At(value.Mark(), path), "expected a value in [" + Num(p->lo) + ", " + Num(p->hi) + "], got " + Shown(value));
+      throw InputError(source, At(value.Mark(), path),
+                       "expected a value in [" + Num(p->lo) + ", " + Num(p->hi) + "], got " + Shown(value));
     }
     out.options.*(p->field) = d;
     out.listed.push_back(key);
@@ -455,7 +472,8 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
     }
   }
   if (out.options.fp_score_max < out.options.fp_score_min) {
-    throw InputError(source, "key 'parameters.fp_score_max'", "expected a value >= fp_score_min (" + Num(out.options.fp_score_min) + ")");
+    throw InputError(source, "key 'parameters.fp_score_max'",
+                     "expected a value >= fp_score_min (" + Num(out.options.fp_score_min) + ")");
   }
   if (uncertainty != nullptr) {
     for (const auto& [key, value] : MapEntries(*uncertainty, source, "uncertainty")) {
@@ -464,7 +482,9 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
         throw InputError(source, At(value.Mark(), path), "expected a parameter listed under 'parameters'");
       }
       const double d = ScalarNumber(value, source, path);
-      if (!(d >= 0.0)) throw InputError(source, At(value.Mark(), path), "expected a standard error >= 0, got " + Shown(value));
+      if (!(d >= 0.0))
+        throw InputError(source, At(value.Mark(), path),
+                         "expected a standard error >= 0, got " + Shown(value));
       out.uncertainty.emplace_back(key, d);
     }
   }

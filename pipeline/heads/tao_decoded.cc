@@ -11,10 +11,10 @@
 namespace cpsim {
 
 bool TaoDecodedRow::operator==(const TaoDecodedRow& o) const {
-  return score == o.score && class_id == o.class_id && bbox.x_min == o.bbox.x_min && bbox.y_min == o.bbox.y_min &&
-         bbox.x_max == o.bbox.x_max && bbox.y_max == o.bbox.y_max && kps == o.kps &&
-         kps_displacement_mean == o.kps_displacement_mean && kps_heatmap_mean == o.kps_heatmap_mean &&
-         obj_scale == o.obj_scale;
+  return score == o.score && class_id == o.class_id && bbox.x_min == o.bbox.x_min &&
+         bbox.y_min == o.bbox.y_min && bbox.x_max == o.bbox.x_max && bbox.y_max == o.bbox.y_max &&
+         kps == o.kps && kps_displacement_mean == o.kps_displacement_mean &&
+         kps_heatmap_mean == o.kps_heatmap_mean && obj_scale == o.obj_scale;
 }
 
 int TaoDecodedRows::num_classes() const {
@@ -29,7 +29,9 @@ bool Has(const std::vector<std::string>& outputs, const char* name) {
 }
 }  // namespace
 
-bool IsTaoDecodedLayout(const std::vector<std::string>& outputs) { return MissingTaoOutputs(outputs).empty(); }
+bool IsTaoDecodedLayout(const std::vector<std::string>& outputs) {
+  return MissingTaoOutputs(outputs).empty();
+}
 
 bool LooksLikeTaoDecodedLayout(const std::vector<std::string>& outputs) {
   for (const char* n : {"bboxes", "obj_scale", "kps_displacement_mean", "kps_heatmap_mean"}) {
@@ -74,8 +76,8 @@ TaoDecodedRows ReadTaoDecodedOutputs(const std::vector<cv::Mat>& outs, const std
   }
   auto value = [&](int out, int row, int k) -> double {
     const int width = kTaoOutputWidths[static_cast<size_t>(out)];
-    const float v = data[static_cast<size_t>(out)][static_cast<size_t>(row) * static_cast<size_t>(width) +
-                                                   static_cast<size_t>(k)];
+    const float v = data[static_cast<size_t>(out)]
+                        [static_cast<size_t>(row) * static_cast<size_t>(width) + static_cast<size_t>(k)];
     const bool sentinel = out == 6 && v == static_cast<float>(kInvalidKeypoint);
     if (!std::isfinite(v) || (!sentinel && std::abs(v) > kMaxRegressionHeadValue)) {
       std::ostringstream s;
@@ -91,13 +93,14 @@ TaoDecodedRows ReadTaoDecodedOutputs(const std::vector<cv::Mat>& outs, const std
     const std::string at = " at (row " + std::to_string(r) + ")";
     row.score = value(1, r, 0);
     if (!(row.score >= 0.0 && row.score <= 1.0)) {
-      throw InputError(file, "output 'scores'" + at, "expected a score in [0, 1], got " + std::to_string(row.score));
+      throw InputError(file, "output 'scores'" + at,
+                       "expected a score in [0, 1], got " + std::to_string(row.score));
     }
     const double cls = value(3, r, 0);
     if (!(cls >= 0.0 && cls < kTaoMaxClasses && cls == std::floor(cls))) {
       throw InputError(file, "output 'clses'" + at,
-                       "expected an integer class index in [0, " + std::to_string(kTaoMaxClasses) + "), got " +
-                           std::to_string(cls));
+                       "expected an integer class index in [0, " + std::to_string(kTaoMaxClasses) +
+                           "), got " + std::to_string(cls));
     }
     row.class_id = static_cast<int>(cls);
     row.bbox = Box2{value(0, r, 0), value(0, r, 1), value(0, r, 2), value(0, r, 3)};
@@ -107,9 +110,9 @@ TaoDecodedRows ReadTaoDecodedOutputs(const std::vector<cv::Mat>& outs, const std
       row.kps_displacement_mean[js] = Vec2(value(5, r, 2 * j), value(5, r, 2 * j + 1));
       const Vec2 h(value(6, r, 2 * j), value(6, r, 2 * j + 1));
       if ((h.x() == kInvalidKeypoint) != (h.y() == kInvalidKeypoint)) {
-        throw InputError(file, "output 'kps_heatmap_mean'" + at,
-                         "expected both coordinates of vertex " + std::to_string(j) +
-                             " to be -10000 (none) or neither");
+        throw InputError(
+            file, "output 'kps_heatmap_mean'" + at,
+            "expected both coordinates of vertex " + std::to_string(j) + " to be -10000 (none) or neither");
       }
       row.kps_heatmap_mean[js] = h;
     }

@@ -45,7 +45,8 @@ const ObjectAnnotation* NearestTarget(const FrameAnnotation& gt, const Predicted
     if (!o.is_target) continue;
     double d = 0.0;
     for (int j = 0; j < kNumVertices; ++j) {
-      d += (k.Normalize(detection.kps_displacement_mean[j]) - k.Normalize(o.keypoints_2d[j + 1])).squaredNorm();
+      d += (k.Normalize(detection.kps_displacement_mean[j]) - k.Normalize(o.keypoints_2d[j + 1]))
+               .squaredNorm();
     }
     if (best == nullptr || d < best_d) {
       best = &o;
@@ -55,8 +56,9 @@ const ObjectAnnotation* NearestTarget(const FrameAnnotation& gt, const Predicted
   return best;
 }
 
-PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame, const FrameInferOptions& options,
-                              const DepthImageView& depth, InferSummary* summary) {
+PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame,
+                              const FrameInferOptions& options, const DepthImageView& depth,
+                              InferSummary* summary) {
   PredictedObject p;
   p.category = frame.category;
   FillPredictedObject(d, &p);
@@ -78,9 +80,15 @@ PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame, 
   const ScaleResult* scale_ptr = nullptr;
   if (pose.ok() && options.scale != ScaleMethod::kNone) {
     switch (options.scale) {
-      case ScaleMethod::kPlane: scale = ScaleFromGroundPlane(pose, frame.ground_plane, options.plane); break;
-      case ScaleMethod::kHeight: scale = ScaleFromHeight(pose, options.known_height_m); break;
-      case ScaleMethod::kDepth: scale = ScaleFromDepth(pose, frame.intrinsics, depth, options.depth); break;
+      case ScaleMethod::kPlane:
+        scale = ScaleFromGroundPlane(pose, frame.ground_plane, options.plane);
+        break;
+      case ScaleMethod::kHeight:
+        scale = ScaleFromHeight(pose, options.known_height_m);
+        break;
+      case ScaleMethod::kDepth:
+        scale = ScaleFromDepth(pose, frame.intrinsics, depth, options.depth);
+        break;
       case ScaleMethod::kGroundTruth:
         if (nearest != nullptr) {
           scale = ScaleFromGroundTruth(pose, *nearest, options.gt_scale);
@@ -88,7 +96,8 @@ PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame, 
           scale.status = "no ground-truth target";
         }
         break;
-      case ScaleMethod::kNone: break;
+      case ScaleMethod::kNone:
+        break;
     }
     scale_ptr = &scale;
     const PoseResult scaled = ApplyScale(pose, scale);
@@ -107,7 +116,8 @@ PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame, 
   if (summary != nullptr) {
     ++summary->detections;
     ++summary->pose_status[PoseStatusName(pose.status)];
-    if (scale_ptr != nullptr) ++summary->scale_status[scale.ok ? std::string("ok") : scale.method + ": failed"];
+    if (scale_ptr != nullptr)
+      ++summary->scale_status[scale.ok ? std::string("ok") : scale.method + ": failed"];
   }
   return p;
 }
@@ -126,7 +136,8 @@ FramePrediction InferFrame(const Heads& heads, const FrameAnnotation& frame, con
   out.dataset = input.dataset;
   out.frame_index = input.frame_index;
   out.objects.reserve(decoded.detections.size());
-  for (const Detection& d : decoded.detections) out.objects.push_back(PredictObject(d, frame, options, depth, summary));
+  for (const Detection& d : decoded.detections)
+    out.objects.push_back(PredictObject(d, frame, options, depth, summary));
   if (summary != nullptr) ++summary->frames;
   return out;
 }

@@ -58,7 +58,7 @@ struct FrameInferOptions {
 struct InferSummary {
   long long frames = 0;
   long long detections = 0;
-  std::map<std::string, long long> pose_status;   // detections by PoseStatusName
+  std::map<std::string, long long> pose_status;  // detections by PoseStatusName
   // Detections whose scale recovery ran (pose ok, scale != none): "ok", or
   // "<ScaleResult::method>: failed".
   std::map<std::string, long long> scale_status;

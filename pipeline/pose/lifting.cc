@@ -92,7 +92,8 @@ LiftingResult LiftKeypoints(const std::vector<Vec2>& points_px, const std::vecto
   const double largest = eig.eigenvalues()(11);
   if (!(out.second_eigenvalue > options.min_relative_eigenvalue_gap * largest)) {
     std::ostringstream os;
-    os << "ambiguous lifting: second-smallest eigenvalue " << out.second_eigenvalue << " vs largest " << largest;
+    os << "ambiguous lifting: second-smallest eigenvalue " << out.second_eigenvalue << " vs largest "
+       << largest;
     return fail(PoseStatus::kSolverFailed, os.str());
   }
   Eigen::Matrix<double, 4, 3> c;
@@ -121,7 +122,8 @@ LiftingResult LiftKeypoints(const std::vector<Vec2>& points_px, const std::vecto
   out.pose.num_points = n;
   out.pose.cam_from_object = Rigid3(box.target_from_box.rotation, box.target_from_box.translation / h);
   out.pose.dims = box.dims / h;
-  FinishPoseResult(intrinsics, prep.points_px, prep.vertex_indices, options.require_corners_in_front, &out.pose);
+  FinishPoseResult(intrinsics, prep.points_px, prep.vertex_indices, options.require_corners_in_front,
+                   &out.pose);
   if (!out.pose.ok()) out.lifted_cam = ZeroKeypoints3();
   return out;
 }

@@ -82,7 +82,8 @@ Vec2 CenterPoseNdcFromPixel(const Vec2& px, int width, int height);
 // caller errors (sizes, vertex indices, options, a projection whose intrinsics
 // fail Intrinsics::Check).
 LiftingResult LiftKeypoints(const std::vector<Vec2>& points_px, const std::vector<int>& vertex_indices,
-                            const Mat4& projection, int width, int height, const LiftingOptions& options = {});
+                            const Mat4& projection, int width, int height,
+                            const LiftingOptions& options = {});
 // The same with P = CenterPoseProjectionMatrix(intrinsics).
 LiftingResult LiftKeypoints(const std::vector<Vec2>& points_px, const std::vector<int>& vertex_indices,
                             const Intrinsics& intrinsics, const LiftingOptions& options = {});

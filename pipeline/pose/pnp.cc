@@ -223,9 +223,11 @@ PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& 
     try {
       std::vector<cv::Mat> rvecs;
       std::vector<cv::Mat> tvecs;
-      const int count = cv::solvePnPGeneric(obj, img, k, cv::noArray(), rvecs, tvecs,
-                                            /*useExtrinsicGuess=*/false, static_cast<cv::SolvePnPMethod>(flag));
-      for (int s = 0; s < count && s < static_cast<int>(rvecs.size()) && s < static_cast<int>(tvecs.size()); ++s) {
+      const int count =
+          cv::solvePnPGeneric(obj, img, k, cv::noArray(), rvecs, tvecs,
+                              /*useExtrinsicGuess=*/false, static_cast<cv::SolvePnPMethod>(flag));
+      for (int s = 0; s < count && s < static_cast<int>(rvecs.size()) && s < static_cast<int>(tvecs.size());
+           ++s) {
         cv::Mat r;
         cv::Mat t;
         rvecs[s].convertTo(r, CV_64F);
@@ -242,7 +244,8 @@ PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& 
         c.pose = Rigid3(RotationFromRotationVector(rv), tv);
         if (refine) {
           // LM on all points (the AP3P candidates saw one point per vertex).
-          const PoseRefinement ref = RefinePoseLevenbergMarquardt(model_points, prep.points_px, intrinsics, c.pose);
+          const PoseRefinement ref =
+              RefinePoseLevenbergMarquardt(model_points, prep.points_px, intrinsics, c.pose);
           if (ref.valid) c.pose = ref.cam_from_object;
         }
         candidates.push_back(c);
@@ -278,7 +281,8 @@ PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& 
     }
   }
   if (candidates.empty()) {
-    return PoseFailure(PoseStatus::kSolverFailed, first_error.empty() ? "OpenCV returned no solution" : first_error,
+    return PoseFailure(PoseStatus::kSolverFailed,
+                       first_error.empty() ? "OpenCV returned no solution" : first_error,
                        few ? PoseMethod::kEpnp : PoseMethod::kIterative, n);
   }
   // Own RMS reprojection error of a candidate (infinite if a point is at z <= 0).
@@ -310,7 +314,8 @@ PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& 
   result.num_points = n;
   result.cam_from_object = candidates[best].pose;
   result.dims = dims;
-  FinishPoseResult(intrinsics, prep.points_px, prep.vertex_indices, options.require_corners_in_front, &result);
+  FinishPoseResult(intrinsics, prep.points_px, prep.vertex_indices, options.require_corners_in_front,
+                   &result);
   if (result.ok() && options.reference_post_checks) {
     const PostCheckResult check = ReferencePostCheck(result, intrinsics, category);
     if (!check.passed) return PoseFailure(PoseStatus::kPostCheck, check.message, method, n);
@@ -331,7 +336,9 @@ PostCheckResult ReferencePostCheck(const Vec2& reference_center_px,
   PostCheckResult r;
   r.outside_threshold = ReferencePostCheckThreshold(category);
   auto normalised = [&](const Vec2& p) { return Vec2(p.x() / width, p.y() / height); };
-  auto outside = [](const Vec2& q) { return !(q.x() >= 0.0 && q.x() <= 1.0 && q.y() >= 0.0 && q.y() <= 1.0); };
+  auto outside = [](const Vec2& q) {
+    return !(q.x() >= 0.0 && q.x() <= 1.0 && q.y() >= 0.0 && q.y() <= 1.0);
+  };
   const Vec2 c = normalised(reference_center_px);
   r.num_outside = outside(c) ? 1 : 0;
   for (const Vec2& p : corners_px) r.num_outside += outside(normalised(p)) ? 1 : 0;

@@ -98,7 +98,8 @@ PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& 
                     const std::string& category = "");
 
 // Vertex indices of the reference's list rule (docs/reference.md, PnP item 3):
-// point i of an N-point list (N a multiple of 8) observes vertex floor(i / (N/8)). Throws InputError if N is not 8k, k >= 1.
+// point i of an N-point list (N a multiple of 8) observes vertex floor(i / (N/8)). Throws InputError if N is
+// not 8k, k >= 1.
 std::vector<int> ListVertexIndices(int num_points);
 // Vertex indices of the interleaved 16-point list [d0, h0, d1, h1, ...] after
 // dropping the invalid heatmap points (heatmap_valid[j] false): the decoder's
@@ -145,12 +146,12 @@ PostCheckResult ReferencePostCheck(const PoseResult& pose, const Intrinsics& int
 // Deterministic. Used after EPnP/AP3P in the few-points branch (cv::solvePnPRefineLM
 // costs ~120 us for 4 points on the reference machine, this ~2 us).
 struct PoseRefinement {
-  Rigid3 cam_from_object;   // refined (the input if no step was accepted)
+  Rigid3 cam_from_object;  // refined (the input if no step was accepted)
   double initial_rms_px = 0.0;
   double final_rms_px = 0.0;
   int iterations = 0;
-  bool improved = false;    // at least one step was accepted
-  bool valid = false;       // false if the initial pose puts a point at z <= 0 or is non-finite
+  bool improved = false;  // at least one step was accepted
+  bool valid = false;     // false if the initial pose puts a point at z <= 0 or is non-finite
 };
 PoseRefinement RefinePoseLevenbergMarquardt(const std::vector<Vec3>& model_points,
                                             const std::vector<Vec2>& points_px, const Intrinsics& intrinsics,

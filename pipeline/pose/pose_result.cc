@@ -1,8 +1,8 @@
 #include "pipeline/pose/pose_result.h"
 
 #include <algorithm>
-#include <cmath>
 #include <bit>
+#include <cmath>
 #include <sstream>
 
 #include <Eigen/Eigenvalues>
@@ -14,11 +14,16 @@ namespace cpsim {
 
 std::string PoseMethodName(PoseMethod m) {
   switch (m) {
-    case PoseMethod::kNone: return "none";
-    case PoseMethod::kIterative: return "iterative";
-    case PoseMethod::kEpnp: return "epnp";
-    case PoseMethod::kAp3p: return "ap3p";
-    case PoseMethod::kLifting: return "lifting";
+    case PoseMethod::kNone:
+      return "none";
+    case PoseMethod::kIterative:
+      return "iterative";
+    case PoseMethod::kEpnp:
+      return "epnp";
+    case PoseMethod::kAp3p:
+      return "ap3p";
+    case PoseMethod::kLifting:
+      return "lifting";
   }
   return "none";
 }
@@ -89,7 +94,8 @@ PreparedPoints PreparePoints(const std::vector<Vec2>& points_px, const std::vect
   for (size_t i = 0; i < points_px.size(); ++i) {
     const Vec2& p = points_px[i];
     if (p.x() == kInvalidKeypoint || p.y() == kInvalidKeypoint) continue;
-    if (!p.allFinite()) return fail(PoseStatus::kSolverFailed, "point " + std::to_string(i) + " is not finite");
+    if (!p.allFinite())
+      return fail(PoseStatus::kSolverFailed, "point " + std::to_string(i) + " is not finite");
     if (std::abs(p.x()) > options.max_abs_coordinate_px || std::abs(p.y()) > options.max_abs_coordinate_px) {
       return fail(PoseStatus::kSolverFailed, "point " + std::to_string(i) + " " + PointString(p) +
                                                  " is beyond the coordinate limit of " +
@@ -103,8 +109,8 @@ PreparedPoints PreparePoints(const std::vector<Vec2>& points_px, const std::vect
   out.distinct_vertices = std::popcount(seen);
   const int n = static_cast<int>(out.points_px.size());
   if (n < min_points) {
-    return fail(PoseStatus::kTooFewPoints, std::to_string(n) + " valid points, need at least " +
-                                               std::to_string(min_points));
+    return fail(PoseStatus::kTooFewPoints,
+                std::to_string(n) + " valid points, need at least " + std::to_string(min_points));
   }
   if (out.distinct_vertices < min_distinct_vertices) {
     return fail(PoseStatus::kTooFewPoints, std::to_string(out.distinct_vertices) +
@@ -120,15 +126,15 @@ PreparedPoints PreparePoints(const std::vector<Vec2>& points_px, const std::vect
   cov /= n;
   const double spread = std::sqrt(cov.trace());
   if (!(spread >= options.min_spread_px) || spread == 0.0) {
-    return fail(PoseStatus::kSolverFailed, "image points coincide (RMS spread " + std::to_string(spread) +
-                                               " px)");
+    return fail(PoseStatus::kSolverFailed,
+                "image points coincide (RMS spread " + std::to_string(spread) + " px)");
   }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov, Eigen::EigenvaluesOnly);
   const double minor = std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
   const double major = std::sqrt(std::max(0.0, eig.eigenvalues()(1)));
   if (!(minor > options.collinearity_tolerance * major)) {
-    return fail(PoseStatus::kSolverFailed, "image points are collinear (minor/major spread " +
-                                               std::to_string(minor / major) + ")");
+    return fail(PoseStatus::kSolverFailed,
+                "image points are collinear (minor/major spread " + std::to_string(minor / major) + ")");
   }
   out.ok = true;
   return out;

@@ -93,7 +93,7 @@ struct PointSanityOptions {
 
 // The points a solver works on, after validation.
 struct PreparedPoints {
-  std::vector<Vec2> points_px;    // finite, without kInvalidKeypoint sentinels
+  std::vector<Vec2> points_px;      // finite, without kInvalidKeypoint sentinels
   std::vector<int> vertex_indices;  // 0..7, one per point
   int distinct_vertices = 0;        // number of different vertex indices
   bool ok = false;                  // false: `failure` says why

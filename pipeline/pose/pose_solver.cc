@@ -6,9 +6,12 @@ namespace cpsim {
 
 std::string DimsSourceName(DimsSource source) {
   switch (source) {
-    case DimsSource::kPredicted: return "predicted";
-    case DimsSource::kGroundTruth: return "gt";
-    case DimsSource::kLifting: return "lifting";
+    case DimsSource::kPredicted:
+      return "predicted";
+    case DimsSource::kGroundTruth:
+      return "gt";
+    case DimsSource::kLifting:
+      return "lifting";
   }
   return "predicted";
 }
@@ -17,7 +20,8 @@ DimsSource ParseDimsSource(const std::string& name, const std::string& source_na
   for (DimsSource s : {DimsSource::kPredicted, DimsSource::kGroundTruth, DimsSource::kLifting}) {
     if (DimsSourceName(s) == name) return s;
   }
-  throw InputError(source_name, "key '" + key + "'", "a dims source (predicted, gt, lifting), got '" + name + "'");
+  throw InputError(source_name, "key '" + key + "'",
+                   "a dims source (predicted, gt, lifting), got '" + name + "'");
 }
 
 void PoseSolverOptions::Check() const {
@@ -25,7 +29,8 @@ void PoseSolverOptions::Check() const {
   lifting.Check();
 }
 
-PoseResult EstimatePose(const PoseInput& input, const Intrinsics& intrinsics, const PoseSolverOptions& options) {
+PoseResult EstimatePose(const PoseInput& input, const Intrinsics& intrinsics,
+                        const PoseSolverOptions& options) {
   options.Check();
   if (options.dims_source == DimsSource::kLifting) {
     if (options.pnp.reference_post_checks && input.category.empty()) {
@@ -34,14 +39,16 @@ PoseResult EstimatePose(const PoseInput& input, const Intrinsics& intrinsics, co
     PoseResult pose = LiftKeypoints(input.points_px, input.vertex_indices, intrinsics, options.lifting).pose;
     if (pose.ok() && options.pnp.reference_post_checks) {
       const PostCheckResult check = ReferencePostCheck(pose, intrinsics, input.category);
-      if (!check.passed) return PoseFailure(PoseStatus::kPostCheck, check.message, pose.method, pose.num_points);
+      if (!check.passed)
+        return PoseFailure(PoseStatus::kPostCheck, check.message, pose.method, pose.num_points);
     }
     return pose;
   }
   Vec3 dims = input.predicted_relative_dims;
   if (options.dims_source == DimsSource::kGroundTruth) {
     if (!input.gt_relative_dims.has_value()) {
-      throw InputError("EstimatePose", "key 'gt_relative_dims'", "ground-truth relative dims for dims source 'gt'");
+      throw InputError("EstimatePose", "key 'gt_relative_dims'",
+                       "ground-truth relative dims for dims source 'gt'");
     }
     dims = *input.gt_relative_dims;
   }

@@ -62,7 +62,8 @@ struct PoseInput {
 // Runs the configured solver. Failures are statuses in the result (see SolvePnp,
 // LiftKeypoints); throws InputError for caller errors, including kGroundTruth
 // without gt_relative_dims.
-PoseResult EstimatePose(const PoseInput& input, const Intrinsics& intrinsics, const PoseSolverOptions& options);
+PoseResult EstimatePose(const PoseInput& input, const Intrinsics& intrinsics,
+                        const PoseSolverOptions& options);
 
 // Writes a (possibly scaled) pose and its scale recovery into `object`:
 // pose_status, pnp_points, cam_from_object, dims, kps_pnp (= keypoints_px, 0 =

@@ -66,7 +66,8 @@ void PlaneScaleOptions::Check() const {
   }
 }
 
-ScaleResult ScaleFromGroundPlane(const PoseResult& pose, const Plane& plane_cam, const PlaneScaleOptions& options) {
+ScaleResult ScaleFromGroundPlane(const PoseResult& pose, const Plane& plane_cam,
+                                 const PlaneScaleOptions& options) {
   options.Check();
   const std::string method = "plane";
   if (!PoseUsable(pose)) return Failure(method, "pose not ok (" + PoseStatusName(pose.status) + ")");
@@ -133,7 +134,8 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
   intrinsics.Check("ScaleFromDepth", "intrinsics");
   const std::string method = "depth";
   if (!PoseUsable(pose)) return Failure(method, "pose not ok (" + PoseStatusName(pose.status) + ")");
-  if (depth.data == nullptr || depth.width <= 0 || depth.height <= 0) return Failure(method, "no depth image");
+  if (depth.data == nullptr || depth.width <= 0 || depth.height <= 0)
+    return Failure(method, "no depth image");
   if (depth.width != intrinsics.width || depth.height != intrinsics.height) {
     return Failure(method, "depth image " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
                                " does not match the camera's " + std::to_string(intrinsics.width) + "x" +
@@ -169,7 +171,8 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
   const double r_hi = std::min(h - 1.0, std::floor(y_max));
   ScaleResult r;
   r.method = method;
-  if (!(c_lo <= c_hi && r_lo <= r_hi)) return Failure(method, "the object's box covers no pixel of the image");
+  if (!(c_lo <= c_hi && r_lo <= r_hi))
+    return Failure(method, "the object's box covers no pixel of the image");
 
   // Ray/box slab test in the object frame. The ray through pixel (c, r) is
   // x(t) = t (K^-1 [c, r, 1]) (camera frame, z component 1), so t is the depth
@@ -211,9 +214,9 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
   r.valid_pixels = static_cast<long long>(ratios.size());
   if (r.support_pixels == 0) return Failure(method, "the object's box covers no pixel of the image");
   if (r.valid_pixels < options.min_valid_pixels) {
-    ScaleResult f = Failure(method, std::to_string(r.valid_pixels) + " valid depth pixels on the object (of " +
-                                        std::to_string(r.support_pixels) + "), need " +
-                                        std::to_string(options.min_valid_pixels));
+    ScaleResult f = Failure(
+        method, std::to_string(r.valid_pixels) + " valid depth pixels on the object (of " +
+                    std::to_string(r.support_pixels) + "), need " + std::to_string(options.min_valid_pixels));
     f.support_pixels = r.support_pixels;
     f.valid_pixels = r.valid_pixels;
     return f;
@@ -226,8 +229,9 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
   }
   const double inlier_fraction = static_cast<double>(r.inlier_pixels) / static_cast<double>(r.valid_pixels);
   if (inlier_fraction < options.min_inlier_fraction) {
-    ScaleResult f = Failure(method, "only " + Num(inlier_fraction) + " of the depth pixels agree with the model (need " +
-                                        Num(options.min_inlier_fraction) + ")");
+    ScaleResult f =
+        Failure(method, "only " + Num(inlier_fraction) + " of the depth pixels agree with the model (need " +
+                            Num(options.min_inlier_fraction) + ")");
     f.support_pixels = r.support_pixels;
     f.valid_pixels = r.valid_pixels;
     f.inlier_pixels = r.inlier_pixels;
@@ -238,18 +242,23 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
 
 std::string ScaleMethodName(ScaleMethod m) {
   switch (m) {
-    case ScaleMethod::kPlane: return "plane";
-    case ScaleMethod::kHeight: return "height";
-    case ScaleMethod::kDepth: return "depth";
-    case ScaleMethod::kGroundTruth: return "gt";
-    case ScaleMethod::kNone: return "none";
+    case ScaleMethod::kPlane:
+      return "plane";
+    case ScaleMethod::kHeight:
+      return "height";
+    case ScaleMethod::kDepth:
+      return "depth";
+    case ScaleMethod::kGroundTruth:
+      return "gt";
+    case ScaleMethod::kNone:
+      return "none";
   }
   return "none";
 }
 
 ScaleMethod ParseScaleMethod(const std::string& name, const std::string& source) {
-  for (ScaleMethod m : {ScaleMethod::kPlane, ScaleMethod::kHeight, ScaleMethod::kDepth, ScaleMethod::kGroundTruth,
-                        ScaleMethod::kNone}) {
+  for (ScaleMethod m : {ScaleMethod::kPlane, ScaleMethod::kHeight, ScaleMethod::kDepth,
+                        ScaleMethod::kGroundTruth, ScaleMethod::kNone}) {
     if (ScaleMethodName(m) == name) return m;
   }
   throw InputError(source, "", "one of plane, height, depth, gt, none, got '" + name + "'");

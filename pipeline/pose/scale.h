@@ -123,8 +123,8 @@ struct DepthScaleOptions {
 // (the entry point of the ray/box slab test); with a valid measured depth d there,
 // ratio = d / z_model (the candidate pixels are those inside the bounds of the 8
 // projected corners, or the whole image if a corner is behind the camera).
-// factor = the `quantile` of the ratios (nth_element, deterministic). Scaling the model by s scales z_model by s, so an object that
-// fills its cuboid gives ratio = s exactly; background seen through the region
+// factor = the `quantile` of the ratios (nth_element, deterministic). Scaling the model by s scales z_model
+// by s, so an object that fills its cuboid gives ratio = s exactly; background seen through the region
 // (ratios > s), occluders (ratios < s) and an object smaller than its box (ratios
 // somewhat > s) are outvoted by the median while they are fewer than half of the
 // valid pixels. Only the pose (no instance mask) defines the region, as at

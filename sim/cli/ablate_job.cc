@@ -16,9 +16,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "pipeline/core/image_io.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/image_io.h"
 #include "pipeline/core/parallel.h"
 #include "pipeline/eval/report_io.h"
 #include "pipeline/heads/synthetic_network.h"
@@ -37,26 +37,40 @@ namespace cpsim::cli {
 
 const char* AblationMetricName(AblationMetric m) {
   switch (m) {
-    case AblationMetric::kApIou50: return "ap_iou_50";
-    case AblationMetric::kMeanError2d: return "mean_error_2d";
-    case AblationMetric::kApAzimuth15: return "ap_azimuth_15";
-    case AblationMetric::kApElevation10: return "ap_elevation_10";
-    case AblationMetric::kMeanIou: return "mean_iou";
-    case AblationMetric::kMeanRelDimsError: return "mean_rel_dims_error";
-    case AblationMetric::kRecall: return "recall";
+    case AblationMetric::kApIou50:
+      return "ap_iou_50";
+    case AblationMetric::kMeanError2d:
+      return "mean_error_2d";
+    case AblationMetric::kApAzimuth15:
+      return "ap_azimuth_15";
+    case AblationMetric::kApElevation10:
+      return "ap_elevation_10";
+    case AblationMetric::kMeanIou:
+      return "mean_iou";
+    case AblationMetric::kMeanRelDimsError:
+      return "mean_rel_dims_error";
+    case AblationMetric::kRecall:
+      return "recall";
   }
   return "?";
 }
 
 const char* AblationMetricLabel(AblationMetric m) {
   switch (m) {
-    case AblationMetric::kApIou50: return "AP@0.5 3D IoU";
-    case AblationMetric::kMeanError2d: return "mean 2D error";
-    case AblationMetric::kApAzimuth15: return "AP@15° azimuth";
-    case AblationMetric::kApElevation10: return "AP@10° elevation";
-    case AblationMetric::kMeanIou: return "mean 3D IoU";
-    case AblationMetric::kMeanRelDimsError: return "mean rel. dims error";
-    case AblationMetric::kRecall: return "recall";
+    case AblationMetric::kApIou50:
+      return "AP@0.5 3D IoU";
+    case AblationMetric::kMeanError2d:
+      return "mean 2D error";
+    case AblationMetric::kApAzimuth15:
+      return "AP@15° azimuth";
+    case AblationMetric::kApElevation10:
+      return "AP@10° elevation";
+    case AblationMetric::kMeanIou:
+      return "mean 3D IoU";
+    case AblationMetric::kMeanRelDimsError:
+      return "mean rel. dims error";
+    case AblationMetric::kRecall:
+      return "recall";
   }
   return "?";
 }
@@ -64,8 +78,8 @@ const char* AblationMetricLabel(AblationMetric m) {
 namespace {
 
 constexpr std::array<AblationMetric, kNumAblationMetrics> kAllMetrics = {
-    AblationMetric::kApIou50,   AblationMetric::kMeanError2d,       AblationMetric::kApAzimuth15,
-    AblationMetric::kApElevation10, AblationMetric::kMeanIou, AblationMetric::kMeanRelDimsError,
+    AblationMetric::kApIou50,       AblationMetric::kMeanError2d, AblationMetric::kApAzimuth15,
+    AblationMetric::kApElevation10, AblationMetric::kMeanIou,     AblationMetric::kMeanRelDimsError,
     AblationMetric::kRecall};
 
 // Shortest text that reads back to the same double ("0.03", "1e-05").
@@ -85,20 +99,28 @@ std::string Join(const std::vector<std::string>& items, const std::string& sep) 
 
 std::string StrategyTitle(Strategy s) {
   switch (s) {
-    case Strategy::kDisplacement: return "Displacement";
-    case Strategy::kHeatmap: return "Heatmap";
-    case Strategy::kDistance: return "Distance";
-    case Strategy::kSampling: return "Sampling";
-    case Strategy::kDispHeatmap: return "Disp.+Heatmap";
+    case Strategy::kDisplacement:
+      return "Displacement";
+    case Strategy::kHeatmap:
+      return "Heatmap";
+    case Strategy::kDistance:
+      return "Distance";
+    case Strategy::kSampling:
+      return "Sampling";
+    case Strategy::kDispHeatmap:
+      return "Disp.+Heatmap";
   }
   return "?";
 }
 
 std::string DimsTitle(DimsSource d) {
   switch (d) {
-    case DimsSource::kLifting: return "Keypoint lifting (no dims)";
-    case DimsSource::kPredicted: return "Predicted dims";
-    case DimsSource::kGroundTruth: return "Ground-truth dims";
+    case DimsSource::kLifting:
+      return "Keypoint lifting (no dims)";
+    case DimsSource::kPredicted:
+      return "Predicted dims";
+    case DimsSource::kGroundTruth:
+      return "Ground-truth dims";
   }
   return "?";
 }
@@ -106,20 +128,27 @@ std::string DimsTitle(DimsSource d) {
 // Paper values (docs/reference.md#published-numbers).
 std::optional<double> PaperTable2(Strategy s) {
   switch (s) {
-    case Strategy::kDisplacement: return 0.7134;
-    case Strategy::kHeatmap: return 0.6951;
-    case Strategy::kDistance: return 0.7117;
-    case Strategy::kSampling: return 0.7170;
-    case Strategy::kDispHeatmap: return 0.7218;
+    case Strategy::kDisplacement:
+      return 0.7134;
+    case Strategy::kHeatmap:
+      return 0.6951;
+    case Strategy::kDistance:
+      return 0.7117;
+    case Strategy::kSampling:
+      return 0.7170;
+    case Strategy::kDispHeatmap:
+      return 0.7218;
   }
   return std::nullopt;
 }
 
-const std::vector<DimsSource> kTable3Dims = {DimsSource::kLifting, DimsSource::kPredicted, DimsSource::kGroundTruth};
+const std::vector<DimsSource> kTable3Dims = {DimsSource::kLifting, DimsSource::kPredicted,
+                                             DimsSource::kGroundTruth};
 
 }  // namespace
 
-AblationMetric ParseAblationMetric(const std::string& name, const std::string& source, const std::string& key) {
+AblationMetric ParseAblationMetric(const std::string& name, const std::string& source,
+                                   const std::string& key) {
   for (AblationMetric m : kAllMetrics) {
     if (name == AblationMetricName(m)) return m;
   }
@@ -140,9 +169,12 @@ const AblationMetrics* AblationConfigResult::Category(const std::string& name) c
 
 std::string SweepSeriesName(SweepSeries s) {
   switch (s) {
-    case SweepSeries::kStrategies: return "strategies";
-    case SweepSeries::kDims: return "dims";
-    case SweepSeries::kBase: return "base";
+    case SweepSeries::kStrategies:
+      return "strategies";
+    case SweepSeries::kDims:
+      return "dims";
+    case SweepSeries::kBase:
+      return "base";
   }
   return "?";
 }
@@ -150,27 +182,62 @@ std::string SweepSeriesName(SweepSeries s) {
 const std::vector<SweepSpec>& DefaultSweeps() {
   using M = AblationMetric;
   static const std::vector<SweepSpec> sweeps = {
-      {"miss_base", {0, 0.1, 0.2, 0.4, 0.6}, SweepSeries::kBase, M::kRecall,
+      {"miss_base",
+       {0, 0.1, 0.2, 0.4, 0.6},
+       SweepSeries::kBase,
+       M::kRecall,
        "centre misses: objects without a centre peak lower recall and AP"},
-      {"score_sigma", {0, 0.08, 0.16, 0.25, 0.35}, SweepSeries::kBase, M::kRecall,
-       "confidence scatter: peaks fall below the 0.3 keep threshold and the ranking mixes good and bad poses"},
-      {"center_sigma", {0, 0.4, 0.8, 1.5, 3}, SweepSeries::kStrategies, M::kMeanError2d,
+      {"score_sigma",
+       {0, 0.08, 0.16, 0.25, 0.35},
+       SweepSeries::kBase,
+       M::kRecall,
+       "confidence scatter: peaks fall below the 0.3 keep threshold and the ranking mixes good and bad "
+       "poses"},
+      {"center_sigma",
+       {0, 0.4, 0.8, 1.5, 3},
+       SweepSeries::kStrategies,
+       M::kMeanError2d,
        "centre peak position: the displacement keypoints move with the integer peak cell"},
-      {"wh_sigma", {0, 0.08, 0.2, 0.4, 0.8}, SweepSeries::kStrategies, M::kMeanError2d,
+      {"wh_sigma",
+       {0, 0.08, 0.2, 0.4, 0.8},
+       SweepSeries::kStrategies,
+       M::kMeanError2d,
        "2D box size: only the box tests of Distance and Disp.+Heatmap (and soft-NMS) read it"},
-      {"disp_sigma", {0, 0.03, 0.06, 0.1, 0.15}, SweepSeries::kStrategies, M::kMeanError2d,
+      {"disp_sigma",
+       {0, 0.03, 0.06, 0.1, 0.15},
+       SweepSeries::kStrategies,
+       M::kMeanError2d,
        "displacement keypoint error (fraction of the box size): Displacement suffers, Heatmap hardly"},
-      {"vertex_sigma", {0, 0.5, 1, 2, 4}, SweepSeries::kStrategies, M::kMeanError2d,
+      {"vertex_sigma",
+       {0, 0.5, 1, 2, 4},
+       SweepSeries::kStrategies,
+       M::kMeanError2d,
        "vertex heatmap peak position error (grid cells): Heatmap suffers, Displacement not at all"},
-      {"missing_base", {0, 0.2, 0.4, 0.6, 0.9}, SweepSeries::kStrategies, M::kRecall,
+      {"missing_base",
+       {0, 0.2, 0.4, 0.6, 0.9},
+       SweepSeries::kStrategies,
+       M::kRecall,
        "vertex-peak dropout of unflagged corners: Heatmap loses points, Displacement is unchanged"},
-      {"dims_sigma", {0, 0.08, 0.15, 0.3, 0.5}, SweepSeries::kDims, M::kMeanRelDimsError,
-       "relative-dims (scale head) error: predicted dims suffer, ground-truth dims and lifting do not use it"},
-      {"yaw_flip", {0, 0.1, 0.25, 0.5, 1}, SweepSeries::kStrategies, M::kApAzimuth15,
+      {"dims_sigma",
+       {0, 0.08, 0.15, 0.3, 0.5},
+       SweepSeries::kDims,
+       M::kMeanRelDimsError,
+       "relative-dims (scale head) error: predicted dims suffer, ground-truth dims and lifting do not use "
+       "it"},
+      {"yaw_flip",
+       {0, 0.1, 0.25, 0.5, 1},
+       SweepSeries::kStrategies,
+       M::kApAzimuth15,
        "180-degree yaw confusion of near-square footprints: azimuth errors of 180 degrees"},
-      {"fp_rate", {0, 0.3, 1, 2, 4}, SweepSeries::kBase, M::kMeanIou,
+      {"fp_rate",
+       {0, 0.3, 1, 2, 4},
+       SweepSeries::kBase,
+       M::kMeanIou,
        "false-positive peaks per frame: lower precision, hence AP"},
-      {"heatmap_noise", {0, 0.05, 0.1, 0.2, 0.3}, SweepSeries::kStrategies, M::kMeanError2d,
+      {"heatmap_noise",
+       {0, 0.05, 0.1, 0.2, 0.3},
+       SweepSeries::kStrategies,
+       M::kMeanError2d,
        "background heatmap noise: above the 0.1 vertex threshold, spurious vertex peaks attract Heatmap"},
   };
   return sweeps;
@@ -221,12 +288,13 @@ SweepSpec CentredSweep(const SweepSpec& spec, double centre) {
 SweepSpec ParseSweepSpec(const std::string& text, const std::string& source) {
   const size_t eq = text.find('=');
   if (eq == std::string::npos || eq == 0) {
-    throw InputError(source, "'" + text + "'", "TERM=V1,V2,... (a synthetic-network parameter and its levels)");
+    throw InputError(source, "'" + text + "'",
+                     "TERM=V1,V2,... (a synthetic-network parameter and its levels)");
   }
   const std::string term = text.substr(0, eq);
   if (!SweepableKey(term)) {
-    throw InputError(source, "'" + text + "'", "a sweepable synthetic-network parameter (" + SweepableKeys() +
-                                                   "), got '" + term + "'");
+    throw InputError(source, "'" + text + "'",
+                     "a sweepable synthetic-network parameter (" + SweepableKeys() + "), got '" + term + "'");
   }
   SweepSpec spec;
   if (const SweepSpec* d = FindDefaultSweep(term)) {
@@ -275,12 +343,14 @@ void AblateOptions::Check() const {
   if (strategies.empty()) throw InputError("--strategies", "", "at least one decoding strategy");
   std::set<Strategy> seen;
   for (Strategy s : strategies) {
-    if (!seen.insert(s).second) throw InputError("--strategies", "", "each strategy once, got " + StrategyName(s) + " twice");
+    if (!seen.insert(s).second)
+      throw InputError("--strategies", "", "each strategy once, got " + StrategyName(s) + " twice");
   }
   std::set<std::string> terms;
   for (const SweepSpec& s : sweep_specs) {
     if (!SweepableKey(s.term)) {
-      throw InputError("--sweep", "'" + s.term + "'", "a sweepable synthetic-network parameter (" + SweepableKeys() + ")");
+      throw InputError("--sweep", "'" + s.term + "'",
+                       "a sweepable synthetic-network parameter (" + SweepableKeys() + ")");
     }
     if (!terms.insert(s.term).second) throw InputError("--sweep", "'" + s.term + "'", "each term once");
     if (s.levels.size() < 2) throw InputError("--sweep", "'" + s.term + "'", "at least 2 levels");
@@ -289,7 +359,8 @@ void AblateOptions::Check() const {
       ApplySyntheticOverrides(s.term + "=" + ShortNum(level), &check, "--sweep " + s.term);
     }
   }
-  if (!table2 && !table3 && !sweeps) throw InputError("--grids", "", "at least one of table2, table3, sweeps");
+  if (!table2 && !table3 && !sweeps)
+    throw InputError("--grids", "", "at least one of table2, table3, sweeps");
 }
 
 // ---------------------------------------------------------------------------
@@ -347,7 +418,8 @@ std::string HeadsKey(const InferOptions& io) {
   }
   return key + io.heads.ToString() + "|" + std::to_string(h.oracle.reference_truncation) + "|" +
          ShortNum(h.oracle.min_overlap) + "|" + std::to_string(h.oracle.fill_radius) + "|" +
-         std::to_string(h.oracle.num_classes) + "|" + (io.heads.kind == HeadSourceSpec::Kind::kOracle ? "" : h.synthetic_overrides);
+         std::to_string(h.oracle.num_classes) + "|" +
+         (io.heads.kind == HeadSourceSpec::Kind::kOracle ? "" : h.synthetic_overrides);
 }
 
 std::optional<double> Mean(const std::vector<std::optional<double>>& values) {
@@ -407,7 +479,8 @@ AblationConfigResult EvaluateConfig(const std::vector<FrameAnnotation>& gts,
     std::optional<double> recall;
     if (c.gt_denominator > 0) {
       const auto it = hit.find(c.category);
-      recall = static_cast<double>(it == hit.end() ? 0 : it->second.size()) / static_cast<double>(c.gt_denominator);
+      recall = static_cast<double>(it == hit.end() ? 0 : it->second.size()) /
+               static_cast<double>(c.gt_denominator);
     }
     recalls.push_back(recall);
     r.categories.push_back(c.category);
@@ -481,21 +554,26 @@ std::string DataLine(const std::vector<DatasetIndex>& datasets, const std::vecto
   for (const auto& f : frames) ++per_category[f.dataset->manifest.category];
   std::set<long long> counts;
   for (const auto& [c, n] : per_category) counts.insert(n);
-  std::string line = seeds.size() == 1 ? "data seed " + std::to_string(*seeds.begin()) : "data seeds per dataset";
+  std::string line =
+      seeds.size() == 1 ? "data seed " + std::to_string(*seeds.begin()) : "data seeds per dataset";
   if (counts.size() == 1) {
     line += ", " + std::to_string(*counts.begin()) + " frames per category";
   } else {
-    line += ", frames per category " + std::to_string(*counts.begin()) + ".." + std::to_string(*counts.rbegin());
+    line +=
+        ", frames per category " + std::to_string(*counts.begin()) + ".." + std::to_string(*counts.rbegin());
   }
-  line += " (" + std::to_string(frames.size()) + " frames, " + std::to_string(per_category.size()) + " categories)";
+  line += " (" + std::to_string(frames.size()) + " frames, " + std::to_string(per_category.size()) +
+          " categories)";
   return line;
 }
 
 }  // namespace
 
-AblationResult RunAblation(const std::vector<DatasetIndex>& datasets, const AblateOptions& o, std::ostream& log) {
+AblationResult RunAblation(const std::vector<DatasetIndex>& datasets, const AblateOptions& o,
+                           std::ostream& log) {
   o.Check();
-  if (datasets.empty()) throw InputError(o.data.empty() ? "--data" : o.data.string(), "", "at least one dataset");
+  if (datasets.empty())
+    throw InputError(o.data.empty() ? "--data" : o.data.string(), "", "at least one dataset");
   // Frames, in dataset and frame order (the --frames limit applies per dataset).
   std::vector<FrameRef> frames;
   for (const auto& ds : datasets) {
@@ -514,7 +592,8 @@ AblationResult RunAblation(const std::vector<DatasetIndex>& datasets, const Abla
   if (frames.empty()) throw InputError(datasets.front().root.string(), "", "a dataset with frames");
   std::vector<FrameAnnotation> gts(frames.size());
   ParallelFor(static_cast<long long>(frames.size()), o.threads, [&](long long n) {
-    gts[static_cast<size_t>(n)] = frames[static_cast<size_t>(n)].dataset->ReadFrame(frames[static_cast<size_t>(n)].frame_index);
+    gts[static_cast<size_t>(n)] =
+        frames[static_cast<size_t>(n)].dataset->ReadFrame(frames[static_cast<size_t>(n)].frame_index);
   });
 
   // Plan: every configuration the grids need, deduplicated.
@@ -542,8 +621,8 @@ AblationResult RunAblation(const std::vector<DatasetIndex>& datasets, const Abla
   std::vector<SweepPlan> sweep_plans;
   if (o.sweeps && !o.sweep_specs.empty()) {
     if (!synthetic && !oracle) {
-      result.sweeps_note = "Sweeps need synthetic (or oracle) heads; the heads are " + o.infer.heads.ToString() +
-                           ", so no sweep was run.";
+      result.sweeps_note = "Sweeps need synthetic (or oracle) heads; the heads are " +
+                           o.infer.heads.ToString() + ", so no sweep was run.";
     } else {
       if (oracle) {
         opts.infer.heads = ParseHeadSourceSpec("synthetic:oracle");
@@ -593,7 +672,8 @@ AblationResult RunAblation(const std::vector<DatasetIndex>& datasets, const Abla
     log << "cpsim ablate: [" << (v + 1) << "/" << variants.size() << "] heads " << hv.label << ": "
         << hv.slots.size() << " configuration" << (hv.slots.size() == 1 ? "" : "s") << "\n";
     const std::unique_ptr<HeadSource> source = MakeHeadSource(hv.infer.heads, hv.infer.head_options);
-    std::vector<std::vector<FramePrediction>> preds(hv.slots.size(), std::vector<FramePrediction>(frames.size()));
+    std::vector<std::vector<FramePrediction>> preds(hv.slots.size(),
+                                                    std::vector<FramePrediction>(frames.size()));
     std::vector<InferOptions> slot_options;
     for (size_t k = 0; k < hv.slots.size(); ++k) {
       InferOptions io = hv.infer;
@@ -742,9 +822,12 @@ std::vector<std::string> HeadlineHeader() {
 std::string SeriesTitle(const AblationSweep& sw, size_t series) {
   const AblationConfigResult& r = sw.runs.front()[series];
   switch (sw.spec.series) {
-    case SweepSeries::kStrategies: return StrategyTitle(r.strategy);
-    case SweepSeries::kDims: return DimsTitle(r.dims);
-    case SweepSeries::kBase: return StrategyTitle(r.strategy) + ", " + DimsSourceName(r.dims) + " dims";
+    case SweepSeries::kStrategies:
+      return StrategyTitle(r.strategy);
+    case SweepSeries::kDims:
+      return DimsTitle(r.dims);
+    case SweepSeries::kBase:
+      return StrategyTitle(r.strategy) + ", " + DimsSourceName(r.dims) + " dims";
   }
   return "?";
 }
@@ -760,7 +843,8 @@ struct TableText {
 // Whether any AP of `c` (any category or the mean) exceeds 1.
 bool ApAboveOne(const AblationConfigResult& c) {
   auto above = [](const AblationMetrics& m) {
-    for (AblationMetric k : {AblationMetric::kApIou50, AblationMetric::kApAzimuth15, AblationMetric::kApElevation10}) {
+    for (AblationMetric k :
+         {AblationMetric::kApIou50, AblationMetric::kApAzimuth15, AblationMetric::kApElevation10}) {
       if (m.Get(k).value_or(0.0) > 1.0) return true;
     }
     return false;
@@ -831,22 +915,25 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
     TableText t;
     t.id = "table-iii";
     t.caption = "Table III: dims source (paper columns)";
-    t.header = {"method",        "dim. error book", "dim. error laptop", "dim. error others", "dim. error mean",
-                "AP@0.5 book",   "AP@0.5 laptop",   "AP@0.5 others",     "AP@0.5 mean"};
+    t.header = {"method",      "dim. error book", "dim. error laptop", "dim. error others", "dim. error mean",
+                "AP@0.5 book", "AP@0.5 laptop",   "AP@0.5 others",     "AP@0.5 mean"};
     for (const auto& c : r.table3) {
       std::vector<std::string> row = {DimsTitle(c.dims)};
       for (const auto& v : Table3Columns(c, AblationMetric::kMeanRelDimsError)) row.push_back(Fixed(v));
       for (const auto& v : Table3Columns(c, AblationMetric::kApIou50)) row.push_back(Fixed(v));
       t.rows.push_back(std::move(row));
     }
-    t.rows.push_back({"paper: keypoint lifting", "n/a", "n/a", "n/a", "n/a", "0.3999", "0.5159", "0.6540", "0.6104"});
     t.rows.push_back(
-        {"paper: predicted dims (convGRU)", "0.7440", "0.6799", "0.2475", "0.3507", "0.5565", "0.6766", "0.7519", "0.7218"});
-    t.rows.push_back({"paper: ground-truth dims", "n/a", "n/a", "n/a", "n/a", "0.6955", "0.6942", "0.7907", "0.7694"});
-    t.note = r.protocol_line + ". Rows: dims sources; strategy " + StrategyName(r.table3.front().strategy) +
-             ". Dim. error: mean relative-dims error over matched predictions (sum over axes of |r_pred - r_gt| / "
-             "r_gt). Others: mean over the categories present other than book and laptop; mean: over all present. "
-             "Paper rows: CenterPose Table III on Objectron (arXiv 2109.06161).";
+        {"paper: keypoint lifting", "n/a", "n/a", "n/a", "n/a", "0.3999", "0.5159", "0.6540", "0.6104"});
+    t.rows.push_back({"paper: predicted dims (convGRU)", "0.7440", "0.6799", "0.2475", "0.3507", "0.5565",
+                      "0.6766", "0.7519", "0.7218"});
+    t.rows.push_back(
+        {"paper: ground-truth dims", "n/a", "n/a", "n/a", "n/a", "0.6955", "0.6942", "0.7907", "0.7694"});
+    t.note =
+        r.protocol_line + ". Rows: dims sources; strategy " + StrategyName(r.table3.front().strategy) +
+        ". Dim. error: mean relative-dims error over matched predictions (sum over axes of |r_pred - r_gt| / "
+        "r_gt). Others: mean over the categories present other than book and laptop; mean: over all present. "
+        "Paper rows: CenterPose Table III on Objectron (arXiv 2109.06161).";
     if (AnyApAboveOne(r.table3)) t.note += kApAboveOneNote;
     tables.push_back(std::move(t));
 
@@ -867,7 +954,8 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
         pc.rows.push_back(std::move(row));
       }
     }
-    pc.note = r.protocol_line + ". Rows: dims sources; strategy " + StrategyName(r.table3.front().strategy) + ".";
+    pc.note =
+        r.protocol_line + ". Rows: dims sources; strategy " + StrategyName(r.table3.front().strategy) + ".";
     if (AnyApAboveOne(r.table3)) pc.note += kApAboveOneNote;
     tables.push_back(std::move(pc));
   }
@@ -890,10 +978,10 @@ std::vector<TableText> AblationTables(const AblationResult& r) {
     t.note = r.protocol_line + ". Series: " +
              (sw.spec.series == SweepSeries::kStrategies
                   ? "decoding strategies, dims " + DimsSourceName(r.base.dims)
-                  : sw.spec.series == SweepSeries::kDims ? "dims sources, strategy " + StrategyName(r.base.strategy)
-                                                         : "the base configuration (strategy " +
-                                                               StrategyName(r.base.strategy) + ", dims " +
-                                                               DimsSourceName(r.base.dims) + ")") +
+              : sw.spec.series == SweepSeries::kDims
+                  ? "dims sources, strategy " + StrategyName(r.base.strategy)
+                  : "the base configuration (strategy " + StrategyName(r.base.strategy) + ", dims " +
+                        DimsSourceName(r.base.dims) + ")") +
              "; every other synthetic-network parameter as in the base heads. Values: mean over categories.";
     for (const auto& row : sw.runs) {
       if (AnyApAboveOne(row)) {
@@ -913,8 +1001,9 @@ std::string SweepPlotName(const AblationSweep& sw) { return "sweep_" + sw.spec.t
 std::string AblationToMarkdown(const AblationResult& r) {
   std::ostringstream os;
   os << "# cpsim ablation\n\n" << r.protocol_line << ".\n\n";
-  os << "Base configuration: heads " << r.base.heads << ", strategy " << StrategyName(r.base.strategy) << ", dims "
-     << DimsSourceName(r.base.dims) << ". " << r.heads_variants << " heads variants, " << r.configurations
+  os << "Base configuration: heads " << r.base.heads << ", strategy " << StrategyName(r.base.strategy)
+     << ", dims " << DimsSourceName(r.base.dims) << ". " << r.heads_variants << " heads variants, "
+     << r.configurations
      << " configurations evaluated. Definitions: docs/ablation.md, docs/evaluation.md.\n\n";
   const std::vector<TableText> tables = AblationTables(r);
   size_t sweep_idx = 0;
@@ -924,7 +1013,8 @@ std::string AblationToMarkdown(const AblationResult& r) {
     for (const auto& row : t.rows) os << MarkdownRow(row);
     os << "\n";
     if (t.id.rfind("sweep-", 0) == 0 && sweep_idx < r.sweeps.size()) {
-      os << "![" << r.sweeps[sweep_idx].spec.term << "](plots/" << SweepPlotName(r.sweeps[sweep_idx]) << ")\n\n";
+      os << "![" << r.sweeps[sweep_idx].spec.term << "](plots/" << SweepPlotName(r.sweeps[sweep_idx])
+         << ")\n\n";
       ++sweep_idx;
     }
   }
@@ -976,7 +1066,9 @@ OrderedJson AblationToJson(const AblationResult& r) {
     OrderedJson cols;
     for (AblationMetric m : {AblationMetric::kMeanRelDimsError, AblationMetric::kApIou50}) {
       const auto v = Table3Columns(c, m);
-      cols[AblationMetricName(m)] = {{"book", OptJson(v[0])}, {"laptop", OptJson(v[1])}, {"others", OptJson(v[2])},
+      cols[AblationMetricName(m)] = {{"book", OptJson(v[0])},
+                                     {"laptop", OptJson(v[1])},
+                                     {"others", OptJson(v[2])},
                                      {"mean", OptJson(v[3])}};
     }
     cj["paper_columns"] = cols;
@@ -1087,13 +1179,19 @@ std::string Table3Csv(const AblationResult& r) {
     // The paper's column groups as extra rows (metrics other than these two empty).
     const auto dims = Table3Columns(c, AblationMetric::kMeanRelDimsError);
     const auto ap = Table3Columns(c, AblationMetric::kApIou50);
-    const char* names[4] = {"paper_column:book", "paper_column:laptop", "paper_column:others", "paper_column:mean"};
+    const char* names[4] = {"paper_column:book", "paper_column:laptop", "paper_column:others",
+                            "paper_column:mean"};
     for (int k = 0; k < 4; ++k) {
       AblationMetrics m;
       m.values[static_cast<size_t>(AblationMetric::kApIou50)] = ap[k];
       m.values[static_cast<size_t>(AblationMetric::kMeanRelDimsError)] = dims[k];
-      std::vector<std::string> f = {ctx.protocol, CsvField(c.heads), CsvField(c.overrides), ctx.head_seed,
-                                    CsvField(ctx.data_line), StrategyName(c.strategy), DimsSourceName(c.dims),
+      std::vector<std::string> f = {ctx.protocol,
+                                    CsvField(c.heads),
+                                    CsvField(c.overrides),
+                                    ctx.head_seed,
+                                    CsvField(ctx.data_line),
+                                    StrategyName(c.strategy),
+                                    DimsSourceName(c.dims),
                                     names[k]};
       for (AblationMetric x : kAllMetrics) f.push_back(CsvNum(m.Get(x)));
       for (int e = 0; e < 4; ++e) f.emplace_back("");
@@ -1122,7 +1220,8 @@ namespace {
 // OpenCV's Hershey fonts draw ASCII only: "°" would come out as "??".
 std::string AsciiLabel(std::string s) {
   const std::string degree = "\u00b0";
-  for (size_t at = s.find(degree); at != std::string::npos; at = s.find(degree)) s.replace(at, degree.size(), " deg");
+  for (size_t at = s.find(degree); at != std::string::npos; at = s.find(degree))
+    s.replace(at, degree.size(), " deg");
   return s;
 }
 
@@ -1211,9 +1310,9 @@ std::vector<sim::SceneSpec> BuiltinSuiteScenes(const std::vector<std::string>& c
   return scenes;
 }
 
-void RenderBuiltinSuite(const std::vector<std::string>& categories, long long frames, std::uint64_t seed, int spp,
-                        int threads, sim::ProgressMode progress, const fs::path& dir, std::ostream& log,
-                        bool images) {
+void RenderBuiltinSuite(const std::vector<std::string>& categories, long long frames, std::uint64_t seed,
+                        int spp, int threads, sim::ProgressMode progress, const fs::path& dir,
+                        std::ostream& log, bool images) {
   const std::vector<sim::SceneSpec> scenes = BuiltinSuiteScenes(categories, spp);
   for (size_t i = 0; i < scenes.size(); ++i) {
     sim::RenderJobOptions r;
@@ -1249,7 +1348,8 @@ std::vector<DatasetIndex> SelectDatasets(const fs::path& data, const std::vector
   return out;
 }
 
-void WriteAblationHtml(const fs::path& file, const AblationResult& r, const std::vector<DatasetIndex>& datasets,
+void WriteAblationHtml(const fs::path& file, const AblationResult& r,
+                       const std::vector<DatasetIndex>& datasets,
                        const std::map<std::string, std::string>& plots) {
   HtmlPage page;
   page.title = "cpsim ablation report";
@@ -1260,11 +1360,11 @@ void WriteAblationHtml(const fs::path& file, const AblationResult& r, const std:
   page.provenance.emplace_back("protocol and data", r.protocol_line);
   page.provenance.emplace_back("data", r.provenance.value("data", ""));
   page.provenance.emplace_back("base heads", r.base.heads);
-  page.provenance.emplace_back("configurations",
-                               std::to_string(r.configurations) + " evaluated from " +
-                                   std::to_string(r.heads_variants) + " heads variants");
-  page.provenance.emplace_back("files", "ablation.md, ablation.json, table2.csv, table3.csv, sweeps.csv, plots/, "
-                                        "report/ (base configuration: report.md, report.json, report.csv)");
+  page.provenance.emplace_back("configurations", std::to_string(r.configurations) + " evaluated from " +
+                                                     std::to_string(r.heads_variants) + " heads variants");
+  page.provenance.emplace_back("files",
+                               "ablation.md, ablation.json, table2.csv, table3.csv, sweeps.csv, plots/, "
+                               "report/ (base configuration: report.md, report.json, report.csv)");
   HtmlSection base = EvalReportSection(r.base.report, r.protocol_line);
   base.title = "Table I layout of the base configuration";
   page.sections.push_back(std::move(base));
@@ -1286,7 +1386,8 @@ void WriteAblationHtml(const fs::path& file, const AblationResult& r, const std:
     HtmlSection s;
     s.id = "sweep-plots";
     s.title = "Sweep plots";
-    s.paragraphs.push_back(r.protocol_line + ". Left: AP@0.5 3D IoU; right: the metric the term should move most.");
+    s.paragraphs.push_back(r.protocol_line +
+                           ". Left: AP@0.5 3D IoU; right: the metric the term should move most.");
     for (const auto& sw : r.sweeps) {
       HtmlImage im;
       im.id = "plot-" + sw.spec.term;
@@ -1403,7 +1504,8 @@ OrderedJson MetricsToGoldenJson(const AblationMetrics& m) {
 
 OrderedJson ConfigMetricsJson(const AblationConfigResult& r) {
   OrderedJson j;
-  for (size_t i = 0; i < r.categories.size(); ++i) j[r.categories[i]] = MetricsToGoldenJson(r.per_category[i]);
+  for (size_t i = 0; i < r.categories.size(); ++i)
+    j[r.categories[i]] = MetricsToGoldenJson(r.per_category[i]);
   j["mean"] = MetricsToGoldenJson(r.mean);
   return j;
 }
@@ -1436,9 +1538,9 @@ double GoldenFile::Tolerance(const std::string& metric) const {
 }
 
 std::vector<std::pair<std::string, double>> DefaultGoldenTolerances() {
-  return {{"ap_iou_50", 1e-3},       {"mean_error_2d", 1e-4}, {"ap_azimuth_15", 1e-3}, {"ap_elevation_10", 1e-3},
-          {"mean_iou", 1e-3},        {"mean_rel_dims_error", 1e-3}, {"recall", 1e-3},   {"evaluated", 0.0},
-          {"matched", 0.0}};
+  return {{"ap_iou_50", 1e-3},       {"mean_error_2d", 1e-4}, {"ap_azimuth_15", 1e-3},
+          {"ap_elevation_10", 1e-3}, {"mean_iou", 1e-3},      {"mean_rel_dims_error", 1e-3},
+          {"recall", 1e-3},          {"evaluated", 0.0},      {"matched", 0.0}};
 }
 
 GoldenFile ReadGoldenFile(const fs::path& file) {
@@ -1466,13 +1568,17 @@ GoldenFile ReadGoldenFile(const fs::path& file) {
   } else {
     CheckKeys(suite, {"categories", "frames", "seed", "samples_per_pixel"}, sat);
     const Json& cats = Member(suite, "categories", sat);
-    if (!cats.is_array() || cats.empty()) (sat / "categories").Fail("a non-empty list of built-in scene names");
-    for (size_t i = 0; i < cats.size(); ++i) g.categories.push_back(GetString(cats[i], (sat / "categories")[i]));
+    if (!cats.is_array() || cats.empty())
+      (sat / "categories").Fail("a non-empty list of built-in scene names");
+    for (size_t i = 0; i < cats.size(); ++i)
+      g.categories.push_back(GetString(cats[i], (sat / "categories")[i]));
     g.frames = GetInt(Member(suite, "frames", sat), sat / "frames", 1, 100000);
     g.seed = static_cast<std::uint64_t>(GetInt(Member(suite, "seed", sat), sat / "seed", 0, (1LL << 62)));
-    g.samples_per_pixel = static_cast<int>(GetInt(Member(suite, "samples_per_pixel", sat), sat / "samples_per_pixel", 0, 4096));
+    g.samples_per_pixel =
+        static_cast<int>(GetInt(Member(suite, "samples_per_pixel", sat), sat / "samples_per_pixel", 0, 4096));
   }
-  g.protocol = ParseProtocol(GetString(Member(j, "protocol", at), at / "protocol"), file.string(), "key 'protocol'");
+  g.protocol =
+      ParseProtocol(GetString(Member(j, "protocol", at), at / "protocol"), file.string(), "key 'protocol'");
   const Json& tol = Member(j, "tolerances", at);
   const JsonPath tat = at / "tolerances";
   if (!tol.is_object()) tat.Fail("an object {metric: tolerance}");
@@ -1486,8 +1592,9 @@ GoldenFile ReadGoldenFile(const fs::path& file) {
     const Json& c = configs[i];
     const JsonPath cat = (at / "configs")[i];
     if (!c.is_object()) cat.Fail("an object");
-    CheckKeys(c, {"name", "heads", "synthetic", "head_seed", "strategy", "dims", "scale", "input_size", "resize",
-                  "metrics"},
+    CheckKeys(c,
+              {"name", "heads", "synthetic", "head_seed", "strategy", "dims", "scale", "input_size", "resize",
+               "metrics"},
               cat);
     GoldenConfig gc;
     gc.name = GetString(Member(c, "name", cat), cat / "name");
@@ -1496,7 +1603,8 @@ GoldenFile ReadGoldenFile(const fs::path& file) {
     const std::string src = file.string();
     io.heads = ParseHeadSourceSpec(GetString(Member(c, "heads", cat), cat / "heads"), src);
     io.head_options.synthetic_overrides = GetString(Member(c, "synthetic", cat), cat / "synthetic");
-    io.head_options.seed = static_cast<std::uint64_t>(GetInt(Member(c, "head_seed", cat), cat / "head_seed", 0, (1LL << 62)));
+    io.head_options.seed =
+        static_cast<std::uint64_t>(GetInt(Member(c, "head_seed", cat), cat / "head_seed", 0, (1LL << 62)));
     io.decode.strategy = ParseStrategy(GetString(Member(c, "strategy", cat), cat / "strategy"), src);
     io.pose.dims_source = ParseDimsSource(GetString(Member(c, "dims", cat), cat / "dims"), src,
                                           "key 'configs[" + std::to_string(i) + "].dims'");
@@ -1504,9 +1612,10 @@ GoldenFile ReadGoldenFile(const fs::path& file) {
     const std::vector<double> size = GetNumbers(Member(c, "input_size", cat), cat / "input_size", 2);
     io.head_options.input_width = static_cast<int>(size[0]);
     io.head_options.input_height = static_cast<int>(size[1]);
-    io.head_options.resize =
-        ParseResizeMode(GetString(Member(c, "resize", cat), cat / "resize"), src, "key 'configs[" + std::to_string(i) + "].resize'");
-    if (io.scale == ScaleMethod::kHeight) (cat / "scale").Fail("plane, depth, gt or none (height needs a known height)");
+    io.head_options.resize = ParseResizeMode(GetString(Member(c, "resize", cat), cat / "resize"), src,
+                                             "key 'configs[" + std::to_string(i) + "].resize'");
+    if (io.scale == ScaleMethod::kHeight)
+      (cat / "scale").Fail("plane, depth, gt or none (height needs a known height)");
     try {
       io.Check();
       if (io.heads.kind == HeadSourceSpec::Kind::kSynthetic) HeadsKey(io);  // validates the overrides
@@ -1515,7 +1624,8 @@ GoldenFile ReadGoldenFile(const fs::path& file) {
     }
     if (HasMember(c, "metrics") && !Member(c, "metrics", cat).is_null()) {
       const Json& m = Member(c, "metrics", cat);
-      if (!m.is_object() || !m.contains("mean")) (cat / "metrics").Fail("an object {category: {metric: value}, \"mean\": ...}");
+      if (!m.is_object() || !m.contains("mean"))
+        (cat / "metrics").Fail("an object {category: {metric: value}, \"mean\": ...}");
       for (auto it = m.begin(); it != m.end(); ++it) {
         const JsonPath mat = cat / "metrics" / it.key();
         if (!it.value().is_object()) mat.Fail("an object {metric: value or null}");
@@ -1607,7 +1717,7 @@ GoldenFile MeasureGolden(const GoldenFile& golden, const RegressOptions& o, std:
     bool pictures = false;
     for (const GoldenConfig& c : golden.configs) pictures = pictures || InferReadsImages(c.infer);
     RenderBuiltinSuite(golden.categories, golden.frames, golden.seed, golden.samples_per_pixel, o.threads,
-                sim::ProgressMode::kNone, work / "data", log, pictures);
+                       sim::ProgressMode::kNone, work / "data", log, pictures);
     data = work / "data";
   }
   datasets = OpenDatasets(data);
@@ -1623,9 +1733,9 @@ GoldenFile MeasureGolden(const GoldenFile& golden, const RegressOptions& o, std:
     a.threads = o.threads;
     std::ostringstream quiet;
     const AblationResult r = RunAblation(datasets, a, quiet);
-    log << "cpsim regress: " << c.name << " (" << c.infer.heads.ToString() << ", " << StrategyName(c.infer.decode.strategy)
-        << ", " << DimsSourceName(c.infer.pose.dims_source) << "): AP@0.5 " << Fixed(r.base.mean.Get(AblationMetric::kApIou50))
-        << "\n";
+    log << "cpsim regress: " << c.name << " (" << c.infer.heads.ToString() << ", "
+        << StrategyName(c.infer.decode.strategy) << ", " << DimsSourceName(c.infer.pose.dims_source)
+        << "): AP@0.5 " << Fixed(r.base.mean.Get(AblationMetric::kApIou50)) << "\n";
     c.metrics = ConfigMetricsJson(r.base);
   }
   return out;
@@ -1641,7 +1751,8 @@ RegressionResult CompareGolden(const GoldenFile& golden, const GoldenFile& measu
     const auto found = got_configs.find(g.name);
     const OrderedJson empty = OrderedJson::object();
     const OrderedJson& want = g.metrics.is_null() ? empty : g.metrics;
-    const OrderedJson& got = found == got_configs.end() || found->second->metrics.is_null() ? empty : found->second->metrics;
+    const OrderedJson& got =
+        found == got_configs.end() || found->second->metrics.is_null() ? empty : found->second->metrics;
     std::set<std::string> categories;
     for (auto it = want.begin(); it != want.end(); ++it) categories.insert(it.key());
     for (auto it = got.begin(); it != got.end(); ++it) categories.insert(it.key());
@@ -1650,8 +1761,12 @@ RegressionResult CompareGolden(const GoldenFile& golden, const GoldenFile& measu
       for (const auto& k : keys) {
         const double tol = golden.Tolerance(k);
         ++result.compared;
-        RegressionMismatch m{g.name, k, cat, in_golden ? GoldenNum(want[cat][k]) : "missing",
-                             in_got ? GoldenNum(got[cat][k]) : "missing", tol};
+        RegressionMismatch m{g.name,
+                             k,
+                             cat,
+                             in_golden ? GoldenNum(want[cat][k]) : "missing",
+                             in_got ? GoldenNum(got[cat][k]) : "missing",
+                             tol};
         if (!in_golden || !in_got) {
           result.mismatches.push_back(m);
           continue;
@@ -1690,8 +1805,8 @@ std::string RegressionResult::DiffTable() const {
   std::ostringstream os;
   os << "| config | metric | category | golden | got | tolerance |\n|---|---|---|---|---|---|\n";
   for (const auto& m : mismatches) {
-    os << "| " << m.config << " | " << m.metric << " | " << m.category << " | " << m.golden << " | " << m.got << " | "
-       << ShortNum(m.tolerance) << " |\n";
+    os << "| " << m.config << " | " << m.metric << " | " << m.category << " | " << m.golden << " | " << m.got
+       << " | " << ShortNum(m.tolerance) << " |\n";
   }
   return os.str();
 }

@@ -56,13 +56,13 @@ namespace cpsim::cli {
 // The metrics every ablation table, sweep and golden file uses. Definitions:
 // the EvalReport's (docs/evaluation.md) except kRecall.
 enum class AblationMetric {
-  kApIou50,          // AP at 3D IoU 0.5 (Table I / II / III headline)
-  kMeanError2d,      // mean 2D error over matched predictions, normalised image units
-  kApAzimuth15,      // AP at 15 degrees azimuth error
-  kApElevation10,    // AP at 10 degrees elevation error
-  kMeanIou,          // mean 3D IoU over matched predictions
-  kMeanRelDimsError, // mean relative-dims error over matched predictions (Table III "dim. error")
-  kRecall,           // detection recall: GT with at least one matched (pose ok) prediction / recall denominator
+  kApIou50,           // AP at 3D IoU 0.5 (Table I / II / III headline)
+  kMeanError2d,       // mean 2D error over matched predictions, normalised image units
+  kApAzimuth15,       // AP at 15 degrees azimuth error
+  kApElevation10,     // AP at 10 degrees elevation error
+  kMeanIou,           // mean 3D IoU over matched predictions
+  kMeanRelDimsError,  // mean relative-dims error over matched predictions (Table III "dim. error")
+  kRecall,  // detection recall: GT with at least one matched (pose ok) prediction / recall denominator
 };
 inline constexpr int kNumAblationMetrics = 7;
 // Stable identifiers: "ap_iou_50", "mean_error_2d", "ap_azimuth_15",
@@ -71,7 +71,8 @@ const char* AblationMetricName(AblationMetric m);
 // Short table heading ("AP@0.5", "2D err", ...).
 const char* AblationMetricLabel(AblationMetric m);
 // Inverse of AblationMetricName; throws InputError(source, key, ...) otherwise.
-AblationMetric ParseAblationMetric(const std::string& name, const std::string& source, const std::string& key);
+AblationMetric ParseAblationMetric(const std::string& name, const std::string& source,
+                                   const std::string& key);
 
 struct AblationMetrics {
   std::array<std::optional<double>, kNumAblationMetrics> values{};  // by AblationMetric
@@ -85,7 +86,7 @@ struct AblationMetrics {
 
 // One evaluated configuration (heads variant x strategy x dims source).
 struct AblationConfigResult {
-  std::string heads;      // heads label: spec, plus the sweep's override ("synthetic:typical + disp_sigma=0.06")
+  std::string heads;  // heads label: spec, plus the sweep's override ("synthetic:typical + disp_sigma=0.06")
   std::string overrides;  // every synthetic override applied, user's and sweep's ("" if none)
   Strategy strategy = Strategy::kDispHeatmap;
   DimsSource dims = DimsSource::kPredicted;
@@ -148,21 +149,23 @@ struct AblateOptions {
   long long frames = 0;                        // per category; 0 = 20 when rendering, all with --data
   std::uint64_t seed = 1;                      // seed of the rendered suite (as `cpsim run --data-seed`)
   int samples_per_pixel = 0;                   // render: override the scenes' samples per pixel (0 = keep);
-                                               // synthetic and oracle heads read no pixels, so metrics do not change
+                              // synthetic and oracle heads read no pixels, so metrics do not change
   InferOptions infer = DefaultAblationInfer();  // base configuration: heads (default synthetic:typical),
-                                               // strategy, dims, scale, decoder
-  EvalOptions eval;                            // protocol of every table
-  bool table2 = true;                          // run the Table II grid
-  bool table3 = true;                          // run the Table III grid
-  bool sweeps = true;                          // run the sweeps (synthetic or oracle heads only)
+                                                // strategy, dims, scale, decoder
+  EvalOptions eval;                             // protocol of every table
+  bool table2 = true;                           // run the Table II grid
+  bool table3 = true;                           // run the Table III grid
+  bool sweeps = true;                           // run the sweeps (synthetic or oracle heads only)
   std::vector<Strategy> strategies = {Strategy::kDisplacement, Strategy::kHeatmap, Strategy::kDistance,
-                                      Strategy::kSampling, Strategy::kDispHeatmap};  // Table II and sweep series
-  std::vector<SweepSpec> sweep_specs = DefaultSweeps();  // sweeps to run
-  int threads = 0;                                       // rendering and inference threads; output does not depend on it
-  bool force = false;                                    // replace a non-empty --out that is not an ablation folder
+                                      Strategy::kSampling,
+                                      Strategy::kDispHeatmap};  // Table II and sweep series
+  std::vector<SweepSpec> sweep_specs = DefaultSweeps();         // sweeps to run
+  int threads = 0;     // rendering and inference threads; output does not depend on it
+  bool force = false;  // replace a non-empty --out that is not an ablation folder
   sim::ProgressMode progress = sim::ProgressMode::kAuto;  // rendering progress
-  bool html = true;                                      // write report/index.html
-  bool all_images = false;  // render: every frame's images (default: only those index.html shows, unless the heads read pixels)
+  bool html = true;                                       // write report/index.html
+  bool all_images = false;  // render: every frame's images (default: only those index.html shows, unless the
+                            // heads read pixels)
 
   // Throws InputError naming the option ("--frames", "--strategies", ...).
   void Check() const;
@@ -170,7 +173,7 @@ struct AblateOptions {
 
 struct AblationSweep {
   SweepSpec spec;
-  std::vector<std::string> series;                     // curve names (strategy or dims source names)
+  std::vector<std::string> series;                      // curve names (strategy or dims source names)
   std::vector<std::vector<AblationConfigResult>> runs;  // [level][series]
 };
 
@@ -179,16 +182,17 @@ struct AblationResult {
   // full provenance (data, options) for the JSON.
   std::string protocol_line;
   OrderedJson provenance;
-  std::vector<std::string> categories;         // of the data, sorted
-  std::vector<AblationConfigResult> table2;    // per strategy (AblateOptions::strategies order); empty if not run
-  std::vector<AblationConfigResult> table3;    // lifting, predicted, gt; empty if not run
-  std::vector<AblationSweep> sweeps;           // empty if not run
-  std::string sweeps_note;                     // why sweeps were not run (empty if they were or were not asked)
-  AblationConfigResult base;                   // the base configuration (AblateOptions::infer)
-  RecordSet base_records;                      // its evaluation records (contact sheet)
+  std::vector<std::string> categories;  // of the data, sorted
+  std::vector<AblationConfigResult>
+      table2;  // per strategy (AblateOptions::strategies order); empty if not run
+  std::vector<AblationConfigResult> table3;  // lifting, predicted, gt; empty if not run
+  std::vector<AblationSweep> sweeps;         // empty if not run
+  std::string sweeps_note;                   // why sweeps were not run (empty if they were or were not asked)
+  AblationConfigResult base;                 // the base configuration (AblateOptions::infer)
+  RecordSet base_records;                    // its evaluation records (contact sheet)
   std::vector<FramePrediction> base_predictions;  // its predictions, dataset and frame order
-  long long heads_variants = 0;                // distinct heads variants run
-  long long configurations = 0;                // distinct configurations evaluated
+  long long heads_variants = 0;                   // distinct heads variants run
+  long long configurations = 0;                   // distinct configurations evaluated
 };
 
 // Runs the grids on `datasets` (already opened; frames as listed). `log` gets
@@ -202,8 +206,9 @@ AblationResult RunAblation(const std::vector<DatasetIndex>& datasets, const Abla
 std::string AblationToMarkdown(const AblationResult& r);
 OrderedJson AblationToJson(const AblationResult& r);  // "cpsim-ablation", version 1
 std::string Table2Csv(const AblationResult& r);       // one row per strategy x category (and mean)
-std::string Table3Csv(const AblationResult& r);       // one row per dims source x category (and book/laptop/others/mean)
-std::string SweepsCsv(const AblationResult& r);       // one row per term x level x series x category (and mean)
+std::string Table3Csv(
+    const AblationResult& r);  // one row per dims source x category (and book/laptop/others/mean)
+std::string SweepsCsv(const AblationResult& r);  // one row per term x level x series x category (and mean)
 // Two panels: AP@0.5 and the sweep's watch metric (mean row) against the level, one curve per series
 // (legend: the series name; the base series by its strategy, or "base" when its dims are not predicted).
 // Text is ASCII ("deg" for the degree sign: OpenCV's fonts have no other glyphs).
@@ -222,7 +227,8 @@ void RenderBuiltinSuite(const std::vector<std::string>& categories, long long fr
                         int samples_per_pixel, int threads, sim::ProgressMode progress,
                         const std::filesystem::path& dir, std::ostream& log, bool images = true);
 // The scenes RenderBuiltinSuite renders.
-std::vector<sim::SceneSpec> BuiltinSuiteScenes(const std::vector<std::string>& categories, int samples_per_pixel);
+std::vector<sim::SceneSpec> BuiltinSuiteScenes(const std::vector<std::string>& categories,
+                                               int samples_per_pixel);
 
 struct AblateJobResult {
   AblationResult ablation;
@@ -253,8 +259,8 @@ AblateJobResult RunAblateJob(const AblateOptions& options, std::ostream& log);
 
 struct GoldenConfig {
   std::string name;
-  InferOptions infer;                // heads, synthetic overrides, head seed, strategy, dims, scale, input size, resize
-  OrderedJson metrics;               // {category: {metric: value|null, "evaluated", "matched"}}; null if not yet made
+  InferOptions infer;   // heads, synthetic overrides, head seed, strategy, dims, scale, input size, resize
+  OrderedJson metrics;  // {category: {metric: value|null, "evaluated", "matched"}}; null if not yet made
 };
 
 struct GoldenFile {
@@ -286,9 +292,9 @@ struct RegressionMismatch {
 };
 
 struct RegressionResult {
-  long long compared = 0;                     // values compared
+  long long compared = 0;                      // values compared
   std::vector<RegressionMismatch> mismatches;  // outside tolerance, or missing
-  GoldenFile measured;                        // the golden file with the metrics just measured
+  GoldenFile measured;                         // the golden file with the metrics just measured
 
   bool ok() const { return mismatches.empty(); }
   // A readable table: | config | metric | category | golden | got | tolerance |.
@@ -298,8 +304,8 @@ struct RegressionResult {
 struct RegressOptions {
   std::filesystem::path golden;  // golden file
   std::filesystem::path data;    // use this dataset/suite instead of the golden's suite (empty: golden's)
-  std::filesystem::path work;    // where the suite is rendered (empty: a temporary folder, removed afterwards)
-  int threads = 0;               // output does not depend on it
+  std::filesystem::path work;  // where the suite is rendered (empty: a temporary folder, removed afterwards)
+  int threads = 0;             // output does not depend on it
 
   void Check() const;
 };

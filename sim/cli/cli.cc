@@ -77,8 +77,8 @@ int RunCli(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return root.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "%s: error: %s (see '%s --help')\n", CommandPath(root).c_str(), OneLine(e.what()).c_str(),
-                 CommandPath(root).c_str());
+    std::fprintf(stderr, "%s: error: %s (see '%s --help')\n", CommandPath(root).c_str(),
+                 OneLine(e.what()).c_str(), CommandPath(root).c_str());
     return 2;
   }
   const std::string name = CommandPath(root);

@@ -6,9 +6,9 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/decode/tao_rows.h"
 #include "pipeline/eval/evaluate_stored.h"
 #include "pipeline/eval/report_io.h"
-#include "pipeline/decode/tao_rows.h"
 #include "pipeline/heads/onnx_graph.h"
 #include "pipeline/heads/tao_decoded.h"
 #include "sim/cli/command.h"
@@ -35,7 +35,8 @@ void ParseInputSize(const std::string& text, int* w, int* h) {
       if (used != hs.size()) throw std::invalid_argument("");
     }
   } catch (const std::exception&) {
-    throw InputError("--input-size", "", "a network input size N or WxH (multiples of 32), got '" + text + "'");
+    throw InputError("--input-size", "",
+                     "a network input size N or WxH (multiples of 32), got '" + text + "'");
   }
 }
 
@@ -66,10 +67,11 @@ InferOptions InferArgs::ToOptions() const {
   o.head_options.oracle.reference_truncation = reference_truncation;
   o.decode.strategy = ParseStrategy(strategy);
   if (decoded_layout && !StrategyRunsOnDecodedRows(o.decode.strategy)) {
-    throw InputError("--strategy", "",
-                     "expected displacement, disp_heatmap, heatmap or distance with " + o.heads.path.string() +
-                         ", a model in the decoded layout (bboxes, scores, kps, ...: no dense vertex heatmaps for " +
-                         strategy + ")");
+    throw InputError(
+        "--strategy", "",
+        "expected displacement, disp_heatmap, heatmap or distance with " + o.heads.path.string() +
+            ", a model in the decoded layout (bboxes, scores, kps, ...: no dense vertex heatmaps for " +
+            strategy + ")");
   }
   if (decoded_layout && !dump_heads.empty()) {
     throw InputError("--dump-heads", "",
@@ -113,8 +115,9 @@ void AddInferOptions(CLI::App* app, InferArgs* a, bool with_dump) {
                   "presets oracle, clean, typical, hard), npy:DIR (heads saved by your network), onnx:MODEL "
                   "(your exported CenterPose model run with OpenCV dnn)")
       ->default_val(a->heads);
-  app->add_option("--strategy", a->strategy,
-                  "Decoding strategy (paper Table II): displacement, heatmap, distance, sampling, disp_heatmap")
+  app->add_option(
+         "--strategy", a->strategy,
+         "Decoding strategy (paper Table II): displacement, heatmap, distance, sampling, disp_heatmap")
       ->default_val(a->strategy);
   app->add_option("--dims", a->dims,
                   "Relative dims for PnP: predicted (scale head), gt (oracle ablation), lifting (no dims: "
@@ -129,10 +132,12 @@ void AddInferOptions(CLI::App* app, InferArgs* a, bool with_dump) {
   app->add_option("--gt-scale", a->gt_scale,
                   "With --scale gt: gt_height (true height) or gt_centre_depth (true centre depth)")
       ->default_val(a->gt_scale);
-  app->add_option("--input-size", a->input_size,
-                  "Network input size N or WxH, multiples of 32 (grid = input/4); default 512, and for onnx:MODEL "
-                  "the size the model declares (required when its height or width is dynamic)");
-  app->add_option("--resize", a->resize, "Pre-processing: letterbox (CenterPose) or stretch")->default_val(a->resize);
+  app->add_option(
+      "--input-size", a->input_size,
+      "Network input size N or WxH, multiples of 32 (grid = input/4); default 512, and for onnx:MODEL "
+      "the size the model declares (required when its height or width is dynamic)");
+  app->add_option("--resize", a->resize, "Pre-processing: letterbox (CenterPose) or stretch")
+      ->default_val(a->resize);
   app->add_option("--synthetic", a->synthetic,
                   "Synthetic-network parameter overrides key=value,... (docs/synthetic-network.md)");
   app->add_option("--seed", a->seed, "Seed of the synthetic network and of the Sampling strategy")
@@ -145,9 +150,10 @@ void AddInferOptions(CLI::App* app, InferArgs* a, bool with_dump) {
       ->default_val(a->vertex_threshold);
   app->add_option("--keep-threshold", a->keep_threshold, "Detections kept iff score > this before soft-NMS")
       ->default_val(a->keep_threshold);
-  app->add_option("--mean-box", a->mean_box,
-                  "Disp.+Heatmap box filter: reference (0.8/1.2 times absolute coordinates, as CenterPose) or "
-                  "relative (a margin of the box size)")
+  app->add_option(
+         "--mean-box", a->mean_box,
+         "Disp.+Heatmap box filter: reference (0.8/1.2 times absolute coordinates, as CenterPose) or "
+         "relative (a margin of the box size)")
       ->default_val(a->mean_box);
   app->add_flag("--torch-bool-bug", a->torch_bool_bug,
                 "Reproduce CenterPose's PyTorch>=1.2 mask bug (Disp.+Heatmap silently becomes Displacement)");
@@ -156,8 +162,9 @@ void AddInferOptions(CLI::App* app, InferArgs* a, bool with_dump) {
       ->default_val(a->samples_per_vertex);
   app->add_flag("--post-checks", a->post_checks, "Apply CenterPose's reference post-checks to PnP poses");
   if (with_dump) {
-    app->add_option("--dump-heads", a->dump_heads,
-                    "Also write every frame's heads as .npy into DIR/<dataset>/<frame>/ (readable by --heads npy:DIR)");
+    app->add_option(
+        "--dump-heads", a->dump_heads,
+        "Also write every frame's heads as .npy into DIR/<dataset>/<frame>/ (readable by --heads npy:DIR)");
   }
   AddThreadsOption(app, &a->threads);
 }
@@ -173,21 +180,26 @@ void RegisterInfer(CLI::App& root, CommandList& commands) {
       "infer",
       "Run the CenterPose pipeline (heads, decoding, PnP, scale recovery) on a dataset and write per-frame "
       "detections with CenterPose's fields plus pose and 3D keypoints (docs/formats.md, Predictions)");
-  app->add_option("--data", *data, "Dataset or suite folder (made by 'cpsim render' or 'cpsim run')")->required();
+  app->add_option("--data", *data, "Dataset or suite folder (made by 'cpsim render' or 'cpsim run')")
+      ->required();
   app->add_option("--out", *out, "Prediction folder to write (meta.json, predictions.jsonl)")->required();
-  app->add_flag("--force", *force, "Replace a non-empty --out (and --dump-heads) holding a previous cpsim output of the same kind");
+  app->add_flag(
+      "--force", *force,
+      "Replace a non-empty --out (and --dump-heads) holding a previous cpsim output of the same kind");
   AddInferOptions(app, args.get(), true);
-  app->add_option("--shard", *shard,
-                  "Infer only shard I of N (the frames n % N == I, n counting the frames of every dataset in "
-                  "order), e.g. 3/8, or auto (from a Slurm array task or a Kubernetes Indexed Job); 'cpsim merge' "
-                  "joins the prediction shards (docs/cluster.md)")
+  app->add_option(
+         "--shard", *shard,
+         "Infer only shard I of N (the frames n % N == I, n counting the frames of every dataset in "
+         "order), e.g. 3/8, or auto (from a Slurm array task or a Kubernetes Indexed Job); 'cpsim merge' "
+         "joins the prediction shards (docs/cluster.md)")
       ->default_val("0/1");
   AddShardCountOption(app, shard_count.get());
   commands.push_back({app, [args, data, out, force, shard, shard_count] {
                         InferOptions o = args->ToOptions();
                         o.shard = ResolveShardOption(*shard, *shard_count, "infer");
                         const InferSummary s = RunInference(*data, *out, o, *force);
-                        std::cout << "cpsim infer: " << s.frames << " frames, " << s.detections << " detections";
+                        std::cout << "cpsim infer: " << s.frames << " frames, " << s.detections
+                                  << " detections";
                         for (const auto& [status, n] : s.pose_status) std::cout << ", " << status << " " << n;
                         std::cout << "; predictions in " << *out << "\n";
                         return 0;
@@ -202,16 +214,21 @@ void RegisterEval(CLI::App& root, CommandList& commands) {
     bool force = false;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* app = root.add_subcommand(
-      "eval",
-      "Evaluate predictions against the ground truth with the Objectron metrics: per-category and mean table in "
-      "the layout of the paper's Table I, as Markdown, JSON and CSV, plus per-prediction records (JSON lines)");
+  CLI::App* app = root.add_subcommand("eval",
+                                      "Evaluate predictions against the ground truth with the Objectron "
+                                      "metrics: per-category and mean table in "
+                                      "the layout of the paper's Table I, as Markdown, JSON and CSV, plus "
+                                      "per-prediction records (JSON lines)");
   app->add_option("--data", args->data, "Dataset or suite folder")->required();
-  app->add_option("--pred", args->pred, "Prediction folder: made by 'cpsim infer', or in the external format (docs/formats.md, \"External predictions\")")->required();
+  app->add_option("--pred", args->pred,
+                  "Prediction folder: made by 'cpsim infer', or in the external format (docs/formats.md, "
+                  "\"External predictions\")")
+      ->required();
   app->add_option("--out", args->out, "Report folder to write")->required();
-  app->add_option("--protocol", args->protocol,
-                  "centerpose (nearest-2D matching, confidence-ranked AP), objectron (Objectron's frame-order AP "
-                  "and thresholds), strict (one-to-one matching, duplicates are false positives)")
+  app->add_option(
+         "--protocol", args->protocol,
+         "centerpose (nearest-2D matching, confidence-ranked AP), objectron (Objectron's frame-order AP "
+         "and thresholds), strict (one-to-one matching, duplicates are false positives)")
       ->default_val(args->protocol);
   app->add_option("--symmetric-rotations", args->rotations,
                   "Rotations N of the symmetric-object sweep (bottle, cup, mug)")
@@ -220,7 +237,8 @@ void RegisterEval(CLI::App& root, CommandList& commands) {
   app->add_flag("--no-mug-symmetry", args->no_mug_symmetry, "Treat mugs as non-symmetric");
   app->add_flag("--force", args->force, "Replace a non-empty --out holding a previous cpsim report");
   commands.push_back({app, [args] {
-                        EvalOptions o = EvalOptions::ForProtocol(ParseProtocol(args->protocol, "--protocol", ""));
+                        EvalOptions o =
+                            EvalOptions::ForProtocol(ParseProtocol(args->protocol, "--protocol", ""));
                         o.symmetry.rotations = args->rotations;
                         o.symmetry.mugs = !args->no_mug_symmetry;
                         o.Check();
@@ -248,7 +266,8 @@ void RegisterEval(CLI::App& root, CommandList& commands) {
                         }
                         WriteReportFiles(out, report);
                         std::cout << ReportToMarkdown(report);
-                        std::cout << "cpsim eval: report in " << args->out << " (report.md, report.json, report.csv, "
+                        std::cout << "cpsim eval: report in " << args->out
+                                  << " (report.md, report.json, report.csv, "
                                   << "records.jsonl)\n";
                         return 0;
                       }});

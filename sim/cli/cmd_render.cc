@@ -71,26 +71,30 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
   app->add_option("--out", args->out, "Output dataset folder (must be new or empty unless --force/--resume)")
       ->required();
   AddThreadsOption(app, &args->threads);
-  app->add_option("--shard", args->shard,
-                  "Render only shard I of N (frames with index % N == I), e.g. 3/8; shards merge with 'cpsim merge' "
-                  "or fill one shared folder. auto: I and N from a Slurm array task or a Kubernetes Indexed Job "
-                  "(docs/cluster.md)")
+  app->add_option(
+         "--shard", args->shard,
+         "Render only shard I of N (frames with index % N == I), e.g. 3/8; shards merge with 'cpsim merge' "
+         "or fill one shared folder. auto: I and N from a Slurm array task or a Kubernetes Indexed Job "
+         "(docs/cluster.md)")
       ->default_val("0/1");
   AddShardCountOption(app, &args->shard_count);
   app->add_flag("--resume", args->resume,
                 "Keep the complete frames of an interrupted run in --out and render the missing ones");
   app->add_flag("--force", args->force, "Replace a non-empty --out holding a previous cpsim dataset");
-  app->add_option("--format", args->format,
-                  "Also export: cpsim (only cpsim's layout), centerpose (CenterPose's JSON in its OpenGL frame), "
-                  "dope (DOPE/NVISII JSON)")
+  app->add_option(
+         "--format", args->format,
+         "Also export: cpsim (only cpsim's layout), centerpose (CenterPose's JSON in its OpenGL frame), "
+         "dope (DOPE/NVISII JSON)")
       ->default_val("cpsim");
-  app->add_option("--png-compression", args->png_compression,
-                  "PNG encoder: fast (the SUB filter on every row, zlib level 1, RLE strategy) or a zlib level "
-                  "0..9 with libpng's adaptive row filters (slower; level 1 is 1.5x slower than fast and no smaller "
-                  "on rendered frames)")
+  app->add_option(
+         "--png-compression", args->png_compression,
+         "PNG encoder: fast (the SUB filter on every row, zlib level 1, RLE strategy) or a zlib level "
+         "0..9 with libpng's adaptive row filters (slower; level 1 is 1.5x slower than fast and no smaller "
+         "on rendered frames)")
       ->default_val("fast");
-  app->add_option("--depth-compression", args->depth_compression,
-                  "Depth EXR compression: zip (smaller, 15-45 ms per frame) or none (1.8x larger files, ~3 ms)")
+  app->add_option(
+         "--depth-compression", args->depth_compression,
+         "Depth EXR compression: zip (smaller, 15-45 ms per frame) or none (1.8x larger files, ~3 ms)")
       ->default_val("zip");
   app->add_option("--progress", args->progress,
                   "Progress output: auto (a bar on a terminal, lines otherwise), bar, lines, none")
@@ -111,9 +115,11 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
                           try {
                             size_t used = 0;
                             o.seed = std::stoull(args->seed, &used);
-                            if (used != args->seed.size() || args->seed[0] == '-') throw std::invalid_argument("");
+                            if (used != args->seed.size() || args->seed[0] == '-')
+                              throw std::invalid_argument("");
                           } catch (const std::exception&) {
-                            throw InputError("--seed", "", "a non-negative integer, got '" + args->seed + "'");
+                            throw InputError("--seed", "",
+                                             "a non-negative integer, got '" + args->seed + "'");
                           }
                         }
                         o.threads = args->threads;
@@ -139,7 +145,8 @@ void RegisterMerge(CLI::App& root, CommandList& commands) {
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand(
       "merge",
-      "Merge shard folders of one dataset (same manifest) into one folder, checking every frame is present; or "
+      "Merge shard folders of one dataset (same manifest) into one folder, checking every frame is present; "
+      "or "
       "merge the prediction folders of 'cpsim infer --shard' into the folder one machine would have written");
   app->add_option("shards", args->shards, "Shard dataset folders, or prediction shard folders (any order)")
       ->required();
@@ -152,7 +159,8 @@ void RegisterMerge(CLI::App& root, CommandList& commands) {
                         } else {
                           sim::MergeDatasets(shards, args->out, args->force);
                         }
-                        std::cout << "cpsim merge: " << shards.size() << " shards merged into " << args->out << "\n";
+                        std::cout << "cpsim merge: " << shards.size() << " shards merged into " << args->out
+                                  << "\n";
                         return 0;
                       }});
 }
@@ -163,9 +171,11 @@ void RegisterScenes(CLI::App& root, CommandList& commands) {
     bool resolved = false;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* app = root.add_subcommand("scenes", "List the built-in scenes, or print one (as a starting point)");
+  CLI::App* app =
+      root.add_subcommand("scenes", "List the built-in scenes, or print one (as a starting point)");
   app->add_option("--show", args->show, "Print this built-in scene file (or any scene file) to stdout");
-  app->add_flag("--resolved", args->resolved, "With --show: print the resolved scene (every default filled in)");
+  app->add_flag("--resolved", args->resolved,
+                "With --show: print the resolved scene (every default filled in)");
   commands.push_back({app, [args] {
                         if (args->show.empty()) {
                           for (const auto& name : sim::CategoryNames()) std::cout << name << "\n";
@@ -176,8 +186,9 @@ void RegisterScenes(CLI::App& root, CommandList& commands) {
                         } else {
                           const std::string text = sim::BuiltinSceneText(args->show);
                           if (text.empty()) {
-                            throw InputError("--show", "", "a built-in scene name (see 'cpsim scenes'), got '" +
-                                                               args->show + "'");
+                            throw InputError(
+                                "--show", "",
+                                "a built-in scene name (see 'cpsim scenes'), got '" + args->show + "'");
                           }
                           std::cout << text;
                         }

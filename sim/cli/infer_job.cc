@@ -4,11 +4,11 @@
 
 #include <mutex>
 
-#include "pipeline/core/image_io.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_io.h"
 #include "pipeline/core/fs_util.h"
 #include "pipeline/core/image_file_check.h"
+#include "pipeline/core/image_io.h"
 #include "pipeline/core/parallel.h"
 #include "pipeline/core/prediction_shards.h"
 #include "pipeline/heads/npy_io.h"
@@ -92,15 +92,16 @@ FramePrediction InferDatasetFrame(const FrameJob& job, const HeadSource& source,
 
 }  // namespace
 
-std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets, const InferOptions& options,
-                                           InferSummary* summary) {
+std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets,
+                                           const InferOptions& options, InferSummary* summary) {
   options.Check();
   const std::unique_ptr<HeadSource> source = MakeHeadSource(options.heads, options.head_options);
   return InferDatasets(datasets, *source, options, summary);
 }
 
-std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets, const HeadSource& source,
-                                           const InferOptions& options, InferSummary* summary) {
+std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets,
+                                           const HeadSource& source, const InferOptions& options,
+                                           InferSummary* summary) {
   std::vector<FrameJob> jobs;
   long long job_number = 0;  // position in (dataset, frame) order: what --shard splits
   for (const auto& ds : datasets) {
@@ -117,7 +118,8 @@ std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& data
   return out;
 }
 
-InferSummary RunInference(const fs::path& data, const fs::path& out, const InferOptions& options, bool force) {
+InferSummary RunInference(const fs::path& data, const fs::path& out, const InferOptions& options,
+                          bool force) {
   options.Check();
   // Nothing that is read may be written over: checked before anything is touched.
   std::vector<NamedPath> inputs = {{"--data", data}};
@@ -140,7 +142,8 @@ InferSummary RunInference(const fs::path& data, const fs::path& out, const Infer
     PredictionMeta meta;
     meta.info = options.ToJson();
     meta.info["data"] = data.string();
-    if (options.shard.count > 1) meta.info["shard"] = PredictionShardJson(options.shard, CountFrames(datasets));
+    if (options.shard.count > 1)
+      meta.info["shard"] = PredictionShardJson(options.shard, CountFrames(datasets));
     WritePredictions(out, meta, predictions);
   } catch (...) {
     if (!dump_existed && !options.dump_heads.empty()) fs::remove_all(options.dump_heads, ec);

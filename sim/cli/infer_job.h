@@ -27,7 +27,7 @@ struct InferOptions : FrameInferOptions {
   HeadSourceOptions head_options;    // input size, resize mode, synthetic overrides, seed
   std::filesystem::path dump_heads;  // --dump-heads: write every frame's heads as .npy
   int threads = 0;                   // frames in parallel (0 = all); output does not depend on it
-  Shard shard;                       // --shard: only the (dataset, frame) jobs n with n % N == I (docs/cluster.md)
+  Shard shard;  // --shard: only the (dataset, frame) jobs n with n % N == I (docs/cluster.md)
 
   // head_options, the per-frame options (a missing height named as --height),
   // threads.
@@ -36,11 +36,12 @@ struct InferOptions : FrameInferOptions {
 };
 
 // Runs inference on every frame of `datasets` (in dataset, frame order).
-std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets, const InferOptions& options,
-                                           InferSummary* summary = nullptr);
-// The same with a head source built once by the caller (MakeHeadSource).
-std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets, const HeadSource& source,
+std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets,
                                            const InferOptions& options, InferSummary* summary = nullptr);
+// The same with a head source built once by the caller (MakeHeadSource).
+std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& datasets,
+                                           const HeadSource& source, const InferOptions& options,
+                                           InferSummary* summary = nullptr);
 
 // InferDatasets + WritePredictions into `out` (prepared with PrepareOutputDir(force)).
 InferSummary RunInference(const std::filesystem::path& data, const std::filesystem::path& out,

@@ -9,9 +9,9 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "pipeline/core/image_io.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/image_io.h"
 #include "pipeline/eval/report_io.h"
 #include "sim/cli/viz.h"
 
@@ -26,7 +26,8 @@ std::string Base64Encode(std::string_view bytes) {
   size_t i = 0;
   for (; i + 2 < bytes.size(); i += 3) {
     const unsigned v = (static_cast<unsigned char>(bytes[i]) << 16) |
-                       (static_cast<unsigned char>(bytes[i + 1]) << 8) | static_cast<unsigned char>(bytes[i + 2]);
+                       (static_cast<unsigned char>(bytes[i + 1]) << 8) |
+                       static_cast<unsigned char>(bytes[i + 2]);
     out += kAlphabet[(v >> 18) & 63];
     out += kAlphabet[(v >> 12) & 63];
     out += kAlphabet[(v >> 6) & 63];
@@ -39,7 +40,8 @@ std::string Base64Encode(std::string_view bytes) {
     out += kAlphabet[(v >> 12) & 63];
     out += "==";
   } else if (rest == 2) {
-    const unsigned v = (static_cast<unsigned char>(bytes[i]) << 16) | (static_cast<unsigned char>(bytes[i + 1]) << 8);
+    const unsigned v =
+        (static_cast<unsigned char>(bytes[i]) << 16) | (static_cast<unsigned char>(bytes[i + 1]) << 8);
     out += kAlphabet[(v >> 18) & 63];
     out += kAlphabet[(v >> 12) & 63];
     out += kAlphabet[(v >> 6) & 63];
@@ -53,12 +55,23 @@ std::string HtmlEscape(std::string_view text) {
   out.reserve(text.size());
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -67,7 +80,8 @@ std::string HtmlEscape(std::string_view text) {
 namespace {
 
 const char kStyle[] =
-    "body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;margin:24px;color:#222;background:#fff;max-width:1400px}"
+    "body{font-family:DejaVu "
+    "Sans,Helvetica,Arial,sans-serif;margin:24px;color:#222;background:#fff;max-width:1400px}"
     "h1{font-size:26px;margin:0 0 8px}h2{font-size:20px;margin:28px 0 8px;border-bottom:1px solid #ccc}"
     "table{border-collapse:collapse;margin:8px 0 4px;font-size:13px}"
     "th,td{border:1px solid #bbb;padding:3px 7px;text-align:right}"
@@ -103,12 +117,13 @@ void WriteTable(std::ostringstream& os, const HtmlTable& t) {
 std::string RenderHtmlPage(const HtmlPage& page) {
   std::ostringstream os;
   os << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-     << "<meta name=\"generator\" content=\"cpsim\"><title>" << HtmlEscape(page.title) << "</title><style>" << kStyle
-     << "</style></head>\n<body>\n";
+     << "<meta name=\"generator\" content=\"cpsim\"><title>" << HtmlEscape(page.title) << "</title><style>"
+     << kStyle << "</style></head>\n<body>\n";
   os << "<h1>" << HtmlEscape(page.title) << "</h1>\n";
   if (!page.summary.empty()) os << "<p>" << HtmlEscape(page.summary) << "</p>\n";
   if (!page.provenance.empty()) {
-    os << "<h2 id=\"provenance\">Protocol and provenance</h2>\n<table class=\"prov\" id=\"provenance-table\"><tbody>\n";
+    os << "<h2 id=\"provenance\">Protocol and provenance</h2>\n<table class=\"prov\" "
+          "id=\"provenance-table\"><tbody>\n";
     for (const auto& [k, v] : page.provenance) {
       os << "<tr><th>" << HtmlEscape(k) << "</th><td>" << HtmlEscape(v) << "</td></tr>\n";
     }
@@ -127,7 +142,8 @@ std::string RenderHtmlPage(const HtmlPage& page) {
     }
     os << "</section>\n";
   }
-  os << "<p class=\"note\">Written by cpsim. Definitions: docs/evaluation.md, docs/report.md.</p>\n</body></html>\n";
+  os << "<p class=\"note\">Written by cpsim. Definitions: docs/evaluation.md, "
+        "docs/report.md.</p>\n</body></html>\n";
   return os.str();
 }
 
@@ -150,11 +166,13 @@ std::string EncodeJpeg(const cv::Mat& image, int quality) {
 std::string ProtocolLine(const EvalOptions& eval, const InferOptions& infer, const std::string& data,
                          bool with_pipeline) {
   std::string heads = infer.heads.ToString();
-  if (!infer.head_options.synthetic_overrides.empty()) heads += " [" + infer.head_options.synthetic_overrides + "]";
+  if (!infer.head_options.synthetic_overrides.empty())
+    heads += " [" + infer.head_options.synthetic_overrides + "]";
   std::string line = "Protocol " + ProtocolName(eval.protocol) + "; heads " + heads + " (head seed " +
                      std::to_string(infer.head_options.seed) + ")";
   if (with_pipeline) {
-    line += "; strategy " + StrategyName(infer.decode.strategy) + "; dims " + DimsSourceName(infer.pose.dims_source);
+    line += "; strategy " + StrategyName(infer.decode.strategy) + "; dims " +
+            DimsSourceName(infer.pose.dims_source);
   }
   line += "; scale " + ScaleMethodName(infer.scale);
   if (!data.empty()) line += "; " + data;
@@ -185,19 +203,22 @@ HtmlSection EvalReportSection(const EvalReport& report, const std::string& proto
 
   HtmlTable t1;
   t1.id = "table-i";
-  t1.caption = "AP at 0.5 3D IoU, mean 2D error (matched), AP at 15 degrees azimuth, AP at 10 degrees elevation";
+  t1.caption =
+      "AP at 0.5 3D IoU, mean 2D error (matched), AP at 15 degrees azimuth, AP at 10 degrees elevation";
   t1.header = {"category", "AP@0.5 3D IoU", "mean 2D error", "AP@15° azimuth", "AP@10° elevation"};
   for (const CategoryReport* c : rows) {
     t1.rows.push_back({c->category, FormatValue(c->ApIou50()), FormatValue(c->MeanError2d()),
                        FormatValue(c->ApAzimuth15()), FormatValue(c->ApElevation10())});
   }
-  t1.rows.push_back({"paper: CenterPose (Objectron test, mean of 9)", "0.7218", "0.0520", "0.8398", "0.8560"});
+  t1.rows.push_back(
+      {"paper: CenterPose (Objectron test, mean of 9)", "0.7218", "0.0520", "0.8398", "0.8560"});
   t1.note =
       "The paper row is the published CenterPose result on real Objectron test images (arXiv 2109.06161, "
       "Table I), shown for scale only: these numbers come from synthetic frames and the heads named above.";
   const std::string above_one = ApAboveOneNote(report);
   if (!above_one.empty()) {
-    t1.note += " " + std::string(1, static_cast<char>(std::toupper(static_cast<unsigned char>(above_one[0])))) +
+    t1.note += " " +
+               std::string(1, static_cast<char>(std::toupper(static_cast<unsigned char>(above_one[0])))) +
                above_one.substr(1);
   }
   s.tables.push_back(std::move(t1));
@@ -205,29 +226,38 @@ HtmlSection EvalReportSection(const EvalReport& report, const std::string& proto
   HtmlTable t2;
   t2.id = "further-metrics";
   t2.caption = "Further metrics (means over matched predictions with a measured value)";
-  t2.header = {"category",        "mean 3D IoU", "mean azimuth err (°)", "mean elevation err (°)",
-               "mean rel. dims error", "mean metric-scale error", "mean ADD (m)", "mean ADD-S (m)"};
+  t2.header = {"category",
+               "mean 3D IoU",
+               "mean azimuth err (°)",
+               "mean elevation err (°)",
+               "mean rel. dims error",
+               "mean metric-scale error",
+               "mean ADD (m)",
+               "mean ADD-S (m)"};
   for (const CategoryReport* c : rows) {
-    t2.rows.push_back({c->category, FormatValue(c->metrics[kMetricIou].mean),
-                       FormatValue(c->metrics[kMetricAzimuth].mean, 2),
-                       FormatValue(c->metrics[kMetricElevation].mean, 2), FormatValue(c->metrics[kMetricRelDims].mean),
-                       FormatValue(c->metrics[kMetricScale].mean), FormatValue(c->metrics[kMetricAdd].mean),
-                       FormatValue(c->metrics[kMetricAddS].mean)});
+    t2.rows.push_back(
+        {c->category, FormatValue(c->metrics[kMetricIou].mean),
+         FormatValue(c->metrics[kMetricAzimuth].mean, 2), FormatValue(c->metrics[kMetricElevation].mean, 2),
+         FormatValue(c->metrics[kMetricRelDims].mean), FormatValue(c->metrics[kMetricScale].mean),
+         FormatValue(c->metrics[kMetricAdd].mean), FormatValue(c->metrics[kMetricAddS].mean)});
   }
   s.tables.push_back(std::move(t2));
 
   HtmlTable t3;
   t3.id = "counts";
   t3.caption = "Counts";
-  t3.header = {"category", "frames", "counted", "GT kept", "predictions", "evaluated", "matched",
-               "of which on an already matched GT", "unmatched", "duplicates (strict: FP)", "pose failed",
-               "scale failed"};
+  t3.header = {"category",    "frames",
+               "counted",     "GT kept",
+               "predictions", "evaluated",
+               "matched",     "of which on an already matched GT",
+               "unmatched",   "duplicates (strict: FP)",
+               "pose failed", "scale failed"};
   for (const CategoryReport* c : rows) {
     const FrameCounts& f = c->frames;
     const PredictionCounts& p = c->predictions;
-    t3.rows.push_back({c->category, Count(f.frames), Count(f.frames_counted), Count(f.gt_kept), Count(f.predictions),
-                       Count(p.evaluated), Count(p.matched), Count(p.shared_gt), Count(p.unmatched), Count(p.duplicates),
-                       Count(p.pose_failed), Count(p.scale_failed)});
+    t3.rows.push_back({c->category, Count(f.frames), Count(f.frames_counted), Count(f.gt_kept),
+                       Count(f.predictions), Count(p.evaluated), Count(p.matched), Count(p.shared_gt),
+                       Count(p.unmatched), Count(p.duplicates), Count(p.pose_failed), Count(p.scale_failed)});
   }
   s.tables.push_back(std::move(t3));
   return s;
@@ -323,8 +353,9 @@ cv::Mat RenderBestWorstSheet(const std::vector<OverlayPick>& picks, const std::v
     o.scale = std::min(1.0, 1.25 * tile_width / std::max(1, image.cols));
     tiles.push_back(DrawOverlay(image, gt, &one, o));
     char caption[160];
-    std::snprintf(caption, sizeof(caption), "%s %s IoU %.2f #%lld%s", p.category.c_str(), p.best ? "best" : "worst",
-                  p.iou, p.frame_index, p.outcome == "matched" ? "" : (" " + p.outcome).c_str());
+    std::snprintf(caption, sizeof(caption), "%s %s IoU %.2f #%lld%s", p.category.c_str(),
+                  p.best ? "best" : "worst", p.iou, p.frame_index,
+                  p.outcome == "matched" ? "" : (" " + p.outcome).c_str());
     captions.push_back(caption);
   }
   return ContactSheet(tiles, captions, columns, tile_width);
@@ -341,9 +372,12 @@ HtmlSection OverlaySection(const RecordSet& records, const std::vector<DatasetIn
     return s;
   }
   s.paragraphs.push_back(
-      "Overlays as drawn by 'cpsim show': ground-truth cuboid green, predicted cuboid (PnP reprojection) blue, "
-      "displacement keypoints blue circles, heatmap keypoints orange crosses; the thick face is the front (+z). "
-      "Per category the matched prediction with the highest 3D IoU (best) and the evaluated prediction with the "
+      "Overlays as drawn by 'cpsim show': ground-truth cuboid green, predicted cuboid (PnP reprojection) "
+      "blue, "
+      "displacement keypoints blue circles, heatmap keypoints orange crosses; the thick face is the front "
+      "(+z). "
+      "Per category the matched prediction with the highest 3D IoU (best) and the evaluated prediction with "
+      "the "
       "lowest (worst; misses and failed poses count as IoU 0).");
   HtmlTable t;
   t.id = "overlay-picks";
@@ -364,13 +398,15 @@ HtmlSection OverlaySection(const RecordSet& records, const std::vector<DatasetIn
 }
 
 void WriteRunHtmlReport(const fs::path& file, const EvalReport& report, const RecordSet& records,
-                        const std::vector<DatasetIndex>& datasets, const std::vector<FramePrediction>& predictions,
+                        const std::vector<DatasetIndex>& datasets,
+                        const std::vector<FramePrediction>& predictions,
                         const std::vector<std::pair<std::string, std::string>>& provenance,
                         const std::string& protocol_line) {
   HtmlPage page;
   page.title = "cpsim run report";
   page.summary =
-      "Rendered frames with exact ground truth, run through the CenterPose pipeline (heads, keypoint decoding, "
+      "Rendered frames with exact ground truth, run through the CenterPose pipeline (heads, keypoint "
+      "decoding, "
       "PnP, scale recovery) and evaluated with the Objectron metrics.";
   page.provenance = provenance;
   page.sections.push_back(EvalReportSection(report, protocol_line));

@@ -45,24 +45,24 @@ struct HtmlTable {
 };
 
 struct HtmlImage {
-  std::string id;                   // element id
-  std::string caption;              // under the image
-  std::string mime = "image/png";   // "image/png" or "image/jpeg"
-  std::string bytes;                // the encoded image
-  int display_width = 0;            // CSS pixels, 0 = the image's own width (capped to the page)
+  std::string id;                  // element id
+  std::string caption;             // under the image
+  std::string mime = "image/png";  // "image/png" or "image/jpeg"
+  std::string bytes;               // the encoded image
+  int display_width = 0;           // CSS pixels, 0 = the image's own width (capped to the page)
 };
 
 struct HtmlSection {
-  std::string id;     // element id
-  std::string title;  // heading
+  std::string id;                       // element id
+  std::string title;                    // heading
   std::vector<std::string> paragraphs;  // text before the tables (escaped)
   std::vector<HtmlTable> tables;
-  std::vector<HtmlImage> images;        // after the tables
+  std::vector<HtmlImage> images;  // after the tables
 };
 
 struct HtmlPage {
   std::string title;
-  std::string summary;  // one paragraph under the title
+  std::string summary;                                          // one paragraph under the title
   std::vector<std::pair<std::string, std::string>> provenance;  // "Protocol and provenance" table
   std::vector<HtmlSection> sections;
 };
@@ -118,7 +118,8 @@ HtmlSection OverlaySection(const RecordSet& records, const std::vector<DatasetIn
 // `cpsim run`'s page: provenance, EvalReportSection, the AP plot and the
 // overlay section. Written atomically to `file`.
 void WriteRunHtmlReport(const std::filesystem::path& file, const EvalReport& report, const RecordSet& records,
-                        const std::vector<DatasetIndex>& datasets, const std::vector<FramePrediction>& predictions,
+                        const std::vector<DatasetIndex>& datasets,
+                        const std::vector<FramePrediction>& predictions,
                         const std::vector<std::pair<std::string, std::string>>& provenance,
                         const std::string& protocol_line);
 

@@ -81,7 +81,8 @@ std::string RunCommandLine(const RunOptions& o) {
   if (!o.categories.empty()) cmd += " --categories " + Join(o.categories, ",");
   cmd += " --frames " + std::to_string(o.frames) + " --data-seed " + std::to_string(o.seed);
   cmd += " --heads " + i.heads.ToString();
-  if (!i.head_options.synthetic_overrides.empty()) cmd += " --synthetic '" + i.head_options.synthetic_overrides + "'";
+  if (!i.head_options.synthetic_overrides.empty())
+    cmd += " --synthetic '" + i.head_options.synthetic_overrides + "'";
   cmd += " --seed " + std::to_string(i.head_options.seed);
   cmd += " --strategy " + StrategyName(i.decode.strategy) + " --dims " + DimsSourceName(i.pose.dims_source) +
          " --scale " + ScaleMethodName(i.scale);
@@ -100,26 +101,31 @@ std::vector<std::pair<std::string, std::string>> RunProvenance(const RunOptions&
   p.emplace_back("protocol", ProtocolName(o.eval.protocol));
   p.emplace_back("suite", Join(categories, ", ") + " (built-in scenes)");
   p.emplace_back("frames", std::to_string(o.frames) + " per category, " +
-                               std::to_string(o.frames * static_cast<long long>(categories.size())) + " in all");
+                               std::to_string(o.frames * static_cast<long long>(categories.size())) +
+                               " in all");
   p.emplace_back("data seed", std::to_string(o.seed));
-  p.emplace_back("heads", i.heads.ToString() + (i.head_options.synthetic_overrides.empty()
-                                                    ? std::string()
-                                                    : " with overrides " + i.head_options.synthetic_overrides));
+  p.emplace_back("heads",
+                 i.heads.ToString() + (i.head_options.synthetic_overrides.empty()
+                                           ? std::string()
+                                           : " with overrides " + i.head_options.synthetic_overrides));
   p.emplace_back("head seed", std::to_string(i.head_options.seed));
   p.emplace_back("network input", std::to_string(i.head_options.input_width) + "x" +
                                       std::to_string(i.head_options.input_height) + ", " +
                                       ResizeModeName(i.head_options.resize));
   p.emplace_back("decoding", StrategyName(i.decode.strategy) + ", K " + std::to_string(i.decode.top_k) +
-                                 ", vertex threshold " + Num(i.decode.vertex_threshold) + ", keep threshold " +
-                                 Num(i.decode.keep_threshold) + (i.decode.soft_nms ? ", soft-NMS" : ", no soft-NMS"));
+                                 ", vertex threshold " + Num(i.decode.vertex_threshold) +
+                                 ", keep threshold " + Num(i.decode.keep_threshold) +
+                                 (i.decode.soft_nms ? ", soft-NMS" : ", no soft-NMS"));
   p.emplace_back("pose", "dims " + DimsSourceName(i.pose.dims_source) +
                              (i.pose.pnp.reference_post_checks ? ", reference post-checks" : ""));
   p.emplace_back("scale", ScaleMethodName(i.scale));
-  p.emplace_back("evaluation", "visibility > " + Num(o.eval.visibility_threshold) + ", symmetry " +
-                                   (o.eval.symmetry.enabled ? std::to_string(o.eval.symmetry.rotations) + " rotations"
-                                                            : std::string("off")) +
-                                   (o.eval.require_metric_scale ? ", metric scale required" : ""));
-  p.emplace_back("files", "run.json, data/, pred/, report/ (report.md, report.json, report.csv, records.jsonl)");
+  p.emplace_back("evaluation",
+                 "visibility > " + Num(o.eval.visibility_threshold) + ", symmetry " +
+                     (o.eval.symmetry.enabled ? std::to_string(o.eval.symmetry.rotations) + " rotations"
+                                              : std::string("off")) +
+                     (o.eval.require_metric_scale ? ", metric scale required" : ""));
+  p.emplace_back("files",
+                 "run.json, data/, pred/, report/ (report.md, report.json, report.csv, records.jsonl)");
   return p;
 }
 
@@ -127,7 +133,8 @@ RunResult RunMainJob(const RunOptions& o, std::ostream& log) {
   const std::vector<std::string> categories = o.categories.empty() ? DefaultSuite() : o.categories;
   std::vector<sim::SceneSpec> scenes;
   for (const auto& c : categories) scenes.push_back(sim::BuiltinScene(c));  // validates names first
-  if (o.frames < 1 || o.frames > 100000) throw InputError("--frames", "", "frames per category in [1, 100000]");
+  if (o.frames < 1 || o.frames > 100000)
+    throw InputError("--frames", "", "frames per category in [1, 100000]");
   o.infer.Check();
   o.eval.Check();
   PrepareRunDir(o.out, o.force);
@@ -190,9 +197,9 @@ RunResult RunMainJob(const RunOptions& o, std::ostream& log) {
     }
     const std::vector<DatasetIndex> datasets = OpenDatasets(data);
     const std::vector<FramePrediction> predictions = ReadPredictions(pred);
-    const std::string data_line = "data seed " + std::to_string(o.seed) + ", " + std::to_string(o.frames) +
-                                  " frames per category (" +
-                                  std::to_string(o.frames * static_cast<long long>(categories.size())) + " frames)";
+    const std::string data_line =
+        "data seed " + std::to_string(o.seed) + ", " + std::to_string(o.frames) + " frames per category (" +
+        std::to_string(o.frames * static_cast<long long>(categories.size())) + " frames)";
     WriteRunHtmlReport(report_dir / "index.html", result.report, records, datasets, predictions,
                        RunProvenance(o, categories), ProtocolLine(o.eval, o.infer, data_line));
     result.html_seconds = SecondsSince(t0);

@@ -16,8 +16,8 @@
 #include <utility>
 #include <vector>
 
-#include "pipeline/eval/eval_options.h"
 #include "pipeline/core/version.h"
+#include "pipeline/eval/eval_options.h"
 #include "pipeline/eval/evaluator.h"
 #include "pipeline/eval/records.h"
 #include "sim/cli/infer_job.h"
@@ -35,7 +35,7 @@ struct RunOptions {
   int threads = 0;                          // rendering and inference threads
   bool force = false;                       // replace a non-empty folder that is not a cpsim run
   sim::ProgressMode progress = sim::ProgressMode::kAuto;
-  bool html = true;                         // write report/index.html
+  bool html = true;  // write report/index.html
   // Render the images of every frame. By default, unless inference reads
   // them (InferReadsImages), only the frames the HTML report shows get
   // images; the others are their annotations alone (docs/formats.md, "Frames

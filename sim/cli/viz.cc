@@ -23,12 +23,16 @@ const cv::Scalar kWhite(255, 255, 255);
 const cv::Scalar kBlack(0, 0, 0);
 
 cv::Point Px(const Vec2& p, double scale) {
-  return cv::Point(static_cast<int>(std::lround(p.x() * scale)), static_cast<int>(std::lround(p.y() * scale)));
+  return cv::Point(static_cast<int>(std::lround(p.x() * scale)),
+                   static_cast<int>(std::lround(p.y() * scale)));
 }
 
-bool Drawable(const Vec2& p) { return std::isfinite(p.x()) && std::isfinite(p.y()) && std::abs(p.x()) < 1e5 && std::abs(p.y()) < 1e5; }
+bool Drawable(const Vec2& p) {
+  return std::isfinite(p.x()) && std::isfinite(p.y()) && std::abs(p.x()) < 1e5 && std::abs(p.y()) < 1e5;
+}
 
-void Label(cv::Mat* image, const std::string& text, cv::Point at, const cv::Scalar& color, double size = 0.45) {
+void Label(cv::Mat* image, const std::string& text, cv::Point at, const cv::Scalar& color,
+           double size = 0.45) {
   int baseline = 0;
   const cv::Size s = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, size, 1, &baseline);
   // Keep the whole label inside the picture (a label at a box's right edge would be cut off).
@@ -45,7 +49,8 @@ std::string Dims(const Vec3& r) {
   return buf;
 }
 
-void DrawCuboidScaled(cv::Mat* image, const Keypoints2& kps, const cv::Scalar& color, int thickness, double scale) {
+void DrawCuboidScaled(cv::Mat* image, const Keypoints2& kps, const cv::Scalar& color, int thickness,
+                      double scale) {
   for (const auto& e : kCuboidEdges) {
     if (!Drawable(kps[e[0]]) || !Drawable(kps[e[1]])) continue;
     cv::line(*image, Px(kps[e[0]], scale), Px(kps[e[1]], scale), color, thickness, cv::LINE_AA);
@@ -55,7 +60,8 @@ void DrawCuboidScaled(cv::Mat* image, const Keypoints2& kps, const cv::Scalar& c
   for (int c = 0; c < 4; ++c) {
     const Vec2& a = kps[front[c]];
     const Vec2& b = kps[front[(c + 1) % 4]];
-    if (Drawable(a) && Drawable(b)) cv::line(*image, Px(a, scale), Px(b, scale), color, thickness + 2, cv::LINE_AA);
+    if (Drawable(a) && Drawable(b))
+      cv::line(*image, Px(a, scale), Px(b, scale), color, thickness + 2, cv::LINE_AA);
   }
   // Top face (+y) cross.
   const auto& top = kCuboidFaces[2];
@@ -91,7 +97,9 @@ cv::Mat DrawOverlay(const cv::Mat& image_bgr, const FrameAnnotation& gt, const F
       }
     }
     if (o.is_target) {
-      Label(&out, "GT " + Dims(o.relative_dims) + " vis " + std::to_string(static_cast<int>(100 * o.visible_fraction)) + "%",
+      Label(&out,
+            "GT " + Dims(o.relative_dims) + " vis " +
+                std::to_string(static_cast<int>(100 * o.visible_fraction)) + "%",
             Px(o.keypoints_2d[0], s) + cv::Point(6, 14), kGreen);
     }
   }
@@ -117,8 +125,8 @@ cv::Mat DrawOverlay(const cv::Mat& image_bgr, const FrameAnnotation& gt, const F
           const Iou3dResult r = Iou3dKeypoints(p.kps_3d_cam, o.keypoints_3d);
           if (r.ok()) best_iou = std::max(best_iou, r.iou);
         }
-        std::snprintf(text, sizeof(text), "pred %.2f %s IoU %.2f%s", p.score, Dims(p.obj_scale).c_str(), best_iou,
-                      p.scale_ok ? "" : " (no scale)");
+        std::snprintf(text, sizeof(text), "pred %.2f %s IoU %.2f%s", p.score, Dims(p.obj_scale).c_str(),
+                      best_iou, p.scale_ok ? "" : " (no scale)");
       } else {
         std::snprintf(text, sizeof(text), "pred %.2f %s pose %s", p.score, Dims(p.obj_scale).c_str(),
                       PoseStatusName(p.pose_status).c_str());
@@ -130,12 +138,13 @@ cv::Mat DrawOverlay(const cv::Mat& image_bgr, const FrameAnnotation& gt, const F
   return out;
 }
 
-cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::string>& captions, int columns,
-                     int tile_width) {
+cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::string>& captions,
+                     int columns, int tile_width) {
   CPSIM_CHECK(!images.empty() && columns > 0 && tile_width > 0, "ContactSheet arguments");
   int tile_height = 0;
   for (const auto& im : images) {
-    tile_height = std::max(tile_height, static_cast<int>(std::lround(double(im.rows) * tile_width / im.cols)));
+    tile_height =
+        std::max(tile_height, static_cast<int>(std::lround(double(im.rows) * tile_width / im.cols)));
   }
   const int caption_h = 22;
   const int cols = std::min<int>(columns, static_cast<int>(images.size()));
@@ -149,7 +158,8 @@ cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::
     cv::resize(images[i], tile, cv::Size(tile_width, h), 0, 0, cv::INTER_AREA);
     tile.copyTo(sheet(cv::Rect(c * tile_width, r * (tile_height + caption_h), tile_width, h)));
     if (i < captions.size()) {
-      cv::putText(sheet, captions[i], cv::Point(c * tile_width + 4, r * (tile_height + caption_h) + tile_height + 16),
+      cv::putText(sheet, captions[i],
+                  cv::Point(c * tile_width + 4, r * (tile_height + caption_h) + tile_height + 16),
                   cv::FONT_HERSHEY_SIMPLEX, 0.5, kWhite, 1, cv::LINE_AA);
     }
   }
@@ -186,7 +196,9 @@ cv::Mat RenderLinePlot(const LinePlot& plot, int width, int height) {
     y_max = y_min + 1;
   }
   auto X = [&](double x) { return left + static_cast<int>(std::lround((x - x_min) / (x_max - x_min) * pw)); };
-  auto Y = [&](double y) { return top + ph - static_cast<int>(std::lround((y - y_min) / (y_max - y_min) * ph)); };
+  auto Y = [&](double y) {
+    return top + ph - static_cast<int>(std::lround((y - y_min) / (y_max - y_min) * ph));
+  };
   // Grid and ticks.
   for (int t = 0; t <= 5; ++t) {
     const double yv = y_min + (y_max - y_min) * t / 5.0;
@@ -197,14 +209,16 @@ cv::Mat RenderLinePlot(const LinePlot& plot, int width, int height) {
     std::snprintf(buf, sizeof(buf), "%.3g", yv);
     cv::putText(img, buf, cv::Point(8, Y(yv) + 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, kBlack, 1, cv::LINE_AA);
     std::snprintf(buf, sizeof(buf), "%.3g", xv);
-    cv::putText(img, buf, cv::Point(X(xv) - 12, top + ph + 18), cv::FONT_HERSHEY_SIMPLEX, 0.4, kBlack, 1, cv::LINE_AA);
+    cv::putText(img, buf, cv::Point(X(xv) - 12, top + ph + 18), cv::FONT_HERSHEY_SIMPLEX, 0.4, kBlack, 1,
+                cv::LINE_AA);
   }
   cv::rectangle(img, cv::Rect(left, top, pw, ph), kBlack, 1);
   cv::putText(img, plot.title, cv::Point(left, 22), cv::FONT_HERSHEY_SIMPLEX, 0.55, kBlack, 1, cv::LINE_AA);
-  cv::putText(img, plot.x_label, cv::Point(left + pw / 2 - 40, height - 12), cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1,
+  cv::putText(img, plot.x_label, cv::Point(left + pw / 2 - 40, height - 12), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+              kBlack, 1, cv::LINE_AA);
+  cv::putText(img, plot.y_label, cv::Point(8, top - 8), cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1,
               cv::LINE_AA);
-  cv::putText(img, plot.y_label, cv::Point(8, top - 8), cv::FONT_HERSHEY_SIMPLEX, 0.45, kBlack, 1, cv::LINE_AA);
-  static const cv::Scalar palette[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44},  {40, 39, 214},
+  static const cv::Scalar palette[] = {{180, 119, 31},  {14, 127, 255}, {44, 160, 44},   {40, 39, 214},
                                        {189, 103, 148}, {75, 86, 140},  {194, 119, 227}, {127, 127, 127},
                                        {34, 189, 188},  {207, 190, 23}};
   for (size_t k = 0; k < plot.series.size(); ++k) {
@@ -224,8 +238,10 @@ cv::Mat RenderLinePlot(const LinePlot& plot, int width, int height) {
       have_prev = true;
     }
     const int ly = top + 14 + 18 * static_cast<int>(k);
-    cv::line(img, cv::Point(left + pw + 10, ly - 4), cv::Point(left + pw + 30, ly - 4), color, 2, cv::LINE_AA);
-    cv::putText(img, s.name, cv::Point(left + pw + 34, ly), cv::FONT_HERSHEY_SIMPLEX, 0.4, kBlack, 1, cv::LINE_AA);
+    cv::line(img, cv::Point(left + pw + 10, ly - 4), cv::Point(left + pw + 30, ly - 4), color, 2,
+             cv::LINE_AA);
+    cv::putText(img, s.name, cv::Point(left + pw + 34, ly), cv::FONT_HERSHEY_SIMPLEX, 0.4, kBlack, 1,
+                cv::LINE_AA);
   }
   return img;
 }

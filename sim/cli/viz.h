@@ -33,8 +33,8 @@ cv::Mat DrawOverlay(const cv::Mat& image_bgr, const FrameAnnotation& gt, const F
 
 // Tiles images (resized to `tile_width` wide, keeping aspect) into a grid with
 // `columns` columns and a caption under each.
-cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::string>& captions, int columns,
-                     int tile_width = 240);
+cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::string>& captions,
+                     int columns, int tile_width = 240);
 
 struct PlotSeries {
   std::string name;

@@ -117,7 +117,8 @@ std::vector<Keypoints2> ReadDopeProjectedCuboid(const Json& dope, const JsonPath
   const Json& objects = Member(dope, "objects", at);
   for (size_t n = 0; n < objects.size(); ++n) {
     const JsonPath p = (at / "objects")[n] / "projected_cuboid";
-    const Keypoints2 dope_order = GetKeypoints2(Member(objects[n], "projected_cuboid", (at / "objects")[n]), p);
+    const Keypoints2 dope_order =
+        GetKeypoints2(Member(objects[n], "projected_cuboid", (at / "objects")[n]), p);
     Keypoints2 kps;
     for (int d = 0; d < kNumKeypoints; ++d) kps[kDopeFromObjectron[d]] = dope_order[d];
     out.push_back(kps);

@@ -73,13 +73,15 @@ AloneRegion AloneRegionFor(const Box2& corners, bool all_in_front, const Intrins
                            const GroundTruthOptions& options) {
   const double x0 = std::floor(corners.x_min) - 1, y0 = std::floor(corners.y_min) - 1;
   const double x1 = std::ceil(corners.x_max) + 2, y1 = std::ceil(corners.y_max) + 2;
-  const double budget = std::min<double>(static_cast<double>(options.alone_budget_images) * k.width * k.height,
-                                         static_cast<double>(kMaxImagePixels));
+  const double budget =
+      std::min<double>(static_cast<double>(options.alone_budget_images) * k.width * k.height,
+                       static_cast<double>(kMaxImagePixels));
   constexpr double kCoordinateLimit = 1 << 24;  // RenderAlone's bound on region coordinates
   AloneRegion out;
   if (all_in_front && (x1 - x0) * (y1 - y0) <= budget && std::abs(x0) < kCoordinateLimit &&
       std::abs(x1) < kCoordinateLimit && std::abs(y0) < kCoordinateLimit && std::abs(y1) < kCoordinateLimit) {
-    out.region = PixelRegion{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1), static_cast<int>(y1)};
+    out.region =
+        PixelRegion{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1), static_cast<int>(y1)};
     out.exact = true;
     return out;
   }
@@ -87,9 +89,12 @@ AloneRegion AloneRegionFor(const Box2& corners, bool all_in_front, const Intrins
   const int margin_y = options.alone_region_margin_images * k.height;
   out.region = PixelRegion{-margin_x, -margin_y, k.width + margin_x, k.height + margin_y};
   if (all_in_front) {
-    auto clampi = [](double v, int lo, int hi) { return static_cast<int>(std::clamp(v, double(lo), double(hi))); };
-    out.region = PixelRegion{clampi(x0, -margin_x, k.width + margin_x), clampi(y0, -margin_y, k.height + margin_y),
-                             clampi(x1, -margin_x, k.width + margin_x), clampi(y1, -margin_y, k.height + margin_y)};
+    auto clampi = [](double v, int lo, int hi) {
+      return static_cast<int>(std::clamp(v, double(lo), double(hi)));
+    };
+    out.region =
+        PixelRegion{clampi(x0, -margin_x, k.width + margin_x), clampi(y0, -margin_y, k.height + margin_y),
+                    clampi(x1, -margin_x, k.width + margin_x), clampi(y1, -margin_y, k.height + margin_y)};
   }
   out.exact = false;
   return out;
@@ -135,7 +140,8 @@ FrameAnnotation ComputeGroundTruth(const SceneInstance& scene, const RenderScene
       all_in_front = all_in_front && in_front;
       // Behind the camera the projection is meaningless: write the (finite) value
       // of the formula with |z| so that files never hold NaN; in_image is false.
-      a.keypoints_2d[i] = in_front ? k.Project(p) : k.Project(Vec3(p.x(), p.y(), std::max(std::abs(p.z()), 1e-9)));
+      a.keypoints_2d[i] =
+          in_front ? k.Project(p) : k.Project(Vec3(p.x(), p.y(), std::max(std::abs(p.z()), 1e-9)));
       flags.in_image = in_front && k.Contains(a.keypoints_2d[i]);
       flags.supported = SurfaceDistance(obj, kps_object[i]) <= options.supported_tolerance_m;
       const Vec3 p_world = obj.world_from_object * kps_object[i];
@@ -163,7 +169,8 @@ FrameAnnotation ComputeGroundTruth(const SceneInstance& scene, const RenderScene
     a.visibility_exact = alone_region.exact;
     a.visible_pixels = frame.visible_pixels[idx];
     if (alone.hit_pixels > 0) {
-      a.visible_fraction = std::min(1.0, static_cast<double>(a.visible_pixels) / static_cast<double>(alone.hit_pixels));
+      a.visible_fraction =
+          std::min(1.0, static_cast<double>(a.visible_pixels) / static_cast<double>(alone.hit_pixels));
       a.truncation_fraction =
           1.0 - static_cast<double>(alone.hit_pixels_in_image) / static_cast<double>(alone.hit_pixels);
       a.bbox_amodal = alone.Bounds();

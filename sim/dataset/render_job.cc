@@ -36,15 +36,17 @@ ProgressMode ParseProgressMode(const std::string& name, const std::string& sourc
 void RenderJobOptions::Check() const {
   if (out.empty()) throw InputError("--out", "", "an output folder");
   if (frames < 1 || frames > kMaxFrames) {
-    throw InputError("--frames", "", "a frame count in [1, " + std::to_string(kMaxFrames) + "], got " + std::to_string(frames));
+    throw InputError(
+        "--frames", "",
+        "a frame count in [1, " + std::to_string(kMaxFrames) + "], got " + std::to_string(frames));
   }
   if (threads < 0 || threads > 1024) throw InputError("--threads", "", "a thread count in [0, 1024]");
   if (resume && force) throw InputError("--resume/--force", "", "at most one of --resume and --force");
   write.Check();
 }
 
-DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, const WriteOptions& write,
-                             bool images_partial) {
+DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames,
+                             const WriteOptions& write, bool images_partial) {
   const ExportFormat format = write.format;
   DatasetManifest m;
   m.scene = spec.name;
@@ -57,8 +59,9 @@ DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long lon
   m.extra["image"] = {{"width", spec.image.width}, {"height", spec.image.height}};
   // The encoder settings: a resumed or sharded dataset must not mix encodings.
   m.extra["encoding"] = {
-      {"png_compression",
-       write.png_compression == WriteOptions::kPngFast ? std::string("fast") : std::to_string(write.png_compression)},
+      {"png_compression", write.png_compression == WriteOptions::kPngFast
+                              ? std::string("fast")
+                              : std::to_string(write.png_compression)},
       {"depth_compression", write.depth_compression == WriteOptions::DepthCompression::kZip ? "zip" : "none"},
       {"depth", write.write_depth},
       {"instance", write.write_instance}};
@@ -73,8 +76,8 @@ bool ManifestImagesPartial(const DatasetManifest& manifest) {
   return it != manifest.extra.end() && it->is_string() && it->get<std::string>() == "partial";
 }
 
-RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index, int threads,
-                                    const GroundTruthOptions& gt_options, bool images) {
+RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index,
+                                    int threads, const GroundTruthOptions& gt_options, bool images) {
   const SceneInstance instance = SampleFrame(spec, seed, frame_index);
   RenderOptions render_options;
   render_options.threads = threads;
@@ -92,7 +95,8 @@ class Progress {
  public:
   Progress(ProgressMode mode, std::ostream& out, std::string label, long long total)
       : out_(out), label_(std::move(label)), total_(total), start_(Clock::now()), last_(start_) {
-    if (mode == ProgressMode::kAuto) mode = isatty(STDERR_FILENO) && &out == &std::cerr ? ProgressMode::kBar : ProgressMode::kLines;
+    if (mode == ProgressMode::kAuto)
+      mode = isatty(STDERR_FILENO) && &out == &std::cerr ? ProgressMode::kBar : ProgressMode::kLines;
     mode_ = mode;
   }
   void Update(long long done, bool final = false) {
@@ -111,12 +115,12 @@ class Progress {
       const int filled = total_ > 0 ? static_cast<int>(width * done / total_) : width;
       std::string bar(static_cast<size_t>(filled), '#');
       bar.resize(width, '.');
-      std::snprintf(buf, sizeof(buf), "\r%s [%s] %lld/%lld frames  %.1f frames/s  ETA %.0f s ", label_.c_str(),
-                    bar.c_str(), done, total_, rate, eta);
+      std::snprintf(buf, sizeof(buf), "\r%s [%s] %lld/%lld frames  %.1f frames/s  ETA %.0f s ",
+                    label_.c_str(), bar.c_str(), done, total_, rate, eta);
       out_ << buf << (final ? "\n" : "") << std::flush;
     } else {
-      std::snprintf(buf, sizeof(buf), "%s: %lld/%lld frames, %.1f frames/s, ETA %.0f s", label_.c_str(), done, total_,
-                    rate, eta);
+      std::snprintf(buf, sizeof(buf), "%s: %lld/%lld frames, %.1f frames/s, ETA %.0f s", label_.c_str(), done,
+                    total_, rate, eta);
       out_ << buf << "\n" << std::flush;
     }
   }
@@ -135,27 +139,30 @@ class Progress {
 // the dataset with every picture; partial_text: the same with some frames
 // without pictures (either is the same dataset). Returns true when the folder
 // holds a manifest that says "images": "partial".
-bool PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_text, const std::string& partial_text,
-                       const std::string& scene_text) {
+bool PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_text,
+                       const std::string& partial_text, const std::string& scene_text) {
   const fs::path manifest_path = o.out / "manifest.json";
   std::error_code ec;
-  const bool exists_nonempty = fs::exists(o.out, ec) && fs::is_directory(o.out, ec) && !fs::is_empty(o.out, ec);
+  const bool exists_nonempty =
+      fs::exists(o.out, ec) && fs::is_directory(o.out, ec) && !fs::is_empty(o.out, ec);
   if (exists_nonempty && !o.force) {
     const bool has_manifest = fs::exists(manifest_path);
     const std::string existing = has_manifest ? ReadFileBytes(manifest_path) : std::string();
     const bool same = has_manifest && (existing == manifest_text || existing == partial_text);
     if (o.resume || o.shard.count > 1) {
       if (has_manifest && !same) {
-        throw InputError(manifest_path.string(), "",
-                         "the manifest of the same scene, seed, frame count, format and encoder options to resume "
-                         "or fill shards (this folder holds a different dataset; pass --force to replace it)");
+        throw InputError(
+            manifest_path.string(), "",
+            "the manifest of the same scene, seed, frame count, format and encoder options to resume "
+            "or fill shards (this folder holds a different dataset; pass --force to replace it)");
       }
       const fs::path scene_path = o.out / "scene.yaml";
       if (has_manifest && fs::exists(scene_path, ec) &&
           ReadFileBytes(scene_path, kMaxSceneBytes, "the dataset's resolved scene") != scene_text) {
-        throw InputError(scene_path.string(), "",
-                         "the same resolved scene to resume or fill shards (the scene file changed since this "
-                         "dataset was rendered: its frames would mix two scenes; render into a new folder)");
+        throw InputError(
+            scene_path.string(), "",
+            "the same resolved scene to resume or fill shards (the scene file changed since this "
+            "dataset was rendered: its frames would mix two scenes; render into a new folder)");
       }
       if (!has_manifest && o.resume) {
         throw InputError(o.out.string(), "", "a cpsim dataset folder to resume (no manifest.json)");
@@ -167,7 +174,8 @@ bool PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_te
           const bool ours = name == "frames" || name == "centerpose" || name == "dope" ||
                             name.rfind("manifest.json", 0) == 0 || name.rfind("scene.yaml", 0) == 0 ||
                             name.rfind(kOutputMarkerName, 0) == 0;
-          if (!ours) throw InputError(o.out.string(), "", "an empty folder or a dataset of the same scene for shards");
+          if (!ours)
+            throw InputError(o.out.string(), "", "an empty folder or a dataset of the same scene for shards");
         }
       }
       PrepareOutputDir(o.out, false, true, "dataset");
@@ -183,11 +191,13 @@ bool PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_te
 RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& options) {
   options.Check();
   if (!options.only_frames.empty()) {
-    if (!options.resume) throw InputError("render options", "only_frames", "resume (frames of an existing dataset)");
+    if (!options.resume)
+      throw InputError("render options", "only_frames", "resume (frames of an existing dataset)");
     for (long long i : options.only_frames) {
       if (i < 0 || i >= options.frames) {
-        throw InputError("render options", "only_frames", "frame indices in [0, " + std::to_string(options.frames) +
-                                                               "), got " + std::to_string(i));
+        throw InputError(
+            "render options", "only_frames",
+            "frame indices in [0, " + std::to_string(options.frames) + "), got " + std::to_string(i));
       }
     }
   }
@@ -196,7 +206,8 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
   spec.seed = seed;
   spec.Check();
   const std::string manifest_text = DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write)));
-  const std::string partial_text = DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write, true)));
+  const std::string partial_text =
+      DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write, true)));
   const std::string scene_text = ResolvedSceneYaml(spec);
   const bool was_partial = PrepareDatasetDir(options, manifest_text, partial_text, scene_text);
 
@@ -351,24 +362,25 @@ void CheckSameFrameFiles(const fs::path& a, const fs::path& b, long long i) {
   const fs::path jb = b / "frames" / (stem + ".json");
   std::vector<std::string> names = {stem + ".json"};
   const FrameAnnotation annotation = ReadFrameAnnotation(ja);
-  for (const std::string* n : {&annotation.rgb_file, &annotation.depth_file, &annotation.instance_file,
-                               &annotation.normals_file}) {
+  for (const std::string* n :
+       {&annotation.rgb_file, &annotation.depth_file, &annotation.instance_file, &annotation.normals_file}) {
     if (!n->empty()) names.push_back(*n);
   }
   for (const std::string& name : names) {
     const fs::path fa = a / "frames" / name;
     const fs::path fb = b / "frames" / name;
-    if (ReadFileBytes(fa, kMaxImageBytes, "a frame file") != ReadFileBytes(fb, kMaxImageBytes, "a frame file")) {
+    if (ReadFileBytes(fa, kMaxImageBytes, "a frame file") !=
+        ReadFileBytes(fb, kMaxImageBytes, "a frame file")) {
       throw InputError(fb.string(), "",
-                       "the same bytes as " + fa.string() +
-                           " (both shards hold frame " + std::to_string(i) + ": overlapping shards must agree)");
+                       "the same bytes as " + fa.string() + " (both shards hold frame " + std::to_string(i) +
+                           ": overlapping shards must agree)");
     }
   }
 }
 // Writes the merged dataset into the prepared folder `out` (MergeDatasets).
 void WriteMergedFiles(const std::vector<fs::path>& shards, const std::vector<int>& owner,
-                      const DatasetManifest& manifest, const std::string& manifest_text, const std::string& scene_text,
-                      const fs::path& out);
+                      const DatasetManifest& manifest, const std::string& manifest_text,
+                      const std::string& scene_text, const fs::path& out);
 }  // namespace
 
 void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, bool force) {
@@ -388,11 +400,13 @@ void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, boo
       manifest_text = text;
       scene_text = scene;
     } else if (text != manifest_text) {
-      throw InputError(m.string(), "", "the same manifest as " + (shards[0] / "manifest.json").string() +
-                                           " (shards of one dataset: same scene, seed, frames, format, encoding)");
+      throw InputError(m.string(), "",
+                       "the same manifest as " + (shards[0] / "manifest.json").string() +
+                           " (shards of one dataset: same scene, seed, frames, format, encoding)");
     } else if (scene != scene_text) {
-      throw InputError((s / "scene.yaml").string(), "",
-                       "the same resolved scene as " + (shards[0] / "scene.yaml").string() + " (shards of one dataset)");
+      throw InputError(
+          (s / "scene.yaml").string(), "",
+          "the same resolved scene as " + (shards[0] / "scene.yaml").string() + " (shards of one dataset)");
     }
   }
   const DatasetManifest manifest = DatasetManifestFromJson(Json::parse(manifest_text), JsonPath("manifest"));
@@ -412,8 +426,9 @@ void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, boo
       }
     }
     if (o < 0) {
-      throw InputError(shards[0].string(), "", "every frame in some shard (frame " + std::to_string(i) +
-                                                   " is in none; render it with --shard and --resume)");
+      throw InputError(shards[0].string(), "",
+                       "every frame in some shard (frame " + std::to_string(i) +
+                           " is in none; render it with --shard and --resume)");
     }
     owner.push_back(o);
   }
@@ -435,8 +450,8 @@ void MergeDatasets(const std::vector<fs::path>& shards, const fs::path& out, boo
 namespace {
 
 void WriteMergedFiles(const std::vector<fs::path>& shards, const std::vector<int>& owner,
-                      const DatasetManifest& manifest, const std::string& manifest_text, const std::string& scene_text,
-                      const fs::path& out) {
+                      const DatasetManifest& manifest, const std::string& manifest_text,
+                      const std::string& scene_text, const fs::path& out) {
   WriteFileAtomic(out / "manifest.json", manifest_text);
   WriteFileAtomic(out / "scene.yaml", scene_text);
   // The files of each (shard, sub-folder), by frame stem (the name up to its

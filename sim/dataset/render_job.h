@@ -31,18 +31,18 @@ enum class ProgressMode {
 ProgressMode ParseProgressMode(const std::string& name, const std::string& source = "--progress");
 
 struct RenderJobOptions {
-  std::filesystem::path out;           // dataset folder
-  long long frames = 0;                // frames 0 .. frames-1, [1, kMaxFrames]
-  std::optional<std::uint64_t> seed;   // overrides the scene's seed
-  int threads = 0;                     // renderer and file-writer threads (0 = all); output does not depend on it
-  Shard shard;                         // which frames this process renders
-  bool resume = false;                 // keep complete frames of an existing folder, render the rest
-  bool force = false;                  // replace an existing non-empty folder
-  WriteOptions write;                  // formats and encoder settings (its threads: replaced by `threads`)
+  std::filesystem::path out;          // dataset folder
+  long long frames = 0;               // frames 0 .. frames-1, [1, kMaxFrames]
+  std::optional<std::uint64_t> seed;  // overrides the scene's seed
+  int threads = 0;      // renderer and file-writer threads (0 = all); output does not depend on it
+  Shard shard;          // which frames this process renders
+  bool resume = false;  // keep complete frames of an existing folder, render the rest
+  bool force = false;   // replace an existing non-empty folder
+  WriteOptions write;   // formats and encoder settings (its threads: replaced by `threads`)
   GroundTruthOptions ground_truth;
   ProgressMode progress = ProgressMode::kAuto;
-  std::ostream* log = nullptr;         // progress output (nullptr = std::cerr)
-  std::string label;                   // progress label (default: the scene name)
+  std::ostream* log = nullptr;  // progress output (nullptr = std::cerr)
+  std::string label;            // progress label (default: the scene name)
   // Shade RGB pixels and write the image files. false: only the pixel-centre
   // pass and the ground truth; each frame is its annotation alone (it names no
   // image file) and the manifest says "images": "partial" (docs/formats.md).
@@ -68,8 +68,8 @@ struct RenderJobResult {
 // The manifest of a dataset of `spec` (seed already resolved) with `frames` frames.
 // Its extra.encoding records the encoder settings of `write`. images_partial:
 // extra.images = "partial" (some frames may have no RGB image yet).
-DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames, const WriteOptions& write,
-                             bool images_partial = false);
+DatasetManifest MakeManifest(const SceneSpec& spec, std::uint64_t seed, long long frames,
+                             const WriteOptions& write, bool images_partial = false);
 
 // True when the manifest says that some frames may have no RGB image.
 bool ManifestImagesPartial(const DatasetManifest& manifest);
@@ -102,11 +102,13 @@ struct RenderedDatasetFrame {
   FrameAnnotation annotation;
   RenderedFrame frame;
 };
-RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index, int threads,
-                                    const GroundTruthOptions& gt_options = {}, bool images = true);
+RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, long long frame_index,
+                                    int threads, const GroundTruthOptions& gt_options = {},
+                                    bool images = true);
 
 // Merges shard folders (each a dataset with the same manifest) into `out`:
 // verifies the manifests agree and that every frame is present exactly once.
-void MergeDatasets(const std::vector<std::filesystem::path>& shards, const std::filesystem::path& out, bool force);
+void MergeDatasets(const std::vector<std::filesystem::path>& shards, const std::filesystem::path& out,
+                   bool force);
 
 }  // namespace cpsim::sim

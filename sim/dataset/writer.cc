@@ -24,9 +24,12 @@ ExportFormat ParseExportFormat(const std::string& name, const std::string& sourc
 
 std::string ExportFormatName(ExportFormat format) {
   switch (format) {
-    case ExportFormat::kCpsim: return "cpsim";
-    case ExportFormat::kCenterPose: return "centerpose";
-    case ExportFormat::kDope: return "dope";
+    case ExportFormat::kCpsim:
+      return "cpsim";
+    case ExportFormat::kCenterPose:
+      return "centerpose";
+    case ExportFormat::kDope:
+      return "dope";
   }
   return "cpsim";
 }
@@ -37,7 +40,8 @@ void WriteOptions::Check() const {
                      "kPngFast or a zlib level in [0, 9], got " + std::to_string(png_compression));
   }
   if (threads < 0 || threads > 4096) {
-    throw InputError("write options", "threads", "a thread count in [0, 4096], got " + std::to_string(threads));
+    throw InputError("write options", "threads",
+                     "a thread count in [0, 4096], got " + std::to_string(threads));
   }
 }
 
@@ -131,7 +135,7 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
           normals.height = frame.height;
           const size_t n = static_cast<size_t>(frame.width) * frame.height;
           for (int c = 0; c < 3; ++c) {
-            ExrChannel ch{std::string("N.") + "XYZ"[c], ExrChannel::Type::kFloat, std::vector<float>(n), {}};
+            ExrChannel ch{std::string("N.") + "XYZ" [c], ExrChannel::Type::kFloat, std::vector<float>(n), {}};
             for (size_t i = 0; i < n; ++i) ch.f[i] = frame.normals[3 * i + c];
             normals.channels.push_back(std::move(ch));
           }
@@ -144,7 +148,8 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
     const bool cp = options.format == ExportFormat::kCenterPose;
     const fs::path export_dir = dir / (cp ? "centerpose" : "dope");
     WriteFileAtomic(export_dir / (stem + ".png"), png_bytes);
-    const OrderedJson j = cp ? ToCenterPoseJson(annotation) : DopeJsonFromAnnotation(annotation, stem + ".png");
+    const OrderedJson j =
+        cp ? ToCenterPoseJson(annotation) : DopeJsonFromAnnotation(annotation, stem + ".png");
     WriteFileAtomic(export_dir / (stem + ".json"), DumpJson(j));
   }
   return annotation;

@@ -38,8 +38,8 @@ struct WriteOptions {
   // ids and normals are always ZIP (ids compress ~200:1).
   enum class DepthCompression { kZip, kNone };
   DepthCompression depth_compression = DepthCompression::kZip;
-  bool write_depth = true;      // NNNNNN.depth.exr, channel Z (float32 metres)
-  bool write_instance = true;   // NNNNNN.id.exr, channel id (uint32)
+  bool write_depth = true;     // NNNNNN.depth.exr, channel Z (float32 metres)
+  bool write_instance = true;  // NNNNNN.id.exr, channel id (uint32)
   // Threads that encode and write one frame's files concurrently (PNG, each
   // EXR; 0 = all hardware threads). The bytes do not depend on it.
   int threads = 0;
@@ -60,8 +60,8 @@ WriteOptions::DepthCompression ParseDepthCompression(const std::string& text,
 // A frame rendered without pixels (RenderOptions::geometry_only: frame.rgb
 // empty) gets its annotation alone: no PNG, no EXR, no export-layout files;
 // its annotation names no image ("image.rgb", "depth", ... "", docs/formats.md).
-void WriteFrame(const std::filesystem::path& dataset_dir, FrameAnnotation annotation, const RenderedFrame& frame,
-                const WriteOptions& options);
+void WriteFrame(const std::filesystem::path& dataset_dir, FrameAnnotation annotation,
+                const RenderedFrame& frame, const WriteOptions& options);
 
 // WriteFrame without the last step: writes the image files (and the export
 // layout's files) and returns the annotation with the file names filled in,

@@ -845,8 +845,8 @@ void RenderScene::Impl::AddContribution(const ShadeState& st, float weight, Ligh
 // Random numbers are drawn per lane from the lane's own Rng in a fixed order
 // (light by light, sample by sample, then the environment), so a pixel's value
 // does not depend on its neighbours or on the schedule.
-void RenderScene::Impl::ShadeSample(const int* valid, const RTCRayHit16& rh, LaneRngs& rngs,
-                                    Accum& acc, RenderStats& stats) const {
+void RenderScene::Impl::ShadeSample(const int* valid, const RTCRayHit16& rh, LaneRngs& rngs, Accum& acc,
+                                    RenderStats& stats) const {
   const RenderSettings& set = scene.settings;
   ShadeState st;
   Gather(valid, rh, st, acc);

@@ -67,8 +67,9 @@ std::string ReadBytes(const ResolvedAsset& asset, const std::string& source, con
   try {
     return ReadFileBytes(asset.path, kMaxAssetBytes, "an asset file");
   } catch (const InputError& e) {
-    throw InputError(source, location, "expected a readable asset file '" + DisplayPath(asset.path) + "' (" +
-                                           e.expectation() + ")");
+    throw InputError(
+        source, location,
+        "expected a readable asset file '" + DisplayPath(asset.path) + "' (" + e.expectation() + ")");
   }
 }
 
@@ -167,8 +168,8 @@ ResolvedAsset ResolveAsset(const std::string& reference, const std::filesystem::
     const fs::path candidate = fs::absolute(base_dir / p, ec).lexically_normal();
     if (fs::exists(candidate, ec) && !IsSameOrInside(candidate, base_dir)) {
       throw InputError(source, location,
-                       "expected an asset path inside the scene's folder '" + DisplayPath(base_dir) + "', got '" +
-                           DisplayPath(p) + "' (a symbolic link leads outside)");
+                       "expected an asset path inside the scene's folder '" + DisplayPath(base_dir) +
+                           "', got '" + DisplayPath(p) + "' (a symbolic link leads outside)");
     }
     if (!ec && fs::is_regular_file(candidate, ec)) {
       out.path = candidate;

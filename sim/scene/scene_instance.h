@@ -93,9 +93,9 @@ struct ObjectInstance {
   bool is_target = true;
   Symmetry symmetry;
   Rigid3 world_from_object;
-  Vec3 dims = Vec3::Ones();          // exact cuboid size from the primitives' geometry
-  std::vector<Primitive> parts;      // in the object (cuboid) frame
-  Plane supporting_plane;            // world frame
+  Vec3 dims = Vec3::Ones();                        // exact cuboid size from the primitives' geometry
+  std::vector<Primitive> parts;                    // in the object (cuboid) frame
+  Plane supporting_plane;                          // world frame
   OrderedJson attributes = OrderedJson::object();  // category-specific (hinge angle, mug, ...)
 };
 
@@ -112,9 +112,9 @@ struct ObjectInstance {
 struct Light {
   enum class Type { kDirectional, kPoint, kArea };
   Type type = Type::kDirectional;
-  Vec3 radiance = Vec3(3.0, 3.0, 3.0);  // E (directional), I (point), L (area): see above
+  Vec3 radiance = Vec3(3.0, 3.0, 3.0);                 // E (directional), I (point), L (area): see above
   Vec3 direction = Vec3(0.3, -1.0, 0.2).normalized();  // kDirectional: direction light travels
-  double angular_radius = 0.0;  // kDirectional: > 0 gives soft shadows (sun disc), radians
+  double angular_radius = 0.0;    // kDirectional: > 0 gives soft shadows (sun disc), radians
   Vec3 position = Vec3(0, 2, 0);  // kPoint: position; kArea: one corner
   double radius = 0.0;            // kPoint: > 0 is a spherical light with soft shadows
   Vec3 edge_u = Vec3(0.5, 0, 0);  // kArea: rectangle corner + s*edge_u + t*edge_v, emits
@@ -124,7 +124,7 @@ struct Light {
 struct Environment {
   enum class Type { kUniform, kMap };
   Type type = Type::kUniform;
-  Vec3 color = Vec3(0.2, 0.2, 0.22);  // linear RGB radiance (kUniform), multiplier (kMap)
+  Vec3 color = Vec3(0.2, 0.2, 0.22);    // linear RGB radiance (kUniform), multiplier (kMap)
   std::shared_ptr<const ImageRgb> map;  // kMap: equirectangular, +y up, u = atan2(x, -z)
   double rotation_y = 0.0;              // radians
   bool visible = true;                  // seen directly where primary rays escape
@@ -133,11 +133,11 @@ struct Environment {
 struct RenderSettings {
   int samples_per_pixel = 4;  // stratified (sqrt x sqrt when square, else 1D-stratified)
   bool shadows = true;
-  int light_samples = 1;      // shadow rays per area/soft light per camera sample
+  int light_samples = 1;  // shadow rays per area/soft light per camera sample
   bool ambient_occlusion = false;
-  double exposure = 1.0;      // linear multiplier before the sRGB transfer
-  double noise_sigma = 0.0;   // sensor noise, standard deviation in [0, 1] sRGB units
-  double blur_sigma = 0.0;    // Gaussian blur, pixels (0 = none)
+  double exposure = 1.0;     // linear multiplier before the sRGB transfer
+  double noise_sigma = 0.0;  // sensor noise, standard deviation in [0, 1] sRGB units
+  double blur_sigma = 0.0;   // Gaussian blur, pixels (0 = none)
   bool write_normals = false;
 };
 

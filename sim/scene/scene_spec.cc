@@ -545,8 +545,10 @@ void SceneSpec::Check() const {
   if (name.empty()) c.Fail("name", "a non-empty scene name");
   // The name becomes folder and file names (datasets in a suite, --dump-heads).
   if (!IsValidNameComponent(name)) {
-    c.Fail("name", "a scene name of 1 to 128 characters from [A-Za-z0-9._-], not starting with '.' (it becomes a "
-                   "folder name; a scene without 'name' takes its file name), got '" + name.substr(0, 60) + "'");
+    c.Fail("name",
+           "a scene name of 1 to 128 characters from [A-Za-z0-9._-], not starting with '.' (it becomes a "
+           "folder name; a scene without 'name' takes its file name), got '" +
+               name.substr(0, 60) + "'");
   }
   const CategoryInfo* info = FindCategory(category);
   if (info == nullptr) c.Fail("category", "one of " + Join(CategoryNames()) + ", got '" + category + "'");
@@ -694,9 +696,11 @@ class DocumentCounter : public YAML::EventHandler {
   void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
   void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
   void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
-  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {}
   void OnSequenceEnd() override {}
-  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+  }
   void OnMapEnd() override {}
 };
 
@@ -801,7 +805,8 @@ SceneSpec BuiltinScene(const std::string& name) {
         names.emplace_back(f.path.substr(7, f.path.size() - 12));
       }
     }
-    throw InputError(DisplayPath(name), "", "expected a builtin scene name (" + Join(names) + ") or a scene file path");
+    throw InputError(DisplayPath(name), "",
+                     "expected a builtin scene name (" + Join(names) + ") or a scene file path");
   }
   return ParseScene(text, "builtin:scenes/" + name + ".yaml", {}, name);
 }

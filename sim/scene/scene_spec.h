@@ -58,7 +58,8 @@ struct ImageOptions {
   int height = 800;    // pixels
   double fx = 663.03;  // focal lengths, pixels, in [kMin, kMax]FocalPerSide x max(width, height).
   double fy = 663.03;  //   In a file, defaults scale with the image size: fx = fy = 663.03 * height / 800
-  double cx = 300.28;  // principal point, pixels, in [0, width] x [0, height]; in a file default 300.28 * width / 600
+  double cx =
+      300.28;  // principal point, pixels, in [0, width] x [0, height]; in a file default 300.28 * width / 600
   double cy = 395.00;  //   and 395.00 * height / 800 (CenterPose/Objectron portrait frame,
                        //   docs/reference.md#annotation-format)
   Intrinsics ToIntrinsics() const;
@@ -84,9 +85,8 @@ struct CameraOptions {
     kSequence,  // video-like: frames_per_sequence consecutive frames circle a static scene
   };
   Mode mode = Mode::kOrbit;
-  Range azimuth_deg{0.0,
-                    360.0};  // viewpoint azimuth atan2(z, x) in the target's frame, [-360, 720]
-                             // (docs/reference.md#metrics)
+  Range azimuth_deg{0.0, 360.0};    // viewpoint azimuth atan2(z, x) in the target's frame, [-360, 720]
+                                    // (docs/reference.md#metrics)
   Range elevation_deg{10.0, 70.0};  // viewpoint elevation above the target's horizontal, in [1, 89]
   Range height_fraction{0.2, 0.6};  // target's projected cuboid height / image height, in [0.02, 1.5]
   double center_jitter = 0.1;       // max offset of the target centre's projection from the image

@@ -127,8 +127,8 @@ TEST(CalibrateKnownAnswer, RecoversEveryParameterWithinItsStatedUncertainty) {
     EXPECT_LT(p.se, 0.3 * std::max(want, 0.1)) << p.name << " se " << p.se;
     // ... and cover the truth: within 3 standard errors.
     EXPECT_LE(std::abs(p.value - want), 3.0 * p.se)
-        << p.name << ": fitted " << p.value << " +- " << p.se << " (closed form " << p.closed_form << "), truth "
-        << want << ", n " << p.n;
+        << p.name << ": fitted " << p.value << " +- " << p.se << " (closed form " << p.closed_form
+        << "), truth " << want << ", n " << p.n;
   }
   EXPECT_EQ(measured, 27);
   // The synthetic network expresses everything it does itself.
@@ -277,8 +277,8 @@ TEST(PresetFile, BadFilesGetOneLineNamingFileAndKey) {
   expect(head + "parameters:\n  disp_sigma: [1]\n", "parameters.disp_sigma", "a number");
   expect(head + "parameters:\n  disp_sigma: 0.1\n  disp_sigma: 0.2\n", "parameters.disp_sigma", "once");
   expect(head + "parameters:\n  fp_score_min: 0.9\n", "fp_score_max", ">= fp_score_min");
-  expect("format: cpsim-synthetic-preset\nversion: 1\nparameters:\n  disp_sigma: 0.1\n", "parameters.miss_base",
-         "every error-model parameter");
+  expect("format: cpsim-synthetic-preset\nversion: 1\nparameters:\n  disp_sigma: 0.1\n",
+         "parameters.miss_base", "every error-model parameter");
   expect("format: other\nversion: 1\nparameters: {}\n", "format", "cpsim-synthetic-preset");
   expect("format: cpsim-synthetic-preset\nversion: 2\nparameters: {}\n", "version", "version 1");
   expect("version: 1\nparameters: {}\n", "format", "format");
@@ -286,10 +286,12 @@ TEST(PresetFile, BadFilesGetOneLineNamingFileAndKey) {
   expect(head + "parameters: 3\n", "parameters", "mapping");
   expect(head + "parameters: {}\nextra: 1\n", "extra", "unknown key");
   expect(head + "base: perfect\nparameters: {}\n", "base", "once");
-  expect("format: cpsim-synthetic-preset\nversion: 1\nbase: perfect\nparameters: {}\n", "base", "oracle, clean");
+  expect("format: cpsim-synthetic-preset\nversion: 1\nbase: perfect\nparameters: {}\n", "base",
+         "oracle, clean");
   expect(head + "parameters: {disp_sigma: 0.1}\nuncertainty: {miss_base: 0.1}\n", "uncertainty.miss_base",
          "listed under 'parameters'");
-  expect(head + "parameters: {disp_sigma: 0.1}\nuncertainty: {disp_sigma: -1}\n", "uncertainty.disp_sigma", ">= 0");
+  expect(head + "parameters: {disp_sigma: 0.1}\nuncertainty: {disp_sigma: -1}\n", "uncertainty.disp_sigma",
+         ">= 0");
   expect(head + "parameters: {disp_sigma: 0.1}\n---\nx: 1\n", "", "one YAML document");
   expect(head + "parameters: {disp_sigma: [\n", "", "valid YAML");
   expect("", "", "preset");

@@ -33,8 +33,10 @@ inline std::filesystem::path CachedSuite(const std::string& name, const std::vec
   // Keyed by the build folder too: several build folders on one machine (one
   // per engineer or CI job) must not remove each other's suites while in use.
   const std::string prefix =
-      name + "-b" + std::to_string(std::hash<std::string>()(std::string(CPSIM_BINARY_DIR)) % 1000000007ULL) + "-";
-  const fs::path dir = root / (prefix + std::to_string(static_cast<long long>(exe_time.time_since_epoch().count())));
+      name + "-b" + std::to_string(std::hash<std::string>()(std::string(CPSIM_BINARY_DIR)) % 1000000007ULL) +
+      "-";
+  const fs::path dir =
+      root / (prefix + std::to_string(static_cast<long long>(exe_time.time_since_epoch().count())));
   if (fs::exists(dir / "suite.json")) return dir;
   fs::create_directories(root);
   // Suites of earlier builds of this build folder are stale: remove them.

@@ -61,14 +61,16 @@ double Value(const AblationConfigResult& r, M m) {
 }
 
 // Every metric and count of two configurations equal, bit for bit.
-void ExpectSameMetrics(const AblationConfigResult& a, const AblationConfigResult& b, const std::string& what) {
+void ExpectSameMetrics(const AblationConfigResult& a, const AblationConfigResult& b,
+                       const std::string& what) {
   ASSERT_EQ(a.categories, b.categories) << what;
   for (size_t i = 0; i <= a.categories.size(); ++i) {
     const AblationMetrics& x = i < a.categories.size() ? a.per_category[i] : a.mean;
     const AblationMetrics& y = i < a.categories.size() ? b.per_category[i] : b.mean;
     const std::string cat = i < a.categories.size() ? a.categories[i] : "mean";
     for (int k = 0; k < kNumAblationMetrics; ++k) {
-      EXPECT_EQ(x.values[k], y.values[k]) << what << " " << cat << " " << AblationMetricName(static_cast<M>(k));
+      EXPECT_EQ(x.values[k], y.values[k])
+          << what << " " << cat << " " << AblationMetricName(static_cast<M>(k));
     }
     EXPECT_EQ(x.evaluated, y.evaluated) << what << " " << cat;
     EXPECT_EQ(x.matched, y.matched) << what << " " << cat;
@@ -201,7 +203,8 @@ PoseErrors OraclePoseErrors(Strategy s, bool untruncated_only, double within_rot
       for (const PredictedObject& p : fp.objects) {
         const ObjectAnnotation* t = NearestTarget(gt, p);
         bool all_in = t != nullptr;
-        for (int k = 1; t != nullptr && k < kNumKeypoints; ++k) all_in = all_in && t->keypoint_flags[k].in_image;
+        for (int k = 1; t != nullptr && k < kNumKeypoints; ++k)
+          all_in = all_in && t->keypoint_flags[k].in_image;
         if (t == nullptr || (untruncated_only && !all_in)) {
           kept.objects.push_back(p);
           continue;
@@ -219,12 +222,14 @@ PoseErrors OraclePoseErrors(Strategy s, bool untruncated_only, double within_rot
           continue;
         }
         ++e.compared;
-        const double rot = RotationAngle(p.cam_from_object.rotation, t->cam_from_object.rotation) * 180 / M_PI;
-        const double trans =
-            (p.cam_from_object.translation - t->cam_from_object.translation).norm() / t->cam_from_object.translation.norm();
+        const double rot =
+            RotationAngle(p.cam_from_object.rotation, t->cam_from_object.rotation) * 180 / M_PI;
+        const double trans = (p.cam_from_object.translation - t->cam_from_object.translation).norm() /
+                             t->cam_from_object.translation.norm();
         double kp = 0.0;
         for (int k = 0; k < kNumKeypoints; ++k) {
-          kp = std::max(kp, (p.kps_3d_cam[k] - t->keypoints_3d[k]).norm() / t->cam_from_object.translation.z());
+          kp = std::max(kp,
+                        (p.kps_3d_cam[k] - t->keypoints_3d[k]).norm() / t->cam_from_object.translation.z());
         }
         const double dims = ((p.dims - t->dims).cwiseAbs().array() / t->dims.array()).maxCoeff();
         if (rot > e.max_rotation_deg) {
@@ -281,7 +286,8 @@ TEST(AblateOracle, HeatmapBasedStrategiesRecoverThePoseUpToTheSharedOffset) {
     EXPECT_LE(e.max_translation_rel, 0.005) << e.worst;
     EXPECT_LE(e.max_keypoint_rel, 0.005) << e.worst;
   }
-  EXPECT_GT(OraclePoseErrors(Strategy::kHeatmap, false).detections, OraclePoseErrors(Strategy::kHeatmap, true).detections);
+  EXPECT_GT(OraclePoseErrors(Strategy::kHeatmap, false).detections,
+            OraclePoseErrors(Strategy::kHeatmap, true).detections);
 }
 
 TEST(AblateOracle, SamplingRecoversThePoseWithinItsSamplingNoise) {
@@ -406,7 +412,7 @@ TEST(AblateTerms, CentreErrorMovesDisplacementKeypointsNotHeatmapPeaks) {
 
 TEST(AblateTerms, BoxSizeErrorReachesThePoseOnlyThroughTheBoxTests) {
   const AblationResult r = RunGrid(SweepOnly("wh_sigma", {0.0, 0.8}, SweepSeries::kStrategies,
-                                         {Strategy::kDisplacement, Strategy::kDistance}));
+                                             {Strategy::kDisplacement, Strategy::kDistance}));
   const auto& runs = r.sweeps.at(0).runs;
   // Displacement ignores the box except through soft-NMS between nearby boxes.
   EXPECT_NEAR(Value(runs[0][0], M::kApIou50), Value(runs[1][0], M::kApIou50), 0.03);
@@ -455,10 +461,11 @@ TEST(AblateTerms, YawFlipsBreakTheAzimuthNotTheElevation) {
 TEST(AblateTerms, BackgroundNoiseMattersOnlyAboveTheVertexThreshold) {
   const AblationResult r =
       RunGrid(SweepOnly("heatmap_noise", {0.0, 0.09, 0.3}, SweepSeries::kStrategies,
-                    {Strategy::kDisplacement, Strategy::kHeatmap, Strategy::kDispHeatmap}));
+                        {Strategy::kDisplacement, Strategy::kHeatmap, Strategy::kDispHeatmap}));
   const auto& runs = r.sweeps.at(0).runs;
   // Below the 0.1 vertex threshold and the 0.3 keep threshold nothing changes.
-  for (size_t s = 0; s < 3; ++s) ExpectSameMetrics(runs[0][s], runs[1][s], "noise 0.09 series " + std::to_string(s));
+  for (size_t s = 0; s < 3; ++s)
+    ExpectSameMetrics(runs[0][s], runs[1][s], "noise 0.09 series " + std::to_string(s));
   // At 0.3 spurious vertex peaks (up to 0.3 > 0.1) attract the Heatmap points:
   // its keypoints and poses get worse. (Its AP need not fall: a noise peak also
   // replaces a missing corner, so PnP runs more often; recall can even rise.)
@@ -603,7 +610,7 @@ TEST(AblateTables, Table3ColumnsAreBookLaptopOthersMean) {
   const auto cols = Table3Columns(r, M::kApIou50);
   EXPECT_EQ(cols[0], 0.2);
   EXPECT_EQ(cols[1], 0.4);
-  EXPECT_DOUBLE_EQ(*cols[2], (0.5 + 0.8) / 2);             // others: bottle, shoe (mug undefined)
+  EXPECT_DOUBLE_EQ(*cols[2], (0.5 + 0.8) / 2);              // others: bottle, shoe (mug undefined)
   EXPECT_DOUBLE_EQ(*cols[3], (0.2 + 0.5 + 0.4 + 0.8) / 4);  // mean of the defined ones
   r.categories = {"mug"};
   r.per_category = {with_ap(0.7)};
@@ -670,8 +677,8 @@ TEST(AblateOptionsCheck, SweepSpecParsing) {
   EXPECT_EQ(s.series, SweepSeries::kStrategies);  // from the default sweep
   EXPECT_EQ(ParseSweepSpec("dims_sigma=0,1").series, SweepSeries::kDims);
   EXPECT_EQ(ParseSweepSpec("min_overlap=0.5,0.9").term, "min_overlap");  // not a default sweep: allowed
-  for (const char* bad : {"disp_sigma", "=1,2", "nokey=1,2", "seed=1,2", "disp_sigma=0.1", "disp_sigma=0.1,0.05",
-                          "disp_sigma=0,x", "disp_sigma=0,,1"}) {
+  for (const char* bad : {"disp_sigma", "=1,2", "nokey=1,2", "seed=1,2", "disp_sigma=0.1",
+                          "disp_sigma=0.1,0.05", "disp_sigma=0,x", "disp_sigma=0,,1"}) {
     EXPECT_THROW(ParseSweepSpec(bad), InputError) << bad;
   }
   // A level outside the key's range is refused when the ablation plans it.
@@ -684,7 +691,8 @@ TEST(AblateOptionsCheck, NpyHeadsRunTheGridsAndSkipTheSweepsWithANote) {
   // by the inference stage, for 2 frames of 3 datasets.
   std::vector<DatasetIndex> subset;
   for (const DatasetIndex& ds : Suite()) {
-    if (ds.manifest.category != "book" && ds.manifest.category != "chair" && ds.manifest.category != "mug") continue;
+    if (ds.manifest.category != "book" && ds.manifest.category != "chair" && ds.manifest.category != "mug")
+      continue;
     DatasetIndex d = ds;
     d.frames.resize(2);
     subset.push_back(d);
@@ -735,10 +743,11 @@ TEST(AblateJob, SameBytesForAnyThreadCount) {
     if (e.is_regular_file()) files.push_back(fs::relative(e.path(), a).string());
   }
   std::sort(files.begin(), files.end());
-  EXPECT_EQ(files, (std::vector<std::string>{".cpsim-output.json", "ablate.json", "ablation.json", "ablation.md", "plots/sweep_dims_sigma.png",
-                                             "plots/sweep_disp_sigma.png", "report/index.html", "report/report.csv",
-                                             "report/report.json", "report/report.md", "sweeps.csv", "table2.csv",
-                                             "table3.csv"}));
+  EXPECT_EQ(files,
+            (std::vector<std::string>{".cpsim-output.json", "ablate.json", "ablation.json", "ablation.md",
+                                      "plots/sweep_dims_sigma.png", "plots/sweep_disp_sigma.png",
+                                      "report/index.html", "report/report.csv", "report/report.json",
+                                      "report/report.md", "sweeps.csv", "table2.csv", "table3.csv"}));
   for (const auto& f : files) EXPECT_EQ(ReadFileBytes(a / f), ReadFileBytes(b / f)) << f;
   // Every table states protocol, heads, seed and frames.
   const std::string md = ReadFileBytes(a / "ablation.md");
@@ -749,15 +758,16 @@ TEST(AblateJob, SameBytesForAnyThreadCount) {
   }
   const std::string csv = ReadFileBytes(a / "table2.csv");
   EXPECT_EQ(csv.substr(0, csv.find('\n')).substr(0, 40), "protocol,heads,overrides,head_seed,data,");
-  EXPECT_NE(csv.find("centerpose,synthetic:typical,,0,\"" + seed + ", 4 frames per category"), std::string::npos);
+  EXPECT_NE(csv.find("centerpose,synthetic:typical,,0,\"" + seed + ", 4 frames per category"),
+            std::string::npos);
 }
 
 // The command: tables and plots written; bad options are one line, exit 2, no output left.
 int CpsimExit(const std::string& args, std::string* out, std::string* err) {
   const fs::path dir = testing::TestTempDir() / "io";
   fs::create_directories(dir);
-  const int status = std::system((std::string(CPSIM_BINARY_DIR) + "/cpsim " + args + " >" + (dir / "out").string() +
-                                  " 2>" + (dir / "err").string())
+  const int status = std::system((std::string(CPSIM_BINARY_DIR) + "/cpsim " + args + " >" +
+                                  (dir / "out").string() + " 2>" + (dir / "err").string())
                                      .c_str());
   *out = ReadFileBytes(dir / "out");
   *err = ReadFileBytes(dir / "err");
@@ -768,8 +778,10 @@ TEST(AblateCommand, WritesTablesAndRefusesBadOptions) {
   const fs::path dir = testing::TestTempDir();
   const std::string data = testing::AllCategoriesSuite().string();
   std::string out, err;
-  ASSERT_EQ(CpsimExit("ablate --data " + data + " --categories mug,book --frames 2 --grids table2,sweeps --sweep-terms "
-                      "none --sweep disp_sigma=0,0.1 --out " + (dir / "ok").string() + " --threads 2",
+  ASSERT_EQ(CpsimExit("ablate --data " + data +
+                          " --categories mug,book --frames 2 --grids table2,sweeps --sweep-terms "
+                          "none --sweep disp_sigma=0,0.1 --out " +
+                          (dir / "ok").string() + " --threads 2",
                       &out, &err),
             0)
       << err;
@@ -780,12 +792,9 @@ TEST(AblateCommand, WritesTablesAndRefusesBadOptions) {
   EXPECT_NE(out.find("## Table II: decoding strategies"), std::string::npos) << out;
   EXPECT_EQ(out.find("## Table III"), std::string::npos) << "table3 was not asked for";
   const std::vector<std::pair<std::string, std::string>> bad = {
-      {"--sweep nosuchkey=0,1", "nosuchkey"},
-      {"--sweep disp_sigma=0,5", "disp_sigma"},  // outside [0, 1]
-      {"--grids table4", "table4"},
-      {"--strategies nearest", "nearest"},
-      {"--sweep-terms disp", "disp"},
-      {"--categories teapot", "teapot"},
+      {"--sweep nosuchkey=0,1", "nosuchkey"}, {"--sweep disp_sigma=0,5", "disp_sigma"},  // outside [0, 1]
+      {"--grids table4", "table4"},           {"--strategies nearest", "nearest"},
+      {"--sweep-terms disp", "disp"},         {"--categories teapot", "teapot"},
   };
   for (const auto& [args, mention] : bad) {
     const fs::path o = dir / "bad";

@@ -25,7 +25,8 @@ struct Output {
 
 Output RunCpsim(const std::string& args, const std::filesystem::path& dir) {
   const std::string so = (dir / "stdout").string(), se = (dir / "stderr").string();
-  const int status = std::system((std::string(CPSIM_BINARY_DIR) + "/cpsim " + args + " >" + so + " 2>" + se).c_str());
+  const int status =
+      std::system((std::string(CPSIM_BINARY_DIR) + "/cpsim " + args + " >" + so + " 2>" + se).c_str());
   Output o;
   o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream a(so), b(se);
@@ -43,12 +44,14 @@ TEST(CalibrateCli, WritesAPresetThatSyntheticFileRunsAndRefusesBadInput) {
   const auto data = testing::CachedSuite("calibrate", {"mug"}, 12, 5, 1) / "mug";
   const auto dir = testing::TestTempDir();
   const auto preset = dir / "net.preset.yaml";
-  const std::string base = "calibrate --data " + data.string() + " --heads synthetic:typical --synthetic disp_sigma=0.05 "
+  const std::string base = "calibrate --data " + data.string() +
+                           " --heads synthetic:typical --synthetic disp_sigma=0.05 "
                            "--rounds 1 --repeats 1 --threads 2 ";
   Output o = RunCpsim(base + "--out " + preset.string() + " --report " + (dir / "r.md").string(), dir);
   ASSERT_EQ(o.code, 0) << o.err;
   EXPECT_NE(o.out.find("### Fitted parameters"), std::string::npos) << o.out;
-  EXPECT_EQ(Read(dir / "r.md") + "\ncpsim calibrate: wrote " + preset.string() + ", " + (dir / "r.md").string() + "\n",
+  EXPECT_EQ(Read(dir / "r.md") + "\ncpsim calibrate: wrote " + preset.string() + ", " +
+                (dir / "r.md").string() + "\n",
             o.out);
   const std::string text = Read(preset);
   const SyntheticPresetFile p = ParseSyntheticPresetFile(text, preset.string());
@@ -66,12 +69,14 @@ TEST(CalibrateCli, WritesAPresetThatSyntheticFileRunsAndRefusesBadInput) {
   };
   std::ofstream(dir / "notes.txt") << "mine\n";
   const std::vector<Case> bad = {
-      {base + "--out " + preset.string(), "--force"},                                   // exists
-      {base + "--out " + (dir / "notes.txt").string() + " --force", "not one"},           // not a preset file
-      {base + "--out " + (data / "p.yaml").string(), "--out"},                          // inside --data
-      {"calibrate --data /nonexistent/d --heads synthetic:typical --out " + (dir / "n.yaml").string(), "/nonexistent/d"},
+      {base + "--out " + preset.string(), "--force"},                            // exists
+      {base + "--out " + (dir / "notes.txt").string() + " --force", "not one"},  // not a preset file
+      {base + "--out " + (data / "p.yaml").string(), "--out"},                   // inside --data
+      {"calibrate --data /nonexistent/d --heads synthetic:typical --out " + (dir / "n.yaml").string(),
+       "/nonexistent/d"},
       {"calibrate --data " + data.string() + " --heads oracle --out " + (dir / "n.yaml").string(), "oracle"},
-      {"calibrate --data " + data.string() + " --heads synthetic:/nonexistent/p.yaml --out " + (dir / "n.yaml").string(),
+      {"calibrate --data " + data.string() + " --heads synthetic:/nonexistent/p.yaml --out " +
+           (dir / "n.yaml").string(),
        "/nonexistent/p.yaml"},
   };
   for (const auto& c : bad) {
@@ -80,7 +85,7 @@ TEST(CalibrateCli, WritesAPresetThatSyntheticFileRunsAndRefusesBadInput) {
     EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << c.args << ": " << o.err;
     EXPECT_NE(o.err.find(c.mention), std::string::npos) << c.args << ": " << o.err;
   }
-  EXPECT_EQ(Read(preset), text);                // not replaced
+  EXPECT_EQ(Read(preset), text);                 // not replaced
   EXPECT_EQ(Read(dir / "notes.txt"), "mine\n");  // a foreign file left alone
   EXPECT_FALSE(std::filesystem::exists(dir / "n.yaml"));
   EXPECT_FALSE(std::filesystem::exists(data / "p.yaml"));

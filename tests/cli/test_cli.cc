@@ -62,13 +62,15 @@ TEST(Cli, EveryOptionOfEverySubcommandIsDescribed) {
           << sub->get_name() << " help lacks " << opt->get_name();
     }
   }
-  for (const char* expected : {"run", "render", "merge", "infer", "eval", "show", "scenes", "ablate", "regress"}) {
+  for (const char* expected :
+       {"run", "render", "merge", "infer", "eval", "show", "scenes", "ablate", "regress"}) {
     EXPECT_TRUE(names.count(expected)) << expected;
   }
 }
 
 TEST(Cli, HelpExitsZeroForEverySubcommand) {
-  for (const char* sub : {"", "run", "render", "merge", "infer", "eval", "show", "scenes", "ablate", "regress"}) {
+  for (const char* sub :
+       {"", "run", "render", "merge", "infer", "eval", "show", "scenes", "ablate", "regress"}) {
     const Output o = RunCpsim(std::string(sub) + " --help");
     EXPECT_EQ(o.code, 0) << sub;
     EXPECT_NE(o.stdout_text.find("Usage"), std::string::npos) << sub;
@@ -92,12 +94,15 @@ TEST(Cli, MissingFilesAreOneLineAndExitTwo) {
     std::string mention;
   };
   const std::vector<Case> cases = {
-      {"render --scene /nonexistent/scene.yaml --frames 1 --out " + (dir / "a").string(), "/nonexistent/scene.yaml"},
+      {"render --scene /nonexistent/scene.yaml --frames 1 --out " + (dir / "a").string(),
+       "/nonexistent/scene.yaml"},
       {"render --scene notacategory --frames 1 --out " + (dir / "b").string(), "notacategory"},
       {"infer --data /nonexistent/data --heads oracle --out " + (dir / "c").string(), "/nonexistent/data"},
-      {"eval --data /nonexistent/data --pred /nonexistent/pred --out " + (dir / "d").string(), "/nonexistent"},
+      {"eval --data /nonexistent/data --pred /nonexistent/pred --out " + (dir / "d").string(),
+       "/nonexistent"},
       {"show /nonexistent/000000.json", "/nonexistent/000000.json"},
-      {"infer --data /nonexistent --heads npy:/nonexistent/heads --out " + (dir / "e").string(), "/nonexistent"},
+      {"infer --data /nonexistent --heads npy:/nonexistent/heads --out " + (dir / "e").string(),
+       "/nonexistent"},
   };
   for (const auto& c : cases) {
     const Output o = RunCpsim(c.args);

@@ -27,10 +27,11 @@ struct Output {
 };
 
 Output Cpsim(const std::string& args) {
-  const fs::path dir = fs::temp_directory_path() / "cpsim_tests" / ("regress_run_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / "cpsim_tests" / ("regress_run_" + std::to_string(::getpid()));
   fs::create_directories(dir);
-  const std::string cmd = std::string(CPSIM_BINARY_DIR) + "/cpsim " + args + " >" + (dir / "out").string() + " 2>" +
-                          (dir / "err").string();
+  const std::string cmd = std::string(CPSIM_BINARY_DIR) + "/cpsim " + args + " >" + (dir / "out").string() +
+                          " 2>" + (dir / "err").string();
   const int status = std::system(cmd.c_str());
   Output o;
   o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -84,7 +85,8 @@ TEST(Regression, ComparisonRules) {
   EXPECT_EQ(r.mismatches[0].category, "mug");
   EXPECT_EQ(r.mismatches[0].golden, "0.5");
   EXPECT_EQ(r.mismatches[0].got, "0.5011");
-  EXPECT_NE(r.DiffTable().find("| c | ap_iou_50 | mug | 0.5 | 0.5011 | 0.001 |"), std::string::npos) << r.DiffTable();
+  EXPECT_NE(r.DiffTable().find("| c | ap_iou_50 | mug | 0.5 | 0.5011 | 0.001 |"), std::string::npos)
+      << r.DiffTable();
   // Counts must match exactly.
   got = golden;
   got.configs[0].metrics["mean"]["matched"] = 3;
@@ -161,7 +163,8 @@ TEST(Regression, CommandMakesChecksAndReportsARegression) {
   o = Cpsim("regress --golden " + golden.string() + " --threads 2");
   EXPECT_EQ(o.code, 1) << o.out << o.err;
   EXPECT_NE(o.out.find("REGRESSION, 2 of 99 values outside tolerance"), std::string::npos) << o.out;
-  EXPECT_NE(o.out.find("| config | metric | category | golden | got | tolerance |"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("| config | metric | category | golden | got | tolerance |"), std::string::npos)
+      << o.out;
   EXPECT_NE(o.out.find("| mine | ap_iou_50 | mean | 0.5 | 1 | 0.001 |"), std::string::npos) << o.out;
   EXPECT_NE(o.out.find("| mine | matched | mug | 0 | 8 | 0 |"), std::string::npos) << o.out;
   // The golden file defines its configurations: options that would change them are refused.

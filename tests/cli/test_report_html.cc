@@ -93,7 +93,8 @@ class RunReport : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     // One folder per process: ctest runs each test of this suite in its own process, maybe in parallel.
-    dir_ = new fs::path(fs::temp_directory_path() / "cpsim_tests" / ("RunReport-" + std::to_string(::getpid())));
+    dir_ =
+        new fs::path(fs::temp_directory_path() / "cpsim_tests" / ("RunReport-" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
     std::ostringstream log;
     result_ = new RunResult(RunMainJob(SmallRun(*dir_ / "run", 2), log));
@@ -128,8 +129,8 @@ TEST_F(RunReport, PageIsSelfContainedWithTableIAndOverlays) {
   EXPECT_EQ(images, 2);  // the AP plot and the overlay contact sheet
   // Table I: one row per category, the mean row and the paper's row.
   EXPECT_NE(html.find("<table id=\"table-i\">"), std::string::npos);
-  for (const char* row : {"<tr><td>book</td>", "<tr><td>chair</td>", "<tr><td>mug</td>", "<tr class=\"mean\"><td>mean</td>",
-                          "<tr class=\"paper\"><td>paper: CenterPose"}) {
+  for (const char* row : {"<tr><td>book</td>", "<tr><td>chair</td>", "<tr><td>mug</td>",
+                          "<tr class=\"mean\"><td>mean</td>", "<tr class=\"paper\"><td>paper: CenterPose"}) {
     EXPECT_NE(html.find(row), std::string::npos) << row;
   }
   // The Table I cells are the report's values.
@@ -139,13 +140,15 @@ TEST_F(RunReport, PageIsSelfContainedWithTableIAndOverlays) {
                       FormatValue(book.MeanError2d()) + "</td>"),
             std::string::npos);
   // Protocol and provenance.
-  for (const char* s : {"Protocol and provenance", "cpsim run --categories book,chair,mug --frames 3 --data-seed 4",
-                        "synthetic:typical", "Protocol centerpose"}) {
+  for (const char* s :
+       {"Protocol and provenance", "cpsim run --categories book,chair,mug --frames 3 --data-seed 4",
+        "synthetic:typical", "Protocol centerpose"}) {
     EXPECT_NE(html.find(s), std::string::npos) << s;
   }
   // Best and worst per category.
   EXPECT_NE(html.find("<table id=\"overlay-picks\">"), std::string::npos);
-  for (const char* s : {"<tr><td>book</td><td>best</td>", "<tr><td>chair</td><td>best</td>", "<tr><td>mug</td><td>best</td>"}) {
+  for (const char* s : {"<tr><td>book</td><td>best</td>", "<tr><td>chair</td><td>best</td>",
+                        "<tr><td>mug</td><td>best</td>"}) {
     EXPECT_NE(html.find(s), std::string::npos) << s;
   }
 }
@@ -168,17 +171,17 @@ TEST_F(RunReport, BestAndWorstPicksFollowTheRecords) {
 
 TEST_F(RunReport, RendersInHeadlessChromium) {
   const std::string chromium = FindChromium();
-  ASSERT_FALSE(chromium.empty())
-      << "Chromium is required for this test and was not found: install it with 'apt-get install -y chromium' "
-         "(Debian package chromium; CI installs it)";
+  ASSERT_FALSE(chromium.empty()) << "Chromium is required for this test and was not found: install it with "
+                                    "'apt-get install -y chromium' "
+                                    "(Debian package chromium; CI installs it)";
   const fs::path work = testing::TestTempDir();
   const std::string flags =
       " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking "
       "--disable-component-update --disable-sync --user-data-dir=";
   const std::string url = "file://" + fs::absolute(Html()).string();
   // DOM after parsing: the table rows are there.
-  const auto [dom_status, dom] =
-      Shell("timeout 120 " + chromium + flags + (work / "profile-dom").string() + " --dump-dom '" + url + "' 2>/dev/null");
+  const auto [dom_status, dom] = Shell("timeout 120 " + chromium + flags + (work / "profile-dom").string() +
+                                       " --dump-dom '" + url + "' 2>/dev/null");
   ASSERT_EQ(dom_status, 0) << "chromium --dump-dom failed";
   EXPECT_NE(dom.find("id=\"table-i\""), std::string::npos);
   for (const char* row : {"<td>book</td>", "<td>chair</td>", "<td>mug</td>", "<td>mean</td>"}) {
@@ -188,8 +191,8 @@ TEST_F(RunReport, RendersInHeadlessChromium) {
   // Screenshot: not blank.
   const fs::path shot = work / "shot.png";
   const auto [shot_status, shot_log] =
-      Shell("timeout 120 " + chromium + flags + (work / "profile-shot").string() + " --screenshot=" + shot.string() +
-            " --window-size=1200,2000 '" + url + "' 2>&1");
+      Shell("timeout 120 " + chromium + flags + (work / "profile-shot").string() +
+            " --screenshot=" + shot.string() + " --window-size=1200,2000 '" + url + "' 2>&1");
   ASSERT_EQ(shot_status, 0) << shot_log;
   const cv::Mat im = cv::imread(shot.string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(im.empty()) << "no screenshot written: " << shot_log;
@@ -215,8 +218,8 @@ TEST_F(RunReport, RendersInHeadlessChromium) {
 // it renders in headless Chromium with those elements in the DOM.
 TEST(AblationReport, PageIsSelfContainedAndRendersInHeadlessChromium) {
   const std::string chromium = FindChromium();
-  ASSERT_FALSE(chromium.empty())
-      << "Chromium is required for this test and was not found: install it with 'apt-get install -y chromium'";
+  ASSERT_FALSE(chromium.empty()) << "Chromium is required for this test and was not found: install it with "
+                                    "'apt-get install -y chromium'";
   const fs::path work = testing::TestTempDir();
   AblateOptions o;
   o.out = work / "ablate";
@@ -246,20 +249,21 @@ TEST(AblationReport, PageIsSelfContainedAndRendersInHeadlessChromium) {
       " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking "
       "--disable-component-update --disable-sync --user-data-dir=";
   const std::string url = "file://" + fs::absolute(html_file).string();
-  const auto [dom_status, dom] =
-      Shell("timeout 120 " + chromium + flags + (work / "profile-dom").string() + " --dump-dom '" + url + "' 2>/dev/null");
+  const auto [dom_status, dom] = Shell("timeout 120 " + chromium + flags + (work / "profile-dom").string() +
+                                       " --dump-dom '" + url + "' 2>/dev/null");
   ASSERT_EQ(dom_status, 0) << "chromium --dump-dom failed";
   for (const char* id : {"id=\"table-i\"", "id=\"table-ii\"", "id=\"table-iii\"", "id=\"sweep-disp-sigma\"",
                          "id=\"plot-disp_sigma\"", "id=\"plot-dims_sigma\"", "id=\"overlay-sheet\""}) {
     EXPECT_NE(dom.find(id), std::string::npos) << id;
   }
-  for (const char* cell : {"<td>Displacement</td>", "<td>Disp.+Heatmap</td>", "<td>Keypoint lifting (no dims)</td>"}) {
+  for (const char* cell :
+       {"<td>Displacement</td>", "<td>Disp.+Heatmap</td>", "<td>Keypoint lifting (no dims)</td>"}) {
     EXPECT_NE(dom.find(cell), std::string::npos) << cell;
   }
   const fs::path shot = work / "shot.png";
   const auto [shot_status, shot_log] =
-      Shell("timeout 120 " + chromium + flags + (work / "profile-shot").string() + " --screenshot=" + shot.string() +
-            " --window-size=1200,2000 '" + url + "' 2>&1");
+      Shell("timeout 120 " + chromium + flags + (work / "profile-shot").string() +
+            " --screenshot=" + shot.string() + " --window-size=1200,2000 '" + url + "' 2>&1");
   ASSERT_EQ(shot_status, 0) << shot_log;
   const cv::Mat im = cv::imread(shot.string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(im.empty()) << "no screenshot written: " << shot_log;
@@ -279,8 +283,8 @@ TEST(RunJob, SameBytesForAnyThreadCount) {
   RunMainJob(SmallRun(dir / "a", 1), log);
   RunMainJob(SmallRun(dir / "b", 2), log);
   // (pred/meta.json records the data folder, which differs between the two runs here.)
-  for (const char* f : {"run.json", "pred/predictions.jsonl", "report/report.md",
-                        "report/report.json", "report/report.csv", "report/records.jsonl", "report/index.html"}) {
+  for (const char* f : {"run.json", "pred/predictions.jsonl", "report/report.md", "report/report.json",
+                        "report/report.csv", "report/records.jsonl", "report/index.html"}) {
     EXPECT_EQ(ReadFileBytes(dir / "a" / f), ReadFileBytes(dir / "b" / f)) << f;
   }
 }

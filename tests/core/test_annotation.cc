@@ -165,11 +165,13 @@ TEST(FsUtil, OverlapOfOutputAndInputIsRefused) {
   fs::create_directories(base / "other");
   fs::create_directory_symlink(base / "ds", base / "link");
   const NamedPath data{"--data", base / "ds"};
-  EXPECT_THROW(CheckOutputApart({"--out", base / "ds"}, {data}), InputError);             // is
-  EXPECT_THROW(CheckOutputApart({"--out", base / "ds" / "pred"}, {data}), InputError);    // inside (missing yet)
-  EXPECT_THROW(CheckOutputApart({"--out", base}, {data}), InputError);                     // contains
-  EXPECT_THROW(CheckOutputApart({"--out", base / "link"}, {data}), InputError);            // through a link
-  EXPECT_THROW(CheckOutputApart({"--out", base / "other" / ".." / "ds"}, {data}), InputError);  // through '..'
+  EXPECT_THROW(CheckOutputApart({"--out", base / "ds"}, {data}), InputError);  // is
+  EXPECT_THROW(CheckOutputApart({"--out", base / "ds" / "pred"}, {data}),
+               InputError);                                                      // inside (missing yet)
+  EXPECT_THROW(CheckOutputApart({"--out", base}, {data}), InputError);           // contains
+  EXPECT_THROW(CheckOutputApart({"--out", base / "link"}, {data}), InputError);  // through a link
+  EXPECT_THROW(CheckOutputApart({"--out", base / "other" / ".." / "ds"}, {data}),
+               InputError);  // through '..'
   EXPECT_NO_THROW(CheckOutputApart({"--out", base / "other"}, {data}));
   EXPECT_NO_THROW(CheckOutputApart({"--out", base / "ds2"}, {data}));  // a common prefix is not containment
   try {

@@ -17,7 +17,8 @@ TEST(Cuboid, KeypointOrderMatchesSignTable) {
   const Vec3 dims(2.0, 3.0, 5.0);
   const Keypoints3 kps = CuboidKeypoints(dims);
   for (int i = 0; i < 9; ++i) {
-    const Vec3 expected(kSigns[i][0] * dims.x() / 2, kSigns[i][1] * dims.y() / 2, kSigns[i][2] * dims.z() / 2);
+    const Vec3 expected(kSigns[i][0] * dims.x() / 2, kSigns[i][1] * dims.y() / 2,
+                        kSigns[i][2] * dims.z() / 2);
     EXPECT_TRUE(testing::VecNear(kps[i], expected, 0.0)) << "keypoint " << i;
   }
 }

@@ -50,7 +50,9 @@ TEST(JsonIo, SyntaxErrorNamesLine) {
   EXPECT_NE(e.find("bad.json:3:"), std::string::npos) << e;
   std::ofstream(dir / "empty.json") << "";
   EXPECT_NE(ErrorOf([&] { ReadJsonFile(dir / "empty.json"); }).find("empty file"), std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ReadJsonFile(dir / "missing.json"); }).find("missing.json: a readable JSON file (no such file)"),
+  EXPECT_NE(ErrorOf([&] {
+              ReadJsonFile(dir / "missing.json");
+            }).find("missing.json: a readable JSON file (no such file)"),
             std::string::npos);
 }
 
@@ -60,8 +62,9 @@ TEST(JsonIo, Rigid3RoundTrip) {
   const Rigid3 back = GetRigid3(Json::parse(j.dump()), JsonPath("x"));
   EXPECT_TRUE(testing::PosesNear(back, t, 1e-15, 0.0));
   // Non-unit quaternions are rejected.
-  EXPECT_THROW(GetRigid3(Json::parse(R"({"quaternion_xyzw":[0,0,0,2],"translation":[0,0,0]})"), JsonPath("x")),
-               InputError);
+  EXPECT_THROW(
+      GetRigid3(Json::parse(R"({"quaternion_xyzw":[0,0,0,2],"translation":[0,0,0]})"), JsonPath("x")),
+      InputError);
 }
 
 TEST(JsonIo, DoublesRoundTripExactly) {

@@ -52,7 +52,8 @@ TEST(Prediction, RoundTripKeepsSentinelAndStatus) {
 TEST(Prediction, BadLineIsNamed) {
   const auto dir = testing::TestTempDir();
   WritePredictions(dir, PredictionMeta{}, {});
-  std::ofstream(dir / "predictions.jsonl") << "{\"dataset\":\"cup\",\"frame_index\":0,\"objects\":[]}\n{bad\n";
+  std::ofstream(dir / "predictions.jsonl")
+      << "{\"dataset\":\"cup\",\"frame_index\":0,\"objects\":[]}\n{bad\n";
   try {
     ReadPredictions(dir);
     FAIL();

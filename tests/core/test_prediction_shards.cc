@@ -85,7 +85,8 @@ TEST(PredictionShards, MergeEqualsTheSingleMachineFolderForAnyShardCount) {
       std::vector<int> order;
       for (int i = count - 1; i >= 0; --i) order.push_back(i);  // any order
       MergePredictionShards(Dirs(base, order), base / "merged", false);
-      EXPECT_EQ(ReadFileBytes(base / "merged" / "predictions.jsonl"), ReadFileBytes(one / "predictions.jsonl"))
+      EXPECT_EQ(ReadFileBytes(base / "merged" / "predictions.jsonl"),
+                ReadFileBytes(one / "predictions.jsonl"))
           << total << " frames, " << count << " shards";
       EXPECT_EQ(ReadFileBytes(base / "merged" / "meta.json"), ReadFileBytes(one / "meta.json"));
       EXPECT_FALSE(IsPredictionFolder(base / "nonexistent"));

@@ -24,7 +24,8 @@ TEST(Random, PurposeAndIdsDecorrelate) {
 TEST(Random, MatchesPcg32Reference) {
   // First outputs of O'Neill's pcg32-demo (pcg32_srandom_r(&rng, 42u, 54u)).
   Rng rng = Rng::FromPcgState(42u, 54u);
-  const std::uint32_t expected[] = {0xa15c02b7u, 0x7b47f409u, 0xba1d3330u, 0x83d2f293u, 0xbfa4784bu, 0xcbed606eu};
+  const std::uint32_t expected[] = {0xa15c02b7u, 0x7b47f409u, 0xba1d3330u,
+                                    0x83d2f293u, 0xbfa4784bu, 0xcbed606eu};
   for (std::uint32_t e : expected) EXPECT_EQ(rng.NextU32(), e);
 }
 

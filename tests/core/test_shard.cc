@@ -41,7 +41,9 @@ std::string ErrorOf(const std::string& text, int count, const EnvLookup& env) {
   return "";
 }
 
-Shard Resolve(const std::string& text, int count, const EnvLookup& env) { return ResolveShard(text, count, env).shard; }
+Shard Resolve(const std::string& text, int count, const EnvLookup& env) {
+  return ResolveShard(text, count, env).shard;
+}
 
 TEST(Shard, ParseAcceptsIOfNAndRefusesTheRest) {
   EXPECT_EQ(Shard::Parse("3/8"), (Shard{3, 8}));
@@ -134,7 +136,8 @@ TEST(ResolveShard, SlurmMissingOrMalformedVariablesAreNamed) {
   // A task outside [min, max].
   EXPECT_NE(ErrorOf("auto", 0, Env(Slurm(9, 0, 3, 4))).find("SLURM_ARRAY_TASK_ID"), std::string::npos);
   // More tasks than cpsim's shard limit.
-  EXPECT_NE(ErrorOf("auto", 0, Env(Slurm(0, 0, 199999, 200000))).find("SLURM_ARRAY_TASK_COUNT"), std::string::npos);
+  EXPECT_NE(ErrorOf("auto", 0, Env(Slurm(0, 0, 199999, 200000))).find("SLURM_ARRAY_TASK_COUNT"),
+            std::string::npos);
 }
 
 TEST(ResolveShard, SlurmJobThatIsNotAnArray) {
@@ -145,9 +148,11 @@ TEST(ResolveShard, SlurmJobThatIsNotAnArray) {
 
 TEST(ResolveShard, KubernetesIndexedJobCountFromOptionOrVariable) {
   EXPECT_EQ(Resolve("auto", 8, Env({{"JOB_COMPLETION_INDEX", "3"}})), (Shard{3, 8}));
-  EXPECT_EQ(Resolve("auto", 0, Env({{"JOB_COMPLETION_INDEX", "3"}, {"CPSIM_SHARD_COUNT", "8"}})), (Shard{3, 8}));
+  EXPECT_EQ(Resolve("auto", 0, Env({{"JOB_COMPLETION_INDEX", "3"}, {"CPSIM_SHARD_COUNT", "8"}})),
+            (Shard{3, 8}));
   // The option wins over the variable.
-  EXPECT_EQ(Resolve("auto", 5, Env({{"JOB_COMPLETION_INDEX", "3"}, {"CPSIM_SHARD_COUNT", "8"}})), (Shard{3, 5}));
+  EXPECT_EQ(Resolve("auto", 5, Env({{"JOB_COMPLETION_INDEX", "3"}, {"CPSIM_SHARD_COUNT", "8"}})),
+            (Shard{3, 5}));
   EXPECT_EQ(Resolve("auto", 1, Env({{"JOB_COMPLETION_INDEX", "0"}})), (Shard{0, 1}));
 }
 
@@ -182,7 +187,9 @@ TEST(ResolveShard, NoSchedulerOrTwoSchedulers) {
 
 TEST(ResolveShard, EveryTaskOfAnArrayGetsADistinctShard) {
   // Whatever the array's form, its tasks map one to one onto 0..N-1.
-  struct Array { int min, step, count; };
+  struct Array {
+    int min, step, count;
+  };
   for (const Array a : {Array{0, 1, 5}, Array{1, 1, 5}, Array{10, 3, 4}, Array{0, 7, 1}}) {
     std::set<int> seen;
     const int max = a.min + (a.count - 1) * a.step;

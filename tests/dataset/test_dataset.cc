@@ -107,7 +107,8 @@ TEST(GroundTruth, GroundPlanePointsProjectWhereTheirRaysMeetThePlane) {
       EXPECT_TRUE(testing::VecNear(a.intrinsics.Project(p), Vec2(x, y), 1e-6));
       if (IdAt(r.frame, x, y) != 0) continue;  // the object covers it
       const Vec3 p_world = a.cam_from_world.Inverse() * p;
-      if (std::max(std::abs(p_world.x()), std::abs(p_world.z())) > 5.9) continue;  // beyond the 6 m ground quad
+      if (std::max(std::abs(p_world.x()), std::abs(p_world.z())) > 5.9)
+        continue;  // beyond the 6 m ground quad
       // The image shows the plane there: depth = p.z (the ground quad is large).
       EXPECT_NEAR(r.frame.depth[r.frame.PixelIndex(x, y)], p.z(), 1e-4 * p.z()) << x << "," << y;
       ++checked;
@@ -132,7 +133,8 @@ TEST(GroundTruth, FlagsAndFractionsAreConsistent) {
       for (int k = 0; k < 9; ++k) {
         const auto& fl = o.keypoint_flags[k];
         EXPECT_FALSE(fl.occluded && fl.self_occluded);
-        EXPECT_EQ(fl.in_image, o.keypoints_3d[k].z() > 0 && r.annotation.intrinsics.Contains(o.keypoints_2d[k]));
+        EXPECT_EQ(fl.in_image,
+                  o.keypoints_3d[k].z() > 0 && r.annotation.intrinsics.Contains(o.keypoints_2d[k]));
       }
       // Visible pixels equal the count of the id image.
       long long count = 0;

@@ -17,7 +17,8 @@ FrameAnnotation MakeFrame() {
   const Vec3 eye(0.4, 0.7, -0.9);
   const Mat3 world_from_cam_r = LookRotation(-eye, Vec3::UnitY());
   f.cam_from_world = Rigid3(world_from_cam_r, eye).Inverse();
-  f.ground_plane = Plane{f.cam_from_world * Vec3::Zero(), (f.cam_from_world.rotation * Vec3::UnitY()).normalized()};
+  f.ground_plane =
+      Plane{f.cam_from_world * Vec3::Zero(), (f.cam_from_world.rotation * Vec3::UnitY()).normalized()};
   for (int n = 0; n < 2; ++n) {
     ObjectAnnotation o;
     o.category = n == 0 ? "mug" : "chair";
@@ -55,8 +56,9 @@ TEST(CenterPoseExport, ProjectionRuleRecoversProjectedCuboid) {
     }
     // location / quaternion_xyzw reproduce keypoints_3d from the unit cuboid times scale.
     const auto q = o["quaternion_xyzw"];
-    const Rigid3 gl(Eigen::Quaterniond(q[3].get<double>(), q[0].get<double>(), q[1].get<double>(), q[2].get<double>()),
-                    GetVec3(o["location"], at));
+    const Rigid3 gl(
+        Eigen::Quaterniond(q[3].get<double>(), q[0].get<double>(), q[1].get<double>(), q[2].get<double>()),
+        GetVec3(o["location"], at));
     const Keypoints3 model = CuboidKeypoints(GetVec3(o["scale"], at));
     for (int i = 0; i < 9; ++i) EXPECT_TRUE(testing::VecNear(gl * model[i], kps[i], 1e-12));
   }

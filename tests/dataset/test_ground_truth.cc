@@ -21,13 +21,15 @@ long long IntegersIn(double lo, double hi) {
 }
 
 // A camera-facing rectangle at depth z whose projection spans [x0, x1] x [y0, y1] pixels.
-ObjectInstance FacingRectangle(const SceneInstance& s, int id, double x0, double x1, double y0, double y1, double z) {
+ObjectInstance FacingRectangle(const SceneInstance& s, int id, double x0, double x1, double y0, double y1,
+                               double z) {
   const Intrinsics& k = s.intrinsics;
   const double X0 = (x0 - k.cx) * z / kF, X1 = (x1 - k.cx) * z / kF;
   const double Y0 = (y0 - k.cy) * z / kF, Y1 = (y1 - k.cy) * z / kF;
   const Vec3 centre(0.5 * (X0 + X1), 0.5 * (Y0 + Y1), z);
   // Local x along world x, local z (= x cross normal) along world y: half extents in x and y.
-  const Primitive quad = testing::Quad(Vec3::Zero(), -Vec3::UnitZ(), Vec3::UnitX(), 0.5 * (X1 - X0), 0.5 * (Y1 - Y0));
+  const Primitive quad =
+      testing::Quad(Vec3::Zero(), -Vec3::UnitZ(), Vec3::UnitX(), 0.5 * (X1 - X0), 0.5 * (Y1 - Y0));
   ObjectInstance o = testing::Object(id, Rigid3(Eigen::Quaterniond::Identity(), centre), quad);
   o.dims = Vec3(X1 - X0, Y1 - Y0, 1e-4);
   return o;

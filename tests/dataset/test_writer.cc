@@ -166,7 +166,8 @@ TEST(Writer, UncompressedDepthRoundTripsAndIsRaw) {
   EXPECT_EQ(ReadExr(zf).Find("Z")->f, f.frame.depth);
   // Only the depth file differs.
   for (const char* name : {"000000.png", "000000.id.exr", "000000.json"}) {
-    EXPECT_EQ(ReadFileBytes(dir / "zip" / "frames" / name), ReadFileBytes(dir / "none" / "frames" / name)) << name;
+    EXPECT_EQ(ReadFileBytes(dir / "zip" / "frames" / name), ReadFileBytes(dir / "none" / "frames" / name))
+        << name;
   }
 }
 

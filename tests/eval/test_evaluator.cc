@@ -163,7 +163,8 @@ TEST(Evaluator, StrictCountsDuplicatesAsFalsePositivesCenterPoseDoesNot) {
   const FrameAnnotation g1 = MakeFrame("s", 1, {Book(1, 0.0)});
   const FramePrediction p1 = MakeFramePrediction(g1, {PerfectPrediction(g1.objects[0], 0.7)});
   const FramePrediction p0 = MakeFramePrediction(g, {PerfectPrediction(g.objects[0], 0.9)});
-  EXPECT_EQ(Evaluate({g, g1}, {p0, p1}, Protocol(Protocol::kCenterPose)).categories[0].predictions.shared_gt, 0);
+  EXPECT_EQ(Evaluate({g, g1}, {p0, p1}, Protocol(Protocol::kCenterPose)).categories[0].predictions.shared_gt,
+            0);
 }
 
 // The AP-above-1 note names the causes that apply, with their counts.
@@ -189,7 +190,8 @@ TEST(ReportWriters, ApAboveOneNoteNamesItsCauses) {
     EXPECT_GT((*r.categories[0].metrics[kMetricIou].ap)[0], 1.0);
     EXPECT_LE(*r.categories[0].ApIou50(), 1.0);
     const std::string note = ApAboveOneNote(r);
-    EXPECT_NE(note.find("the 1 unmatched, duplicate, failed or invalid prediction counts as hits"), std::string::npos)
+    EXPECT_NE(note.find("the 1 unmatched, duplicate, failed or invalid prediction counts as hits"),
+              std::string::npos)
         << note;
     EXPECT_EQ(note.find("already matched"), std::string::npos) << note;
   }
@@ -515,7 +517,8 @@ TEST(ReportWriters, TablesAreConsistent) {
     fields.push_back(static_cast<size_t>(std::count(line.begin(), line.end(), ',')) + 1);
   EXPECT_EQ(fields.size(), r.categories.size() + 2);
   for (size_t f : fields) EXPECT_EQ(f, fields[0]);
-  EXPECT_EQ(fields[0], 22u + (kNumMetrics - 1) + kNumMetrics * kNumThresholds);  // 22 headline columns (docs/report.md)
+  EXPECT_EQ(fields[0],
+            22u + (kNumMetrics - 1) + kNumMetrics * kNumThresholds);  // 22 headline columns (docs/report.md)
   {
     std::istringstream header(csv.substr(0, csv.find('\n')));
     std::set<std::string> names;

@@ -15,8 +15,8 @@ TEST(OnnxCli, MugModelRunsAtItsDeclaredSizeWithoutTheOption) {
   fs::create_directories(dir);
   const std::string mug = std::string(CPSIM_SOURCE_DIR) + "/assets/models/mug.onnx";
   ASSERT_TRUE(RunOk({"render", "--scene", "mug", "--frames", "2", "--out", "ds", "--progress", "none"}, dir));
-  const std::vector<std::string> infer = {"infer", "--data", "ds", "--heads", "onnx:" + mug, "--strategy",
-                                          "displacement"};
+  const std::vector<std::string> infer = {"infer",       "--data",     "ds",          "--heads",
+                                          "onnx:" + mug, "--strategy", "displacement"};
   std::vector<std::string> a = infer, b = infer;
   a.insert(a.end(), {"--out", "auto"});
   b.insert(b.end(), {"--out", "given", "--input-size", "192x256"});

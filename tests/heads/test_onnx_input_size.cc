@@ -86,11 +86,13 @@ TEST(OnnxInputSize, ResolveAgainstTheOption) {
 }
 
 TEST(OnnxInputSize, ShapesCpsimCannotFeedAreRefused) {
-  const std::string four = ErrorOf([&] { ResolveOnnxInputSize(kModels / "input_4_channels.onnx", std::nullopt); });
+  const std::string four =
+      ErrorOf([&] { ResolveOnnxInputSize(kModels / "input_4_channels.onnx", std::nullopt); });
   EXPECT_NE(four.find("input_4_channels.onnx:input 'input'"), std::string::npos) << four;
   EXPECT_NE(four.find("3 colour channels"), std::string::npos) << four;
   EXPECT_NE(four.find("1x4x64x64"), std::string::npos) << four;
-  const std::string side = ErrorOf([&] { ResolveOnnxInputSize(kModels / "input_side_100.onnx", std::nullopt); });
+  const std::string side =
+      ErrorOf([&] { ResolveOnnxInputSize(kModels / "input_side_100.onnx", std::nullopt); });
   EXPECT_NE(side.find("multiples of 32"), std::string::npos) << side;
   EXPECT_NE(side.find("1x3x100x100"), std::string::npos) << side;
 }
@@ -108,11 +110,15 @@ TEST(OnnxInputSize, MalformedFilesAreOneClearError) {
   std::string garbage(4096, '\0');
   for (size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<char>((i * 2654435761u) >> 13);
   const fs::path g = TempFile("garbage.onnx", garbage);
-  EXPECT_NE(ErrorOf([&] { ReadOnnxGraphInfo(g); }).find("garbage.onnx: expected an ONNX model"), std::string::npos);
-  const fs::path e = TempFile("empty.onnx", "");
-  EXPECT_NE(ErrorOf([&] { ReadOnnxGraphInfo(e); }).find("empty.onnx: expected an ONNX model (the file holds no graph)"),
+  EXPECT_NE(ErrorOf([&] { ReadOnnxGraphInfo(g); }).find("garbage.onnx: expected an ONNX model"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ReadOnnxGraphInfo(kModels / "no_such.onnx"); }).find("no such file"), std::string::npos);
+  const fs::path e = TempFile("empty.onnx", "");
+  EXPECT_NE(ErrorOf([&] {
+              ReadOnnxGraphInfo(e);
+            }).find("empty.onnx: expected an ONNX model (the file holds no graph)"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ReadOnnxGraphInfo(kModels / "no_such.onnx"); }).find("no such file"),
+            std::string::npos);
 }
 
 TEST(OnnxInputSize, HeadModelRunsOnlyAtTheDeclaredSize) {

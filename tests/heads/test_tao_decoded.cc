@@ -154,7 +154,8 @@ TEST(TaoDecoded, InferFrameRecoversTheKnownPoses) {
     ASSERT_TRUE(obj.PoseOk());
     Mat3 r_true;
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) r_true(r, c) = tb["rotation"][static_cast<size_t>(r)][static_cast<size_t>(c)].get<double>();
+      for (int c = 0; c < 3; ++c)
+        r_true(r, c) = tb["rotation"][static_cast<size_t>(r)][static_cast<size_t>(c)].get<double>();
     const Vec3 t_true(tb["translation"][0].get<double>(), tb["translation"][1].get<double>(),
                       tb["translation"][2].get<double>());
     const Mat3 r = obj.cam_from_object.rotation.toRotationMatrix();

@@ -156,7 +156,9 @@ TEST(InferFrame, DepthIsLoadedOnceAndOnlyForAFrameWithDetections) {
   EXPECT_TRUE(InferFrame(empty, f, o, input).objects.empty());
   EXPECT_EQ(loads, 1);
   // The loader's error reaches the caller; without any depth the recovery fails as a status.
-  input.load_depth = []() -> DepthImageView { throw InputError("frame.json", "key 'image.depth'", "a depth image"); };
+  input.load_depth = []() -> DepthImageView {
+    throw InputError("frame.json", "key 'image.depth'", "a depth image");
+  };
   EXPECT_THROW(InferFrame(OracleHeads(f), f, o, input), InputError);
   const PredictedObject q = InferFrame(OracleHeads(f), f, o).objects.at(0);
   EXPECT_FALSE(q.scale_ok);
@@ -194,7 +196,8 @@ TEST(FrameInferOptions, ToJsonNamesTheSettings) {
   const OrderedJson j = o.ToJson();
   std::vector<std::string> keys;
   for (const auto& [k, v] : j.items()) keys.push_back(k);
-  EXPECT_EQ(keys, (std::vector<std::string>{"strategy", "decode", "dims", "post_checks", "scale", "height_m"}));
+  EXPECT_EQ(keys,
+            (std::vector<std::string>{"strategy", "decode", "dims", "post_checks", "scale", "height_m"}));
   EXPECT_EQ(j["strategy"], "disp_heatmap");
   EXPECT_EQ(j["scale"], "height");
   EXPECT_EQ(j["height_m"], 0.25);
@@ -205,8 +208,8 @@ TEST(FrameInferOptions, ToJsonNamesTheSettings) {
 }
 
 TEST(ScaleMethod, NamesRoundTripAndUnknownNamesAreRefused) {
-  for (ScaleMethod m : {ScaleMethod::kPlane, ScaleMethod::kHeight, ScaleMethod::kDepth, ScaleMethod::kGroundTruth,
-                        ScaleMethod::kNone}) {
+  for (ScaleMethod m : {ScaleMethod::kPlane, ScaleMethod::kHeight, ScaleMethod::kDepth,
+                        ScaleMethod::kGroundTruth, ScaleMethod::kNone}) {
     EXPECT_EQ(ParseScaleMethod(ScaleMethodName(m)), m);
   }
   EXPECT_EQ(ScaleMethodName(ScaleMethod::kGroundTruth), "gt");

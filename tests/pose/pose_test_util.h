@@ -27,9 +27,9 @@ inline Vec3 RandomRelativeDims(Rng& rng) {
 }
 
 struct SyntheticBox {
-  Box3 box;                // camera frame, metric
-  Keypoints3 kps_cam;      // 9 keypoints, camera frame
-  Keypoints2 kps_px;       // their exact projections
+  Box3 box;            // camera frame, metric
+  Keypoints3 kps_cam;  // 9 keypoints, camera frame
+  Keypoints2 kps_px;   // their exact projections
 };
 
 // A box of metric height `height` and the given relative dims, random rotation,

@@ -103,7 +103,8 @@ TEST(Lifting, ExactKeypointsRecoverTheCuboidUpToScale) {
     max_points = std::max(max_points, ScaledRelativeError(r.lifted_cam, s.kps_cam));
     max_points = std::max(max_points, ScaledRelativeError(r.pose.keypoints_cam, s.kps_cam));
     max_dims = std::max(max_dims, (r.pose.dims - rel).cwiseAbs().maxCoeff() / rel.maxCoeff());
-    max_angle = std::max(max_angle, RotationAngle(r.pose.cam_from_object.rotation, s.box.target_from_box.rotation));
+    max_angle =
+        std::max(max_angle, RotationAngle(r.pose.cam_from_object.rotation, s.box.target_from_box.rotation));
     max_t = std::max(max_t, testing::RelativeError(r.pose.cam_from_object.translation,
                                                    s.box.target_from_box.translation / height));
     // The sign rule (docs/reference.md, Keypoint lifting item 3): the raw solution's
@@ -118,8 +119,9 @@ TEST(Lifting, ExactKeypointsRecoverTheCuboidUpToScale) {
   EXPECT_LT(max_dims, 1e-6);
   EXPECT_LT(max_angle, 1e-6);
   EXPECT_LT(max_t, 1e-6);
-  std::printf("lifting, 200 exact boxes: points rel err %.3g, rel dims err %.3g, angle %.3g rad, t rel err %.3g\n",
-              max_points, max_dims, max_angle, max_t);
+  std::printf(
+      "lifting, 200 exact boxes: points rel err %.3g, rel dims err %.3g, angle %.3g rad, t rel err %.3g\n",
+      max_points, max_dims, max_angle, max_t);
 }
 
 TEST(Lifting, AgreesWithPnpGivenTheTrueDims) {
@@ -176,7 +178,8 @@ TEST(Lifting, FailuresAreStatuses) {
   const SyntheticBox s = RandomBox(rng, k, rel, 1.0);
   std::vector<Vec2> pts = CornerPoints(s.kps_px);
   // Too few: 5 points, or 8 with 3 sentinels.
-  EXPECT_EQ(LiftKeypoints({pts.begin(), pts.begin() + 5}, {0, 1, 2, 3, 4}, k).pose.status, PoseStatus::kTooFewPoints);
+  EXPECT_EQ(LiftKeypoints({pts.begin(), pts.begin() + 5}, {0, 1, 2, 3, 4}, k).pose.status,
+            PoseStatus::kTooFewPoints);
   std::vector<Vec2> sent = pts;
   for (int j = 0; j < 3; ++j) sent[j] = Vec2(kInvalidKeypoint, kInvalidKeypoint);
   const LiftingResult rs = LiftKeypoints(sent, ListVertexIndices(8), k);
@@ -186,8 +189,10 @@ TEST(Lifting, FailuresAreStatuses) {
   std::vector<Vec2> line;
   for (int j = 0; j < 8; ++j) line.push_back(Vec2(10 + j, 20 + 2 * j));
   const std::vector<std::vector<Vec2>> bad = {
-      line, std::vector<Vec2>(8, Vec2(1, 1)),
-      {pts[0], pts[1], pts[2], Vec2(std::numeric_limits<double>::quiet_NaN(), 0), pts[4], pts[5], pts[6], pts[7]},
+      line,
+      std::vector<Vec2>(8, Vec2(1, 1)),
+      {pts[0], pts[1], pts[2], Vec2(std::numeric_limits<double>::quiet_NaN(), 0), pts[4], pts[5], pts[6],
+       pts[7]},
       {pts[0], pts[1], pts[2], Vec2(3e7, 0), pts[4], pts[5], pts[6], pts[7]}};
   for (const auto& b : bad) {
     LiftingResult r;
@@ -257,8 +262,10 @@ TEST(Lifting, NoisyKeypointsDegradeGracefully) {
   const double md = median(dims_err);
   EXPECT_LT(md, 0.05);
   EXPECT_LT(median(pnp_angle), median(lift_angle));
-  std::printf("lifting with 0.5 px noise: median rel-dims error %.4f, median angle %.4f rad (PnP with true dims %.4f)\n",
-              md, median(lift_angle), median(pnp_angle));
+  std::printf(
+      "lifting with 0.5 px noise: median rel-dims error %.4f, median angle %.4f rad (PnP with true dims "
+      "%.4f)\n",
+      md, median(lift_angle), median(pnp_angle));
 }
 
 }  // namespace

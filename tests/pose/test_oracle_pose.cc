@@ -4,12 +4,11 @@
 // images with letterbox and stretch pre-processing; docs/reference.md, Letterbox to PnP).
 //
 // Ground truth: hand-made boxes (tests/heads/annotation_builder.h) with exact
-// projections; the oracle encodes the training targets (docs/reference.md#training-targets) with the true sub-pixel
-// offsets, so the decoded keypoints equal the projections up to float32
-// (tests/decode OracleRoundTrip checks 1e-4 grid px). PnP on the unit-height
-// cuboid then gives the ground-truth rotation, and the ground-truth translation
-// divided by the box's metric height (docs/reference.md#pnp: the model is the unit-height
-// cuboid with dims scale / scale[1]).
+// projections; the oracle encodes the training targets (docs/reference.md#training-targets) with the true
+// sub-pixel offsets, so the decoded keypoints equal the projections up to float32 (tests/decode
+// OracleRoundTrip checks 1e-4 grid px). PnP on the unit-height cuboid then gives the ground-truth rotation,
+// and the ground-truth translation divided by the box's metric height (docs/reference.md#pnp: the model is
+// the unit-height cuboid with dims scale / scale[1]).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -36,14 +35,14 @@ struct ImageCase {
 };
 
 std::string CaseName(const ImageCase& c) {
-  return std::to_string(c.image_w) + "x" + std::to_string(c.image_h) + "_to_" + std::to_string(c.input_w) + "x" +
-         std::to_string(c.input_h) + (c.mode == ResizeMode::kLetterbox ? "_letterbox" : "_stretch");
+  return std::to_string(c.image_w) + "x" + std::to_string(c.image_h) + "_to_" + std::to_string(c.input_w) +
+         "x" + std::to_string(c.input_h) + (c.mode == ResizeMode::kLetterbox ? "_letterbox" : "_stretch");
 }
 
 // The image / pre-processing cases of tests/decode OracleRoundTrip.
 const std::vector<ImageCase> kCases = {
-    {512, 512, 512, 512, ResizeMode::kLetterbox}, {640, 480, 512, 512, ResizeMode::kLetterbox},
-    {600, 800, 512, 512, ResizeMode::kLetterbox}, {640, 480, 512, 512, ResizeMode::kStretch},
+    {512, 512, 512, 512, ResizeMode::kLetterbox},  {640, 480, 512, 512, ResizeMode::kLetterbox},
+    {600, 800, 512, 512, ResizeMode::kLetterbox},  {640, 480, 512, 512, ResizeMode::kStretch},
     {1280, 720, 640, 384, ResizeMode::kLetterbox}, {800, 600, 384, 512, ResizeMode::kStretch},
 };
 
@@ -59,8 +58,8 @@ struct PoseError {
   bool ok = false;
   std::string message;
   double rotation_rad = 0.0;
-  double translation_rel = 0.0;  // |t * height - t_gt| / |t_gt|
-  double dims_rel = 0.0;         // max over axes of |dims * height - dims_gt| / dims_gt
+  double translation_rel = 0.0;            // |t * height - t_gt| / |t_gt|
+  double dims_rel = 0.0;                   // max over axes of |dims * height - dims_gt| / dims_gt
   Vec3 rotation_deviation = Vec3::Zero();  // log(R_gt^T R) as an axis-angle vector, camera-independent
 };
 
@@ -127,7 +126,8 @@ TEST_P(OraclePose, DeterministicStrategiesRecoverTheGroundTruthPose) {
     SCOPED_TRACE("frame " + std::to_string(f.frame_index));
     ExpectCornersInDistinctCells(f, tr);
     const Heads heads = EncodeOracle(f, tr);
-    for (Strategy s : {Strategy::kDisplacement, Strategy::kHeatmap, Strategy::kDistance, Strategy::kDispHeatmap}) {
+    for (Strategy s :
+         {Strategy::kDisplacement, Strategy::kHeatmap, Strategy::kDistance, Strategy::kDispHeatmap}) {
       SCOPED_TRACE(StrategyName(s));
       DecodeOptions opt;
       opt.strategy = s;
@@ -186,9 +186,10 @@ TEST_P(OraclePose, SamplingRecoversTheGroundTruthPoseWithinItsSamplingNoise) {
       distinct.insert(e.rotation_rad);
     }
     const double rms = std::sqrt(sum_sq / kSeeds);
-    EXPECT_GT(rms, 0.0);                        // it is noisy: not the exact strategies' answer
-    EXPECT_GE(distinct.size(), kSeeds - 1u);    // seeds give different draws
-    EXPECT_LE(mean_dev.norm(), 0.5 * rms) << "bias: mean deviation " << mean_dev.norm() << " rad, RMS " << rms;
+    EXPECT_GT(rms, 0.0);                      // it is noisy: not the exact strategies' answer
+    EXPECT_GE(distinct.size(), kSeeds - 1u);  // seeds give different draws
+    EXPECT_LE(mean_dev.norm(), 0.5 * rms)
+        << "bias: mean deviation " << mean_dev.norm() << " rad, RMS " << rms;
     RecordProperty("max_rotation_deg_" + std::to_string(f.frame_index), std::to_string(max_rot * 180 / M_PI));
     RecordProperty("max_translation_rel_" + std::to_string(f.frame_index), std::to_string(max_trans));
   }
@@ -209,7 +210,8 @@ TEST(OraclePoseNegative, WrongTransformGivesAWrongPose) {
   const PoseError wrong = SolveAndCompare(f, heads, DecodeOptions(), 0);
   ASSERT_TRUE(right.ok && wrong.ok) << right.message << " / " << wrong.message;
   EXPECT_LE(right.rotation_rad, 1e-5);
-  EXPECT_GT(wrong.rotation_rad + wrong.translation_rel, 100 * (right.rotation_rad + right.translation_rel) + 0.01);
+  EXPECT_GT(wrong.rotation_rad + wrong.translation_rel,
+            100 * (right.rotation_rad + right.translation_rel) + 0.01);
 }
 
 }  // namespace

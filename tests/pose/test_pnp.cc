@@ -34,7 +34,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
   bool ok = r.cam_from_object.IsFinite() && r.dims.allFinite() && std::isfinite(r.scale_factor) &&
             r.reference_center_px.allFinite() && std::isfinite(r.rms_reprojection_error_px) &&
             std::isfinite(r.max_reprojection_error_px);
-  for (int i = 0; i < kNumKeypoints; ++i) ok = ok && r.keypoints_cam[i].allFinite() && r.keypoints_px[i].allFinite();
+  for (int i = 0; i < kNumKeypoints; ++i)
+    ok = ok && r.keypoints_cam[i].allFinite() && r.keypoints_px[i].allFinite();
   if (ok) return ::testing::AssertionSuccess();
   return ::testing::AssertionFailure() << "non-finite field in " << r.ToString();
 }
@@ -52,8 +53,8 @@ struct PoseErrors {
 void Accumulate(const PoseResult& r, const SyntheticBox& s, PoseErrors* e) {
   const Rigid3 truth = UnitHeightPose(s);
   e->max_angle = std::max(e->max_angle, RotationAngle(r.cam_from_object.rotation, truth.rotation));
-  e->max_rel_translation = std::max(
-      e->max_rel_translation, testing::RelativeError(r.cam_from_object.translation, truth.translation));
+  e->max_rel_translation = std::max(e->max_rel_translation,
+                                    testing::RelativeError(r.cam_from_object.translation, truth.translation));
 }
 
 TEST(Pnp, ExactCornersRecoverPoseForManyRandomPoses) {
@@ -87,7 +88,8 @@ TEST(Pnp, ExactCornersRecoverPoseForManyRandomPoses) {
       // Derived outputs agree with the truth (unit-height units) and with each other.
       EXPECT_TRUE(testing::VecNear(r8.dims, rel, 1e-15));
       for (int kp = 0; kp < kNumKeypoints; ++kp) {
-        EXPECT_TRUE(testing::VecNear(r8.keypoints_cam[kp], s.kps_cam[kp] / height, 1e-6 * s.kps_cam[0].norm() / height));
+        EXPECT_TRUE(testing::VecNear(r8.keypoints_cam[kp], s.kps_cam[kp] / height,
+                                     1e-6 * s.kps_cam[0].norm() / height));
         EXPECT_TRUE(testing::VecNear(r8.keypoints_px[kp], s.kps_px[kp], 1e-6));
       }
       EXPECT_LT(r8.rms_reprojection_error_px, 1e-6);
@@ -130,14 +132,16 @@ TEST(Pnp, ExplicitVertexIndicesInAnyOrder) {
   for (int j : order) pts.push_back(s.kps_px[j + 1]);
   const PoseResult r = SolvePnp(pts, order, rel, k);
   ASSERT_TRUE(r.ok()) << r.ToString();
-  EXPECT_TRUE(testing::PosesNear(r.cam_from_object, UnitHeightPose(s), 1e-6, 1e-6 * s.box.target_from_box.translation.norm()));
+  EXPECT_TRUE(testing::PosesNear(r.cam_from_object, UnitHeightPose(s), 1e-6,
+                                 1e-6 * s.box.target_from_box.translation.norm()));
 }
 
 TEST(Pnp, EpnpBranchWithFourAndFivePoints) {
   // Non-coplanar subsets of fewer than 6 vertices take the few-points branch and
   // are exact on exact input (default solver); 300 poses, 4 and 5 points.
   const Intrinsics k = Intrinsics::ObjectronPortrait();
-  const std::vector<std::vector<int>> subsets = {{0, 1, 2, 4}, {0, 3, 5, 6}, {1, 2, 4, 7}, {0, 1, 2, 4, 7}, {0, 3, 5, 6, 7}, {1, 2, 3, 4, 6}};
+  const std::vector<std::vector<int>> subsets = {{0, 1, 2, 4},    {0, 3, 5, 6},    {1, 2, 4, 7},
+                                                 {0, 1, 2, 4, 7}, {0, 3, 5, 6, 7}, {1, 2, 3, 4, 6}};
   PnpOptions reference;
   reference.few_points = FewPointsSolver::kReferenceEpnp;
   double max_angle = 0.0;
@@ -159,13 +163,17 @@ TEST(Pnp, EpnpBranchWithFourAndFivePoints) {
       EXPECT_EQ(r.method, PoseMethod::kEpnp);
     }
     EXPECT_EQ(r.num_points, static_cast<int>(subset.size()));
-    max_angle = std::max(max_angle, RotationAngle(r.cam_from_object.rotation, s.box.target_from_box.rotation));
-    max_rel_t = std::max(max_rel_t, testing::RelativeError(r.cam_from_object.translation, s.box.target_from_box.translation));
+    max_angle =
+        std::max(max_angle, RotationAngle(r.cam_from_object.rotation, s.box.target_from_box.rotation));
+    max_rel_t = std::max(
+        max_rel_t, testing::RelativeError(r.cam_from_object.translation, s.box.target_from_box.translation));
     // The reference's plain EPnP: exact with 5 points, unreliable with 4 (docs/pose.md).
     const PoseResult e = SolvePnp(pts, subset, rel, k, reference);
     EXPECT_TRUE(AllFinite(e));
     EXPECT_EQ(e.method, PoseMethod::kEpnp);
-    const double e_rel_t = e.ok() ? testing::RelativeError(e.cam_from_object.translation, s.box.target_from_box.translation) : 1.0;
+    const double e_rel_t =
+        e.ok() ? testing::RelativeError(e.cam_from_object.translation, s.box.target_from_box.translation)
+               : 1.0;
     if (subset.size() == 4) {
       ++ref4;
       ref4_bad += e_rel_t > 1e-6 ? 1 : 0;
@@ -177,9 +185,10 @@ TEST(Pnp, EpnpBranchWithFourAndFivePoints) {
   EXPECT_LT(max_rel_t, 1e-6);
   EXPECT_LT(ref5_max_rel_t, 1e-6);
   EXPECT_GT(ref4_bad, ref4 / 2) << "OpenCV's 4-point EPnP was expected to be inexact on most poses";
-  std::printf("few-points branch, 300 exact poses: max angle %.3g rad, max rel t %.3g; reference EPnP: "
-              "5 points max rel t %.3g, 4 points inexact (> 1e-6) on %d of %d\n",
-              max_angle, max_rel_t, ref5_max_rel_t, ref4_bad, ref4);
+  std::printf(
+      "few-points branch, 300 exact poses: max angle %.3g rad, max rel t %.3g; reference EPnP: "
+      "5 points max rel t %.3g, 4 points inexact (> 1e-6) on %d of %d\n",
+      max_angle, max_rel_t, ref5_max_rel_t, ref4_bad, ref4);
 }
 
 // The docs/pose.md table (3000 poses, ~1 s): run with
@@ -209,15 +218,17 @@ TEST(Pnp, DISABLED_FewPointsTable) {
           continue;
         }
         ap3p += r.method == PoseMethod::kAp3p ? 1 : 0;
-        const double err = testing::RelativeError(r.cam_from_object.translation, s.box.target_from_box.translation);
+        const double err =
+            testing::RelativeError(r.cam_from_object.translation, s.box.target_from_box.translation);
         e.push_back(err);
         above_1e6 += err > 1e-6 ? 1 : 0;
         above_20 += err > 0.2 ? 1 : 0;
       }
       std::sort(e.begin(), e.end());
-      std::printf("noise %.0f px, %s: ok %zu, median %.3g, q90 %.3g, max %.3g, >1e-6 %d, >20%% %d, ap3p won %d;",
-                  noise, solver == FewPointsSolver::kReferenceEpnp ? "reference EPnP" : "refined", e.size(),
-                  e[e.size() / 2], e[e.size() * 9 / 10], e.back(), above_1e6, above_20, ap3p);
+      std::printf(
+          "noise %.0f px, %s: ok %zu, median %.3g, q90 %.3g, max %.3g, >1e-6 %d, >20%% %d, ap3p won %d;",
+          noise, solver == FewPointsSolver::kReferenceEpnp ? "reference EPnP" : "refined", e.size(),
+          e[e.size() / 2], e[e.size() * 9 / 10], e.back(), above_1e6, above_20, ap3p);
       for (const auto& [name, count] : failures) std::printf(" %s %d", name.c_str(), count);
       std::printf("\n");
     }
@@ -263,8 +274,9 @@ TEST(Pnp, LevenbergMarquardtRefinementConvergesAndAgreesWithOpenCv) {
     std::vector<Vec3> x;
     for (int j = 0; j < kNumVertices; ++j) x.push_back(model[j + 1]);
     const Rigid3 truth = s.box.target_from_box;
-    const Rigid3 start(AxisAngle(Vec3(rng.Normal(), rng.Normal(), rng.Normal()).normalized(), 0.1) * truth.rotation,
-                       truth.translation * 1.1);
+    const Rigid3 start(
+        AxisAngle(Vec3(rng.Normal(), rng.Normal(), rng.Normal()).normalized(), 0.1) * truth.rotation,
+        truth.translation * 1.1);
     const PoseRefinement a = RefinePoseLevenbergMarquardt(x, CornerPoints(s.kps_px), k, start);
     ASSERT_TRUE(a.valid);
     EXPECT_TRUE(a.improved);
@@ -280,12 +292,14 @@ TEST(Pnp, LevenbergMarquardtRefinementConvergesAndAgreesWithOpenCv) {
     ASSERT_TRUE(b.valid);
     EXPECT_LE(b.final_rms_px, b.initial_rms_px);
     EXPECT_NEAR(b.final_rms_px, cv_opt.rms_reprojection_error_px, 1e-6);
-    EXPECT_TRUE(testing::PosesNear(b.cam_from_object, cv_opt.cam_from_object, 1e-7, 1e-7 * truth.translation.norm()));
+    EXPECT_TRUE(
+        testing::PosesNear(b.cam_from_object, cv_opt.cam_from_object, 1e-7, 1e-7 * truth.translation.norm()));
   }
   // Invalid starts: a point behind the camera, no points.
   const std::vector<Vec3> x = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
   const std::vector<Vec2> p(4, Vec2(300, 400));
-  EXPECT_FALSE(RefinePoseLevenbergMarquardt(x, p, k, Rigid3(Eigen::Quaterniond::Identity(), Vec3(0, 0, -0.5))).valid);
+  EXPECT_FALSE(
+      RefinePoseLevenbergMarquardt(x, p, k, Rigid3(Eigen::Quaterniond::Identity(), Vec3(0, 0, -0.5))).valid);
   EXPECT_FALSE(RefinePoseLevenbergMarquardt({}, {}, k, Rigid3()).valid);
 }
 
@@ -333,7 +347,8 @@ TEST(Pnp, FewerThanFourPointsFail) {
   const PoseResult r0 = SolvePnp({}, {}, rel, k);
   EXPECT_EQ(r0.status, PoseStatus::kTooFewPoints);
   // Six points but only three distinct vertices: still too few.
-  const PoseResult dup = SolvePnp({all[0], all[0], all[1], all[1], all[2], all[2]}, {0, 0, 1, 1, 2, 2}, rel, k);
+  const PoseResult dup =
+      SolvePnp({all[0], all[0], all[1], all[1], all[2], all[2]}, {0, 0, 1, 1, 2, 2}, rel, k);
   EXPECT_EQ(dup.status, PoseStatus::kTooFewPoints) << dup.message;
   // Sentinels are dropped before counting: 8 points, 5 invalid -> 3 left.
   std::vector<Vec2> pts = all;
@@ -348,7 +363,8 @@ TEST(Pnp, FewerThanFourPointsFail) {
   const PoseResult r6 = SolvePnp(pts, ListVertexIndices(8), rel, k);
   ASSERT_TRUE(r6.ok()) << r6.ToString();
   EXPECT_EQ(r6.num_points, 6);
-  EXPECT_TRUE(testing::PosesNear(r6.cam_from_object, s.box.target_from_box, 1e-6, 1e-6 * s.box.target_from_box.translation.norm()));
+  EXPECT_TRUE(testing::PosesNear(r6.cam_from_object, s.box.target_from_box, 1e-6,
+                                 1e-6 * s.box.target_from_box.translation.norm()));
 }
 
 TEST(Pnp, PoseBehindTheCameraIsRejected) {
@@ -437,7 +453,8 @@ TEST(Pnp, DegenerateInputsGiveDefinedFailures) {
     EXPECT_TRUE(testing::PosesNear(r.cam_from_object, Rigid3(), 0.0, 0.0)) << c.name;
   }
   // Bad relative dims from a network head: failure, not a throw.
-  for (const Vec3& bad : {Vec3(0, 1, 1), Vec3(-0.5, 1, 1), Vec3(1, 0, 1), Vec3(1, kNaN, 1), Vec3(kInf, 1, 1)}) {
+  for (const Vec3& bad :
+       {Vec3(0, 1, 1), Vec3(-0.5, 1, 1), Vec3(1, 0, 1), Vec3(1, kNaN, 1), Vec3(kInf, 1, 1)}) {
     const PoseResult r = SolvePnp(cases[0].pts, v8, bad, k);
     EXPECT_EQ(r.status, PoseStatus::kSolverFailed) << bad.transpose();
     EXPECT_TRUE(AllFinite(r));
@@ -493,12 +510,14 @@ TEST(Pnp, IdentityRotationIsExactAndFinite) {
 }
 
 TEST(Pnp, RotationVectorConversionMatchesOpenCvAndAxisAngle) {
-  EXPECT_TRUE(testing::VecNear(RotationFromRotationVector(Vec3::Zero()).reshaped(), Mat3::Identity().reshaped(), 0.0));
+  EXPECT_TRUE(testing::VecNear(RotationFromRotationVector(Vec3::Zero()).reshaped(),
+                               Mat3::Identity().reshaped(), 0.0));
   for (int i = 0; i < 200; ++i) {
     Rng rng(SeedFor(10, "test_rvec", {static_cast<std::uint64_t>(i)}));
     const Vec3 axis = Vec3(rng.Normal(), rng.Normal(), rng.Normal()).normalized();
     // Angles from 1e-12 to pi (near-zero and near-pi included).
-    const double angle = i < 20 ? std::pow(10.0, -12 + i * 0.5) : (i < 30 ? M_PI - std::pow(10.0, -(i - 20)) : rng.Uniform(0, M_PI));
+    const double angle = i < 20 ? std::pow(10.0, -12 + i * 0.5)
+                                : (i < 30 ? M_PI - std::pow(10.0, -(i - 20)) : rng.Uniform(0, M_PI));
     const Vec3 r = axis * angle;
     cv::Mat cv_r;
     cv::Rodrigues(cv::Vec3d(r.x(), r.y(), r.z()), cv_r);
@@ -507,7 +526,8 @@ TEST(Pnp, RotationVectorConversionMatchesOpenCvAndAxisAngle) {
       for (int b = 0; b < 3; ++b) expected(a, b) = cv_r.at<double>(a, b);
     const Mat3 got = RotationFromRotationVector(r);
     EXPECT_TRUE(testing::VecNear(got.reshaped(), expected.reshaped(), 1e-12)) << angle;
-    EXPECT_TRUE(testing::VecNear(got.reshaped(), AxisAngle(axis, angle).toRotationMatrix().reshaped(), 1e-12)) << angle;
+    EXPECT_TRUE(testing::VecNear(got.reshaped(), AxisAngle(axis, angle).toRotationMatrix().reshaped(), 1e-12))
+        << angle;
   }
 }
 
@@ -537,7 +557,8 @@ TEST(Pnp, ReprojectionErrorMatchesLeastSquaresTheoryUnderNoise) {
   const double expected = sigma * sigma * (2.0 * n - 6.0) / n;
   const double mean = sum / trials;
   EXPECT_NEAR(mean / expected, 1.0, 0.04) << "mean rms^2 " << mean << " expected " << expected;
-  std::printf("noise sigma %.2f px: mean rms^2 %.4f, theory %.4f (ratio %.4f)\n", sigma, mean, expected, mean / expected);
+  std::printf("noise sigma %.2f px: mean rms^2 %.4f, theory %.4f (ratio %.4f)\n", sigma, mean, expected,
+              mean / expected);
 }
 
 TEST(Pnp, ListVertexIndicesFollowTheReferenceRule) {
@@ -598,7 +619,8 @@ TEST(Pnp, DeterministicAcrossThreads) {
   }
   auto run = [&](int threads) {
     std::vector<PoseResult> out(n);
-    ParallelFor(n, threads, [&](long long i) { out[i] = SolvePnp(inputs[i], ListVertexIndices(16), dims[i], k); });
+    ParallelFor(n, threads,
+                [&](long long i) { out[i] = SolvePnp(inputs[i], ListVertexIndices(16), dims[i], k); });
     return out;
   };
   const std::vector<PoseResult> a = run(1);

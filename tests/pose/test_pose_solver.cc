@@ -88,7 +88,8 @@ TEST(PoseSolver, FillPredictionWritesPoseAndScale) {
   const Intrinsics k = Intrinsics::ObjectronPortrait();
   Rng rng(SeedFor(51, "test_fill_prediction"));
   const testing::SyntheticBox s = testing::RandomBox(rng, k, Vec3(0.82, 1, 0.82), 0.12);
-  const PoseResult pose = SolvePnp(testing::CornerPoints(s.kps_px), ListVertexIndices(8), Vec3(0.82, 1, 0.82), k);
+  const PoseResult pose =
+      SolvePnp(testing::CornerPoints(s.kps_px), ListVertexIndices(8), Vec3(0.82, 1, 0.82), k);
   ASSERT_TRUE(pose.ok());
   const ScaleResult sr = ScaleFromHeight(pose, 0.12);
   const PoseResult metric = ApplyScale(pose, sr);
@@ -106,7 +107,8 @@ TEST(PoseSolver, FillPredictionWritesPoseAndScale) {
   EXPECT_NEAR(obj.scale_factor, 0.12, 1e-12);
   // Failure: defaults, scale not ok.
   PredictedObject failed;
-  FillPrediction(PoseFailure(PoseStatus::kTooFewPoints, "3 valid points", PoseMethod::kNone, 3), nullptr, &failed);
+  FillPrediction(PoseFailure(PoseStatus::kTooFewPoints, "3 valid points", PoseMethod::kNone, 3), nullptr,
+                 &failed);
   EXPECT_EQ(failed.pose_status, PoseStatus::kTooFewPoints);
   EXPECT_EQ(failed.pnp_points, 3);
   EXPECT_EQ(failed.scale_method, "none");

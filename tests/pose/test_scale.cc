@@ -29,8 +29,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // at height 0.4..2 m looking down at it from 1..4 m away. `face_down` picks which
 // face touches the ground (0 = bottom, as objects stand; else lying on a side).
 struct GroundScene {
-  Box3 box_cam;        // metric, camera frame
-  Plane ground_cam;    // camera frame, normal = world up
+  Box3 box_cam;      // metric, camera frame
+  Plane ground_cam;  // camera frame, normal = world up
   Rigid3 cam_from_world;
 };
 
@@ -49,7 +49,8 @@ GroundScene MakeGroundScene(Rng& rng, const Vec3& dims, int face_down) {
   // Camera: on a circle around the object, looking at it.
   const double dist = rng.Uniform(1.0, 4.0) * dims.maxCoeff();
   const double az = rng.Uniform(0, 2 * M_PI);
-  const Vec3 eye(centre_world.x() + dist * std::cos(az), rng.Uniform(0.4, 2.0) * dims.maxCoeff() + 2 * half_extent,
+  const Vec3 eye(centre_world.x() + dist * std::cos(az),
+                 rng.Uniform(0.4, 2.0) * dims.maxCoeff() + 2 * half_extent,
                  centre_world.z() + dist * std::sin(az));
   const Mat3 world_from_cam_r = LookRotation(centre_world - eye, Vec3::UnitY());
   const Rigid3 world_from_cam(world_from_cam_r, eye);
@@ -93,7 +94,8 @@ TEST(ScaleHeight, RecoversTheTrueFactor) {
     EXPECT_NEAR(r.factor / h, 1.0, 1e-9);
     // The scaled pose is the metric ground truth.
     const PoseResult m = ApplyScale(pose, r);
-    EXPECT_TRUE(testing::PosesNear(m.cam_from_object, s.box.target_from_box, 1e-6, 1e-6 * s.kps_cam[0].norm()));
+    EXPECT_TRUE(
+        testing::PosesNear(m.cam_from_object, s.box.target_from_box, 1e-6, 1e-6 * s.kps_cam[0].norm()));
     EXPECT_TRUE(testing::VecNear(m.dims, s.box.dims, 1e-9));
   }
 }
@@ -123,10 +125,10 @@ TEST(ScalePlane, RecoversTheTrueFactorForBoxesOnThePlane) {
     const Vec3 dims = RandomRelativeDims(rng) * rng.Uniform(0.05, 1.5);
     const GroundScene g = MakeGroundScene(rng, dims, i % 3);
     // The unit-height pose, built exactly (PnP's accuracy is tested elsewhere).
-    PoseResult pose = DirectPose(Box3{Rigid3(g.box_cam.target_from_box.rotation,
-                                             g.box_cam.target_from_box.translation / dims.y()),
-                                      RelativeDims(dims)},
-                                 k);
+    PoseResult pose = DirectPose(
+        Box3{Rigid3(g.box_cam.target_from_box.rotation, g.box_cam.target_from_box.translation / dims.y()),
+             RelativeDims(dims)},
+        k);
     ASSERT_TRUE(pose.ok()) << pose.ToString();
     const ScaleResult r = ScaleFromGroundPlane(pose, g.ground_cam);
     ASSERT_TRUE(r.ok) << r.status;
@@ -243,7 +245,8 @@ double BoxDepth(const Box3& box, const Intrinsics& k, int col, int row) {
 }
 
 // Depth image of `box` in front of a wall at `wall_m`; returns the object pixels' indices.
-std::vector<float> RenderBox(const Box3& box, const Intrinsics& k, double wall_m, std::vector<size_t>* object_pixels) {
+std::vector<float> RenderBox(const Box3& box, const Intrinsics& k, double wall_m,
+                             std::vector<size_t>* object_pixels) {
   std::vector<float> depth(static_cast<size_t>(k.width) * k.height, static_cast<float>(wall_m));
   for (int row = 0; row < k.height; ++row) {
     for (int col = 0; col < k.width; ++col) {
@@ -286,7 +289,8 @@ TEST(ScaleDepth, ExactBoxWithBackgroundAroundIt) {
     EXPECT_EQ(r.method, "depth");
     // The model's silhouette is the object's (same box): the supports agree to
     // within the pixels whose centres graze the silhouette boundary.
-    EXPECT_NEAR(static_cast<double>(r.support_pixels), static_cast<double>(obj.size()), 0.02 * obj.size() + 4);
+    EXPECT_NEAR(static_cast<double>(r.support_pixels), static_cast<double>(obj.size()),
+                0.02 * obj.size() + 4);
     EXPECT_EQ(r.valid_pixels, r.support_pixels);
     EXPECT_GE(r.inlier_pixels, r.valid_pixels - 4);
   }
@@ -305,10 +309,14 @@ TEST(ScaleDepth, RobustToBackgroundOccludersAndHoles) {
     std::vector<float> depth = RenderBox(s.box, k, 50.0 * h, &obj);
     for (size_t idx : obj) {
       const double u = rng.Uniform();
-      if (u < 0.3) depth[idx] = static_cast<float>(50.0 * h);
-      else if (u < 0.4) depth[idx] *= 0.5f;
-      else if (u < 0.45) depth[idx] = 0.0f;
-      else if (u < 0.5) depth[idx] = std::numeric_limits<float>::quiet_NaN();
+      if (u < 0.3)
+        depth[idx] = static_cast<float>(50.0 * h);
+      else if (u < 0.4)
+        depth[idx] *= 0.5f;
+      else if (u < 0.45)
+        depth[idx] = 0.0f;
+      else if (u < 0.5)
+        depth[idx] = std::numeric_limits<float>::quiet_NaN();
     }
     const PoseResult pose = UnitPose(s.box, k);
     const ScaleResult r = ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()});
@@ -333,7 +341,8 @@ TEST(ScaleDepth, ObjectSmallerThanItsBoxBiasesUpwardWithinBound) {
     // Upright-ish: the cylinder axis (object y) near the image's vertical.
     Rng rng_box(SeedFor(36, "test_scale_depth_cylinder_box", {static_cast<std::uint64_t>(i)}));
     testing::SyntheticBox s = testing::RandomBox(rng_box, k, rel, h, 3.0, 5.0);
-    s.box.target_from_box.rotation = AxisAngle(Vec3::UnitX(), rng.Uniform(-0.5, 0.5)) * AxisAngle(Vec3::UnitY(), rng.Uniform(0, 6.28));
+    s.box.target_from_box.rotation =
+        AxisAngle(Vec3::UnitX(), rng.Uniform(-0.5, 0.5)) * AxisAngle(Vec3::UnitY(), rng.Uniform(0, 6.28));
     const Mat3 rot = s.box.target_from_box.RotationMatrix();
     const Vec3& t = s.box.target_from_box.translation;
     const double radius = 0.5 * diameter * h;
@@ -395,7 +404,8 @@ TEST(ScaleDepth, FailureCases) {
   // tiny box between pixel centres.
   const Vec3 between = k.Unproject(Vec2(40.5, 30.5)) * 3.0;
   const Box3 tiny{Rigid3(Eigen::Quaterniond::Identity(), between), Vec3::Constant(1e-4)};
-  const ScaleResult t = ScaleFromDepth(DirectPose(tiny, k), k, DepthImageView{k.width, k.height, depth.data()});
+  const ScaleResult t =
+      ScaleFromDepth(DirectPose(tiny, k), k, DepthImageView{k.width, k.height, depth.data()});
   EXPECT_FALSE(t.ok);
   // On the image, but every depth value is missing.
   const std::vector<float> holes(depth.size(), std::numeric_limits<float>::quiet_NaN());
@@ -409,7 +419,8 @@ TEST(ScaleDepth, FailureCases) {
   EXPECT_FALSE(ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, noise.data()}).ok);
   // Failed pose; invalid options.
   EXPECT_FALSE(ScaleFromDepth(PoseFailure(PoseStatus::kBehindCamera, "x"), k,
-                              DepthImageView{k.width, k.height, depth.data()}).ok);
+                              DepthImageView{k.width, k.height, depth.data()})
+                   .ok);
   DepthScaleOptions bad;
   bad.quantile = 1.5;
   EXPECT_THROW(ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()}, bad), InputError);
@@ -496,7 +507,8 @@ TEST(ApplyScale, KeepsEveryProjectionAndScalesEverythingMetric) {
   for (double f : {1e-3, 0.37, 2.5, 1e4}) {
     const PoseResult m = ApplyScale(pose, f);
     EXPECT_EQ(RotationAngle(m.cam_from_object.rotation, pose.cam_from_object.rotation), 0.0);
-    EXPECT_TRUE(testing::VecNear(m.cam_from_object.translation, f * pose.cam_from_object.translation, 1e-12 * f));
+    EXPECT_TRUE(
+        testing::VecNear(m.cam_from_object.translation, f * pose.cam_from_object.translation, 1e-12 * f));
     EXPECT_TRUE(testing::VecNear(m.dims, f * pose.dims, 1e-12 * f));
     EXPECT_EQ(m.scale_factor, f);
     EXPECT_EQ(m.rms_reprojection_error_px, pose.rms_reprojection_error_px);

@@ -48,7 +48,9 @@ inline std::function<void(const fs::path&)> Scene(const std::string& text) {
   return [text](const fs::path& dir) { WriteText(dir / "s.yaml", text); };
 }
 
-inline std::vector<std::string> RenderScene() { return {"render", "--scene", "s.yaml", "--frames", "1", "--out", "out"}; }
+inline std::vector<std::string> RenderScene() {
+  return {"render", "--scene", "s.yaml", "--frames", "1", "--out", "out"};
+}
 
 inline constexpr char kFrame[] = "ds/frames/000001.json";
 
@@ -67,14 +69,19 @@ inline std::function<void(const fs::path&)> Truncate(const std::string& file, do
   };
 }
 
-inline std::function<void(const fs::path&)> Replace(const std::string& file, const std::string& from, const std::string& to) {
+inline std::function<void(const fs::path&)> Replace(const std::string& file, const std::string& from,
+                                                    const std::string& to) {
   return [file, from, to](const fs::path& dir) {
     if (!ReplaceInFile(dir / file, from, to)) ADD_FAILURE() << "'" << from << "' not in " << file;
   };
 }
 
-inline std::vector<std::string> InferOracle() { return {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"}; }
-inline std::vector<std::string> InferNpy() { return {"infer", "--data", "ds", "--heads", "npy:heads", "--out", "out"}; }
+inline std::vector<std::string> InferOracle() {
+  return {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"};
+}
+inline std::vector<std::string> InferNpy() {
+  return {"infer", "--data", "ds", "--heads", "npy:heads", "--out", "out"};
+}
 // The probe models' input size is dynamic, so it is given (512); a model that
 // declares another size is refused.
 inline std::vector<std::string> InferOnnx(const std::string& model) {
@@ -97,7 +104,8 @@ inline std::string Npy(const std::string& header_dict, const std::string& data) 
 inline constexpr char kHm[] = "heads/tiny/000000/hm.npy";
 
 // Replaces the data of heads/tiny/000000/<head>.npy by a (c, h, w) float32 tensor of `value`.
-inline std::function<void(const fs::path&)> NpyOfShape(const std::string& head, int c, int h, int w, float value) {
+inline std::function<void(const fs::path&)> NpyOfShape(const std::string& head, int c, int h, int w,
+                                                       float value) {
   return [=](const fs::path& dir) {
     std::string data(static_cast<size_t>(c) * h * w * 4, '\0');
     for (size_t k = 0; k < data.size() / 4; ++k) std::memcpy(&data[4 * k], &value, 4);
@@ -113,7 +121,9 @@ inline std::string BadModel(const std::string& name) {
 }
 
 // A model of tests/data/onnx/.
-inline std::string Probe(const std::string& name) { return std::string(CPSIM_SOURCE_DIR) + "/tests/data/onnx/" + name; }
+inline std::string Probe(const std::string& name) {
+  return std::string(CPSIM_SOURCE_DIR) + "/tests/data/onnx/" + name;
+}
 
 // Objectron order -> DOPE order of the 8 corners (docs/formats.md): a classic mix-up.
 inline void PermuteToDope(OJson& kps) {
@@ -156,8 +166,10 @@ inline std::string DiffSnapshots(const std::map<std::string, std::string>& a,
   std::string d;
   for (const auto& [k, v] : a) {
     const auto it = b.find(k);
-    if (it == b.end()) d += "removed: " + k + "\n";
-    else if (it->second != v) d += "changed: " + k + " (" + v + " -> " + it->second + ")\n";
+    if (it == b.end())
+      d += "removed: " + k + "\n";
+    else if (it->second != v)
+      d += "changed: " + k + " (" + v + " -> " + it->second + ")\n";
   }
   for (const auto& [k, v] : b) {
     if (a.count(k) == 0) d += "added: " + k + "\n";
@@ -167,8 +179,8 @@ inline std::string DiffSnapshots(const std::map<std::string, std::string>& a,
 
 inline void RunCases(const std::vector<BadCase>& cases, const std::string& group) {
   const Fixture& fx = GetFixture();
-  const fs::path base = fs::temp_directory_path() / "cpsim_tests" / ("reliability_bad." + std::to_string(::getpid())) /
-                        group;
+  const fs::path base =
+      fs::temp_directory_path() / "cpsim_tests" / ("reliability_bad." + std::to_string(::getpid())) / group;
   fs::remove_all(base);
   std::set<std::string> names;
   for (const BadCase& c : cases) {
@@ -195,22 +207,27 @@ inline void RunCases(const std::vector<BadCase>& cases, const std::string& group
     spec.timeout_s = 60;
     const ChildOutput o = RunCpsim(spec);
     // CPSIM_RELIABILITY_VERBOSE=1 prints every case's message (to review their wording).
-    if (std::getenv("CPSIM_RELIABILITY_VERBOSE")) std::printf("[%s/%s] %s", group.c_str(), c.name.c_str(), o.err.c_str());
+    if (std::getenv("CPSIM_RELIABILITY_VERBOSE"))
+      std::printf("[%s/%s] %s", group.c_str(), c.name.c_str(), o.err.c_str());
     EXPECT_EQ(o.exit_code, 2) << o.Describe();
     EXPECT_EQ(CountLines(o.err), 1u) << o.Describe();
     EXPECT_TRUE(!o.err.empty() && o.err.back() == '\n') << o.Describe();
     EXPECT_EQ(o.err.rfind("cpsim " + c.args[0] + ": error: ", 0), 0u) << o.Describe();
-    for (const std::string& m : c.mentions) EXPECT_NE(o.err.find(m), std::string::npos) << "'" << m << "' not named: " << o.err;
-    for (const char* bad : {"internal error", "terminate called", "what():", "Segmentation", "Aborted", "[json.exception"}) {
+    for (const std::string& m : c.mentions)
+      EXPECT_NE(o.err.find(m), std::string::npos) << "'" << m << "' not named: " << o.err;
+    for (const char* bad :
+         {"internal error", "terminate called", "what():", "Segmentation", "Aborted", "[json.exception"}) {
       EXPECT_EQ(o.err.find(bad), std::string::npos) << o.err;
     }
     EXPECT_TRUE(o.out.empty()) << "stdout: " << o.out;
     if (c.rule == OutRule::kMustNotExist) {
       EXPECT_FALSE(fs::exists(fs::symlink_status(dir / c.out))) << "partial output left in " << (dir / c.out);
     } else {
-      EXPECT_EQ(DiffTrees(before, DigestTree(dir / c.out), "before", "after"), "") << "the existing output changed";
+      EXPECT_EQ(DiffTrees(before, DigestTree(dir / c.out), "before", "after"), "")
+          << "the existing output changed";
     }
-    EXPECT_EQ(DiffSnapshots(snapshot, SnapshotTree(dir)), "") << "the case folder (inputs or outputs) changed";
+    EXPECT_EQ(DiffSnapshots(snapshot, SnapshotTree(dir)), "")
+        << "the case folder (inputs or outputs) changed";
   }
   std::error_code ec;
   if (!::testing::Test::HasFailure()) fs::remove_all(base, ec);

@@ -47,7 +47,8 @@ struct ChildOutput {
   double seconds = 0;  // wall time
   std::string Describe() const {
     std::ostringstream s;
-    s << "exit " << exit_code << (signal ? " signal " + std::to_string(signal) : std::string()) << "\n--- stderr:\n"
+    s << "exit " << exit_code << (signal ? " signal " + std::to_string(signal) : std::string())
+      << "\n--- stderr:\n"
       << err << "--- stdout (first 2000 chars):\n"
       << out.substr(0, 2000);
     return s.str();
@@ -55,10 +56,10 @@ struct ChildOutput {
 };
 
 struct ChildSpec {
-  std::vector<std::string> args;       // after the binary name
-  fs::path cwd;                        // working directory ("" = inherit)
-  long long address_space_limit = 0;   // RLIMIT_AS in bytes (0 = none)
-  double timeout_s = 120.0;            // SIGKILL after this long (a hang is a failure)
+  std::vector<std::string> args;      // after the binary name
+  fs::path cwd;                       // working directory ("" = inherit)
+  long long address_space_limit = 0;  // RLIMIT_AS in bytes (0 = none)
+  double timeout_s = 120.0;           // SIGKILL after this long (a hang is a failure)
 };
 
 // Starts cpsim with stdout/stderr redirected to `out_file`/`err_file`; returns the pid.
@@ -110,7 +111,8 @@ inline void WaitChild(pid_t pid, double timeout_s, ChildOutput* o) {
 
 // Runs cpsim to completion. Output files go to a per-process scratch folder.
 inline ChildOutput RunCpsim(const ChildSpec& spec) {
-  const fs::path scratch = fs::temp_directory_path() / "cpsim_tests" / ("reliability_io." + std::to_string(::getpid()));
+  const fs::path scratch =
+      fs::temp_directory_path() / "cpsim_tests" / ("reliability_io." + std::to_string(::getpid()));
   fs::create_directories(scratch);
   const fs::path out_file = scratch / "stdout", err_file = scratch / "stderr";
   ChildOutput o;
@@ -127,7 +129,9 @@ inline ChildOutput RunCpsim(std::vector<std::string> args) {
   return RunCpsim(spec);
 }
 
-inline size_t CountLines(const std::string& s) { return static_cast<size_t>(std::count(s.begin(), s.end(), '\n')); }
+inline size_t CountLines(const std::string& s) {
+  return static_cast<size_t>(std::count(s.begin(), s.end(), '\n'));
+}
 
 // 64-bit FNV-1a of a byte string (a checksum for comparisons, not security).
 inline std::uint64_t Fnv1a(const std::string& bytes) {

@@ -55,15 +55,17 @@ inline ::testing::AssertionResult RunOk(const std::vector<std::string>& args, co
 inline const Fixture& GetFixture() {
   static const Fixture f = [] {
     Fixture x;
-    x.root = fs::temp_directory_path() / "cpsim_tests" / ("reliability_fixture." + std::to_string(::getpid()));
+    x.root =
+        fs::temp_directory_path() / "cpsim_tests" / ("reliability_fixture." + std::to_string(::getpid()));
     fs::remove_all(x.root);
     fs::create_directories(x.root);
     WriteText(x.scene(), kTinyScene);
     const bool ok =
-        RunOk({"render", "--scene", "tiny.yaml", "--frames", "3", "--out", "ds", "--progress", "none"}, x.root) &&
+        RunOk({"render", "--scene", "tiny.yaml", "--frames", "3", "--out", "ds", "--progress", "none"},
+              x.root) &&
         RunOk({"infer", "--data", "ds", "--heads", "oracle", "--out", "pred"}, x.root) &&
-        RunOk({"infer", "--data", "ds", "--heads", "synthetic:typical", "--out", "pred_synthetic", "--dump-heads",
-               "heads"},
+        RunOk({"infer", "--data", "ds", "--heads", "synthetic:typical", "--out", "pred_synthetic",
+               "--dump-heads", "heads"},
               x.root);
     if (!ok) {
       ADD_FAILURE() << "could not build the reliability fixture in " << x.root;

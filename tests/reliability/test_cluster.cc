@@ -18,9 +18,9 @@ namespace cpsim::reliability {
 namespace {
 
 constexpr const char* kSchedulerVariables[] = {
-    "SLURM_JOB_ID",          "SLURM_ARRAY_JOB_ID",    "SLURM_ARRAY_TASK_ID",  "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_MAX",  "SLURM_ARRAY_TASK_STEP", "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX",
-    "CPSIM_SHARD_COUNT"};
+    "SLURM_JOB_ID",           "SLURM_ARRAY_JOB_ID",   "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_MIN",   "SLURM_ARRAY_TASK_MAX", "SLURM_ARRAY_TASK_STEP",
+    "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX", "CPSIM_SHARD_COUNT"};
 
 // The scheduler variables the cpsim children see while it lives (and none other).
 class SchedulerEnvironment {
@@ -40,22 +40,23 @@ class SchedulerEnvironment {
 };
 
 std::map<std::string, std::string> SlurmTask(int id, int min, int max, int count) {
-  return {{"SLURM_JOB_ID", std::to_string(100 + id)}, {"SLURM_ARRAY_JOB_ID", "100"},
-          {"SLURM_ARRAY_TASK_ID", std::to_string(id)}, {"SLURM_ARRAY_TASK_MIN", std::to_string(min)},
-          {"SLURM_ARRAY_TASK_MAX", std::to_string(max)}, {"SLURM_ARRAY_TASK_STEP", "1"},
+  return {{"SLURM_JOB_ID", std::to_string(100 + id)},       {"SLURM_ARRAY_JOB_ID", "100"},
+          {"SLURM_ARRAY_TASK_ID", std::to_string(id)},      {"SLURM_ARRAY_TASK_MIN", std::to_string(min)},
+          {"SLURM_ARRAY_TASK_MAX", std::to_string(max)},    {"SLURM_ARRAY_TASK_STEP", "1"},
           {"SLURM_ARRAY_TASK_COUNT", std::to_string(count)}};
 }
 
 fs::path Base(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / "cpsim_tests" / ("reliability_cluster." + std::to_string(::getpid())) / name;
+  const fs::path d = fs::temp_directory_path() / "cpsim_tests" /
+                     ("reliability_cluster." + std::to_string(::getpid())) / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
 }
 
 std::vector<std::string> Render(const std::vector<std::string>& extra) {
-  std::vector<std::string> a = {"render", "--scene", "tiny.yaml", "--frames", "7", "--seed", "4", "--progress", "none"};
+  std::vector<std::string> a = {"render", "--scene", "tiny.yaml",  "--frames", "7",
+                                "--seed", "4",       "--progress", "none"};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
@@ -67,14 +68,16 @@ void ExpectSameTree(const fs::path& a, const fs::path& b) {
 }
 
 // Runs cpsim expecting exit 2 with one stderr line holding every piece of `expected`.
-void ExpectRefused(const std::vector<std::string>& args, const fs::path& cwd, const std::vector<std::string>& expected) {
+void ExpectRefused(const std::vector<std::string>& args, const fs::path& cwd,
+                   const std::vector<std::string>& expected) {
   ChildSpec spec;
   spec.args = args;
   spec.cwd = cwd;
   const ChildOutput o = RunCpsim(spec);
   EXPECT_EQ(o.exit_code, 2) << o.Describe();
   EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
-  for (const auto& piece : expected) EXPECT_NE(o.err.find(piece), std::string::npos) << piece << " in " << o.err;
+  for (const auto& piece : expected)
+    EXPECT_NE(o.err.find(piece), std::string::npos) << piece << " in " << o.err;
 }
 
 TEST(Cluster, RenderShardAutoFromSlurmAndKubernetesEqualsOneRun) {
@@ -89,7 +92,8 @@ TEST(Cluster, RenderShardAutoFromSlurmAndKubernetesEqualsOneRun) {
     SchedulerEnvironment slurm(SlurmTask(id, 1, 3, 3));
     ChildOutput o;
     ASSERT_TRUE(RunOk(Render({"--out", "slurm/task" + std::to_string(id), "--shard", "auto"}), base, &o));
-    EXPECT_NE(o.err.find("shard " + std::to_string(id - 1) + "/3 (Slurm array task"), std::string::npos) << o.err;
+    EXPECT_NE(o.err.find("shard " + std::to_string(id - 1) + "/3 (Slurm array task"), std::string::npos)
+        << o.err;
   }
   EXPECT_TRUE(fs::exists(base / "slurm/task1/frames/000006.json"));
   EXPECT_FALSE(fs::exists(base / "slurm/task1/frames/000001.json"));
@@ -113,13 +117,16 @@ TEST(Cluster, InferShardsMergeIntoTheSingleMachinePredictionsAndReport) {
   SchedulerEnvironment none;
   // A suite of two datasets (4 + 3 frames): shards split the 7 frames across both.
   fs::create_directories(base / "one");
-  ASSERT_TRUE(RunOk({"render", "--scene", "../tiny.yaml", "--frames", "4", "--out", "suite/tiny", "--progress", "none"},
-                    base / "one"));
-  ASSERT_TRUE(RunOk({"render", "--scene", "../cup2.yaml", "--frames", "3", "--out", "suite/cup2", "--progress", "none"},
-                    base / "one"));
+  ASSERT_TRUE(RunOk(
+      {"render", "--scene", "../tiny.yaml", "--frames", "4", "--out", "suite/tiny", "--progress", "none"},
+      base / "one"));
+  ASSERT_TRUE(RunOk(
+      {"render", "--scene", "../cup2.yaml", "--frames", "3", "--out", "suite/cup2", "--progress", "none"},
+      base / "one"));
   WriteSuiteIndex(base / "one" / "suite", {"tiny", "cup2"});
   CopyTree(base / "one" / "suite", base / "sharded" / "suite");
-  const std::vector<std::string> infer = {"infer", "--data", "suite", "--heads", "synthetic:typical", "--threads", "2"};
+  const std::vector<std::string> infer = {"infer",     "--data", "suite", "--heads", "synthetic:typical",
+                                          "--threads", "2"};
   auto with = [&](std::vector<std::string> extra) {
     std::vector<std::string> a = infer;
     a.insert(a.end(), extra.begin(), extra.end());
@@ -129,7 +136,8 @@ TEST(Cluster, InferShardsMergeIntoTheSingleMachinePredictionsAndReport) {
   ASSERT_TRUE(RunOk({"eval", "--data", "suite", "--pred", "pred", "--out", "report"}, base / "one"));
 
   for (int i = 0; i < 3; ++i) {
-    ASSERT_TRUE(RunOk(with({"--out", "p" + std::to_string(i), "--shard", std::to_string(i) + "/3"}), base / "sharded"));
+    ASSERT_TRUE(RunOk(with({"--out", "p" + std::to_string(i), "--shard", std::to_string(i) + "/3"}),
+                      base / "sharded"));
   }
   // 7 frames in 3 shards: 3, 2 and 2 lines.
   const std::string p0 = ReadText(base / "sharded/p0/predictions.jsonl");
@@ -162,7 +170,8 @@ TEST(Cluster, ShardAutoOutsideASchedulerIsOneClearError) {
     ExpectRefused(Render({"--out", "r", "--shard", "auto"}), base,
                   {"--shard", "SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"});
     ExpectRefused(Render({"--out", "r", "--shard", "1/4", "--shard-count", "4"}), base, {"--shard-count"});
-    ExpectRefused({"infer", "--data", "nowhere", "--out", "p", "--shard", "auto"}, base, {"SLURM_ARRAY_TASK_ID"});
+    ExpectRefused({"infer", "--data", "nowhere", "--out", "p", "--shard", "auto"}, base,
+                  {"SLURM_ARRAY_TASK_ID"});
   }
   {
     SchedulerEnvironment job(std::map<std::string, std::string>{{"SLURM_JOB_ID", "12"}});
@@ -170,7 +179,8 @@ TEST(Cluster, ShardAutoOutsideASchedulerIsOneClearError) {
   }
   {
     SchedulerEnvironment uneven(SlurmTask(7, 3, 7, 2));  // sbatch --array=3,7
-    ExpectRefused(Render({"--out", "r", "--shard", "auto"}), base, {"SLURM_ARRAY_TASK_COUNT", "--shard-count"});
+    ExpectRefused(Render({"--out", "r", "--shard", "auto"}), base,
+                  {"SLURM_ARRAY_TASK_COUNT", "--shard-count"});
   }
   {
     SchedulerEnvironment k8s(std::map<std::string, std::string>{{"JOB_COMPLETION_INDEX", "1"}});

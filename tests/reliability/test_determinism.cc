@@ -16,8 +16,8 @@ namespace cpsim::reliability {
 namespace {
 
 fs::path Base(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / "cpsim_tests" / ("reliability_determinism." + std::to_string(::getpid())) / name;
+  const fs::path d = fs::temp_directory_path() / "cpsim_tests" /
+                     ("reliability_determinism." + std::to_string(::getpid())) / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -25,8 +25,9 @@ fs::path Base(const std::string& name) {
 
 // Runs `args` (+ "--threads T") in fresh folders `base/t<T>` (after `prepare`)
 // for each T, and expects `out` to be byte-identical across all of them.
-void ExpectSameAcrossThreads(const fs::path& base, const std::vector<std::string>& args, const std::string& out,
-                             const std::function<void(const fs::path&)>& prepare, std::vector<int> threads = {1, 2, 0, 2}) {
+void ExpectSameAcrossThreads(const fs::path& base, const std::vector<std::string>& args,
+                             const std::string& out, const std::function<void(const fs::path&)>& prepare,
+                             std::vector<int> threads = {1, 2, 0, 2}) {
   TreeDigest first;
   std::string first_name;
   for (size_t k = 0; k < threads.size(); ++k) {
@@ -58,15 +59,16 @@ void CopyFixture(const fs::path& dir) {
 
 TEST(Determinism, RenderAcrossThreadCountsAndRuns) {
   ExpectSameAcrossThreads(Base("render"),
-                          {"render", "--scene", "tiny.yaml", "--frames", "4", "--out", "out", "--progress", "none",
-                           "--format", "centerpose"},
+                          {"render", "--scene", "tiny.yaml", "--frames", "4", "--out", "out", "--progress",
+                           "none", "--format", "centerpose"},
                           "out", CopyFixture);
 }
 
 TEST(Determinism, RenderShardsMergeAndResumeEqualOneRun) {
   const fs::path base = Base("shards");
   CopyFixture(base);
-  const std::vector<std::string> render = {"render", "--scene", "tiny.yaml", "--frames", "5", "--progress", "none"};
+  const std::vector<std::string> render = {"render", "--scene",    "tiny.yaml", "--frames",
+                                           "5",      "--progress", "none"};
   auto with = [&](std::vector<std::string> extra) {
     std::vector<std::string> a = render;
     a.insert(a.end(), extra.begin(), extra.end());
@@ -105,7 +107,8 @@ TEST(Determinism, InferEveryHeadSourceAcrossThreadCounts) {
       {"oracle_sampling", {"--heads", "oracle", "--strategy", "sampling", "--seed", "5"}},
       {"synthetic_typical", {"--heads", "synthetic:typical", "--seed", "11"}},
       {"synthetic_hard_sampling", {"--heads", "synthetic:hard", "--strategy", "sampling", "--seed", "12"}},
-      {"synthetic_override_distance", {"--heads", "synthetic", "--synthetic", "disp_sigma=0.08", "--strategy", "distance"}},
+      {"synthetic_override_distance",
+       {"--heads", "synthetic", "--synthetic", "disp_sigma=0.08", "--strategy", "distance"}},
       {"npy", {"--heads", "npy:heads", "--strategy", "heatmap"}},
       {"onnx", {"--heads", "onnx:" + probe, "--input-size", "512", "--dims", "lifting"}},
   };
@@ -126,8 +129,10 @@ TEST(Determinism, EvalEveryProtocolTwice) {
       const fs::path dir = base / ("run" + std::to_string(k));
       fs::create_directories(dir);
       CopyFixture(dir);
-      ASSERT_TRUE(RunOk({"infer", "--data", "ds", "--heads", "synthetic:hard", "--seed", "3", "--out", "pred"}, dir));
-      ASSERT_TRUE(RunOk({"eval", "--data", "ds", "--pred", "pred", "--out", "out", "--protocol", protocol}, dir));
+      ASSERT_TRUE(
+          RunOk({"infer", "--data", "ds", "--heads", "synthetic:hard", "--seed", "3", "--out", "pred"}, dir));
+      ASSERT_TRUE(
+          RunOk({"eval", "--data", "ds", "--pred", "pred", "--out", "out", "--protocol", protocol}, dir));
       const TreeDigest d = DigestTree(dir / "out");
       ASSERT_EQ(d.size(), 5u);  // report.md, .json, .csv, records.jsonl, the output marker
       if (k == 0) {
@@ -140,9 +145,10 @@ TEST(Determinism, EvalEveryProtocolTwice) {
 }
 
 TEST(Determinism, RunAcrossThreadCounts) {
-  ExpectSameAcrossThreads(Base("run"),
-                          {"run", "--out", "out", "--categories", "mug,bottle", "--frames", "2", "--progress", "none"},
-                          "out", [](const fs::path&) {}, {1, 2});
+  ExpectSameAcrossThreads(
+      Base("run"),
+      {"run", "--out", "out", "--categories", "mug,bottle", "--frames", "2", "--progress", "none"}, "out",
+      [](const fs::path&) {}, {1, 2});
 }
 
 }  // namespace

@@ -44,8 +44,9 @@ enum class Form { kPoseDims, kKeypoints3d, kWithKeypoints2d };
 void WriteExternal(const fs::path& dir, const std::vector<FramePrediction>& frames, Form form,
                    const std::string& units = "metres") {
   fs::create_directories(dir);
-  WriteJson(dir / "meta.json",
-            OJson{{"format", "cpsim-external-predictions"}, {"version", 1}, {"units", units}, {"source", "test"}});
+  WriteJson(
+      dir / "meta.json",
+      OJson{{"format", "cpsim-external-predictions"}, {"version", 1}, {"units", units}, {"source", "test"}});
   std::string lines;
   for (const FramePrediction& f : frames) {
     OJson j{{"dataset", f.dataset}, {"frame_index", f.frame_index}, {"objects", OJson::array()}};
@@ -70,8 +71,8 @@ OJson Categories(const fs::path& report) { return ReadJson(report / "report.json
 
 TEST(ExternalPredictions, GiveTheSameReportAsCpsimsOwn) {
   const Fixture& fx = GetFixture();
-  const fs::path dir = fs::temp_directory_path() / "cpsim_tests" /
-                       ("external_same." + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / "cpsim_tests" / ("external_same." + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::vector<FramePrediction> frames = GoodPredictions();
@@ -92,23 +93,23 @@ TEST(ExternalPredictions, GiveTheSameReportAsCpsimsOwn) {
   // The same numbers to 1e-9: the external reader recomputes the box's
   // keypoints and their projection from the written pose, which can differ from
   // cpsim's own values in the last bits (means of about 1e-8 agree to 1e-17).
-  std::function<void(const OJson&, const OJson&, const std::string&)> near = [&](const OJson& a, const OJson& b,
-                                                                                const std::string& at) {
-    ASSERT_EQ(a.is_number(), b.is_number()) << at;
-    if (a.is_number()) {
-      EXPECT_NEAR(a.get<double>(), b.get<double>(), 1e-9) << at;
-      return;
-    }
-    ASSERT_EQ(a.type(), b.type()) << at;
-    if (a.is_array() || a.is_object()) {
-      ASSERT_EQ(a.size(), b.size()) << at;
-      for (auto it = a.begin(), jt = b.begin(); it != a.end(); ++it, ++jt) {
-        near(*it, *jt, at + "/" + (a.is_object() ? it.key() : std::string("[]")));
-      }
-    } else {
-      EXPECT_EQ(a, b) << at;
-    }
-  };
+  std::function<void(const OJson&, const OJson&, const std::string&)> near =
+      [&](const OJson& a, const OJson& b, const std::string& at) {
+        ASSERT_EQ(a.is_number(), b.is_number()) << at;
+        if (a.is_number()) {
+          EXPECT_NEAR(a.get<double>(), b.get<double>(), 1e-9) << at;
+          return;
+        }
+        ASSERT_EQ(a.type(), b.type()) << at;
+        if (a.is_array() || a.is_object()) {
+          ASSERT_EQ(a.size(), b.size()) << at;
+          for (auto it = a.begin(), jt = b.begin(); it != a.end(); ++it, ++jt) {
+            near(*it, *jt, at + "/" + (a.is_object() ? it.key() : std::string("[]")));
+          }
+        } else {
+          EXPECT_EQ(a, b) << at;
+        }
+      };
   for (const char* name : {"pose", "kps", "kps2d"}) {
     SCOPED_TRACE(name);
     near(Categories(dir / (std::string("report_") + name)), own, "categories");
@@ -142,16 +143,28 @@ TEST(ExternalPredictions, BadInputIsOneLineAndNothingIsWritten) {
   const std::string jl = "ext/predictions.jsonl:1";
   std::vector<BadCase> cases = {
       {"unknown_key", External([](OJson& l) { First(l)["colour"] = "red"; }), EvalExternal(), {jl, "colour"}},
-      {"pose_and_keypoints", External([](OJson& l) { First(l)["keypoints_3d"] = OJson::array(); }), EvalExternal(),
+      {"pose_and_keypoints",
+       External([](OJson& l) { First(l)["keypoints_3d"] = OJson::array(); }),
+       EvalExternal(),
        {jl, "exactly one"}},
-      {"no_box", External([](OJson& l) { First(l).erase("pose"); First(l).erase("dims"); }), EvalExternal(),
+      {"no_box",
+       External([](OJson& l) {
+         First(l).erase("pose");
+         First(l).erase("dims");
+       }),
+       EvalExternal(),
        {jl, "pose"}},
       {"score_above_one", External([](OJson& l) { First(l)["score"] = 1.5; }), EvalExternal(), {jl, "score"}},
       {"score_missing", External([](OJson& l) { First(l).erase("score"); }), EvalExternal(), {jl, "score"}},
       {"not_a_unit_quaternion",
-       External([](OJson& l) { First(l)["pose"]["quaternion_xyzw"] = OJson::array({0, 0, 0, 2}); }), EvalExternal(),
+       External([](OJson& l) {
+         First(l)["pose"]["quaternion_xyzw"] = OJson::array({0, 0, 0, 2});
+       }),
+       EvalExternal(),
        {jl, "quaternion_xyzw"}},
-      {"behind_the_camera", External([](OJson& l) { First(l)["pose"]["translation"][2] = -1.0; }), EvalExternal(),
+      {"behind_the_camera",
+       External([](OJson& l) { First(l)["pose"]["translation"][2] = -1.0; }),
+       EvalExternal(),
        {jl, "front of the camera"}},
       {"zero_side", External([](OJson& l) { First(l)["dims"][1] = 0.0; }), EvalExternal(), {jl, "dims"}},
       {"huge_side", External([](OJson& l) { First(l)["dims"][0] = 1e300; }), EvalExternal(), {jl, "dims"}},
@@ -160,13 +173,12 @@ TEST(ExternalPredictions, BadInputIsOneLineAndNothingIsWritten) {
          OJson& o = First(l);
          // The box's own keypoints, one corner moved by a tenth of the box.
          Box3 b;
-         b.target_from_box.rotation = Eigen::Quaterniond(o["pose"]["quaternion_xyzw"][3].get<double>(),
-                                                         o["pose"]["quaternion_xyzw"][0].get<double>(),
-                                                         o["pose"]["quaternion_xyzw"][1].get<double>(),
-                                                         o["pose"]["quaternion_xyzw"][2].get<double>());
-         b.target_from_box.translation = Vec3(o["pose"]["translation"][0].get<double>(),
-                                              o["pose"]["translation"][1].get<double>(),
-                                              o["pose"]["translation"][2].get<double>());
+         b.target_from_box.rotation = Eigen::Quaterniond(
+             o["pose"]["quaternion_xyzw"][3].get<double>(), o["pose"]["quaternion_xyzw"][0].get<double>(),
+             o["pose"]["quaternion_xyzw"][1].get<double>(), o["pose"]["quaternion_xyzw"][2].get<double>());
+         b.target_from_box.translation =
+             Vec3(o["pose"]["translation"][0].get<double>(), o["pose"]["translation"][1].get<double>(),
+                  o["pose"]["translation"][2].get<double>());
          b.dims = Vec3(o["dims"][0].get<double>(), o["dims"][1].get<double>(), o["dims"][2].get<double>());
          Keypoints3 k = b.Keypoints();
          k[3] += Vec3(0.1 * b.dims.maxCoeff(), 0.0, 0.0);
@@ -176,21 +188,39 @@ TEST(ExternalPredictions, BadInputIsOneLineAndNothingIsWritten) {
        }),
        EvalExternal(),
        {jl, "keypoints_3d", "box"}},
-      {"keypoints_2d_eight", External([](OJson& l) {
+      {"keypoints_2d_eight",
+       External([](OJson& l) {
          OJson k = OJson::array();
          for (int i = 0; i < 8; ++i) k.push_back(OJson::array({1.0, 2.0}));
          First(l)["keypoints_2d"] = k;
        }),
-       EvalExternal(), {jl, "keypoints_2d"}},
-      {"dataset_climbs_out", External([](OJson& l) { l["dataset"] = "../tiny"; }), EvalExternal(), {jl, "dataset"}},
-      {"unknown_dataset", External([](OJson& l) { l["dataset"] = "other"; }), EvalExternal(),
+       EvalExternal(),
+       {jl, "keypoints_2d"}},
+      {"dataset_climbs_out",
+       External([](OJson& l) { l["dataset"] = "../tiny"; }),
+       EvalExternal(),
+       {jl, "dataset"}},
+      {"unknown_dataset",
+       External([](OJson& l) { l["dataset"] = "other"; }),
+       EvalExternal(),
        {"ext/predictions.jsonl", "entry 1", "other"}},
       {"frame_twice", External([](OJson& l) { l["frame_index"] = 1; }), EvalExternal(), {"given before"}},
-      {"units_unknown", ExternalMeta([](OJson& m) { m["units"] = "mm"; }), EvalExternal(), {"meta.json", "units"}},
-      {"version_unknown", ExternalMeta([](OJson& m) { m["version"] = 2; }), EvalExternal(), {"meta.json", "version"}},
-      {"format_unknown", ExternalMeta([](OJson& m) { m["format"] = "dope"; }), EvalExternal(),
+      {"units_unknown",
+       ExternalMeta([](OJson& m) { m["units"] = "mm"; }),
+       EvalExternal(),
+       {"meta.json", "units"}},
+      {"version_unknown",
+       ExternalMeta([](OJson& m) { m["version"] = 2; }),
+       EvalExternal(),
+       {"meta.json", "version"}},
+      {"format_unknown",
+       ExternalMeta([](OJson& m) { m["format"] = "dope"; }),
+       EvalExternal(),
        {"meta.json", "cpsim-external-predictions"}},
-      {"meta_unknown_key", ExternalMeta([](OJson& m) { m["frame"] = "camera"; }), EvalExternal(), {"meta.json", "frame"}},
+      {"meta_unknown_key",
+       ExternalMeta([](OJson& m) { m["frame"] = "camera"; }),
+       EvalExternal(),
+       {"meta.json", "frame"}},
   };
   RunCases(cases, "external");
 }

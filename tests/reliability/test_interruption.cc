@@ -26,8 +26,8 @@ namespace {
 constexpr std::uint64_t kKillSeed = 20240607;
 
 fs::path Base(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / "cpsim_tests" / ("reliability_interruption." + std::to_string(::getpid())) / name;
+  const fs::path d = fs::temp_directory_path() / "cpsim_tests" /
+                     ("reliability_interruption." + std::to_string(::getpid())) / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -92,16 +92,16 @@ OJson WithoutImageNames(OJson j) {
 // the number of such files. With both folders given, a dataset JSON file may
 // also be the same file before its frame got its images (cpsim run's two
 // passes): equal to the reference's once image names are left out.
-int ExpectOnlyCompleteFiles(const TreeDigest& reference, const TreeDigest& after, const fs::path& reference_dir = {},
-                            const fs::path& after_dir = {}) {
+int ExpectOnlyCompleteFiles(const TreeDigest& reference, const TreeDigest& after,
+                            const fs::path& reference_dir = {}, const fs::path& after_dir = {}) {
   int complete = 0;
   for (const auto& [path, v] : after) {
     if (IsTemp(path)) continue;
     const auto it = reference.find(path);
     EXPECT_TRUE(it != reference.end()) << path << ": a file the uninterrupted run does not write";
     if (it != reference.end()) {
-      const bool dataset_json = path.rfind("data/", 0) == 0 && path.size() > 5 &&
-                                path.compare(path.size() - 5, 5, ".json") == 0;
+      const bool dataset_json =
+          path.rfind("data/", 0) == 0 && path.size() > 5 && path.compare(path.size() - 5, 5, ".json") == 0;
       if (it->second != v && dataset_json && !reference_dir.empty()) {
         EXPECT_EQ(WithoutImageNames(OJson::parse(ReadText(reference_dir / path))),
                   WithoutImageNames(OJson::parse(ReadText(after_dir / path))))
@@ -123,8 +123,8 @@ double KillDelay(int trial, double reference_seconds) {
 TEST(Interruption, RenderKilledAtRandomMomentsResumesToTheSameBytes) {
   const fs::path base = Base("render");
   WriteText(base / "kill.yaml", kKillScene);
-  const std::vector<std::string> args = {"render", "--scene", "../kill.yaml", "--frames", "10", "--out", "out",
-                                         "--progress", "none"};
+  const std::vector<std::string> args = {"render", "--scene", "../kill.yaml", "--frames", "10",
+                                         "--out",  "out",     "--progress",   "none"};
   fs::create_directories(base / "reference");
   const Reference ref = RunReference(base / "reference", args, "out");
   ASSERT_GT(ref.files.size(), 30u);
@@ -143,7 +143,8 @@ TEST(Interruption, RenderKilledAtRandomMomentsResumesToTheSameBytes) {
     ExpectOnlyCompleteFiles(ref.files, after_kill);
     // A frame counts as complete iff its annotation exists; then all its files exist.
     for (const auto& [path, v] : after_kill) {
-      if (IsTemp(path) || path.rfind("frames/", 0) != 0 || path.size() < 5 || path.substr(path.size() - 5) != ".json") {
+      if (IsTemp(path) || path.rfind("frames/", 0) != 0 || path.size() < 5 ||
+          path.substr(path.size() - 5) != ".json") {
         continue;
       }
       const std::string stem = path.substr(0, path.size() - 5);
@@ -162,13 +163,14 @@ TEST(Interruption, RenderKilledAtRandomMomentsResumesToTheSameBytes) {
   }
   // The delays are drawn inside the command's duration: most trials must have interrupted it.
   EXPECT_GE(interrupted, trials / 2) << "too few trials interrupted the render";
-  std::printf("render: %d of %d trials interrupted (uninterrupted run %.3f s)\n", interrupted, trials, ref.seconds);
+  std::printf("render: %d of %d trials interrupted (uninterrupted run %.3f s)\n", interrupted, trials,
+              ref.seconds);
 }
 
 TEST(Interruption, RunKilledThenRerunGivesTheSameBytes) {
   const fs::path base = Base("run");
-  const std::vector<std::string> args = {"run", "--out", "out", "--categories", "mug,cup", "--frames", "2",
-                                         "--progress", "none"};
+  const std::vector<std::string> args = {"run",      "--out", "out",        "--categories", "mug,cup",
+                                         "--frames", "2",     "--progress", "none"};
   fs::create_directories(base / "reference");
   const Reference ref = RunReference(base / "reference", args, "out");
   int interrupted = 0;
@@ -193,13 +195,24 @@ TEST(Interruption, InferAndEvalKilledLeaveOnlyCompleteFiles) {
   const fs::path base = Base("infer_eval");
   CopyTree(fx.ds(), base / "ds");
   // Enough frames for inference to take a while: the Sampling strategy on the hard preset.
-  const std::vector<std::string> infer = {"infer", "--data", "ds", "--heads", "synthetic:hard", "--strategy",
-                                          "sampling", "--samples-per-vertex", "200", "--out", "out", "--threads", "1"};
+  const std::vector<std::string> infer = {"infer",
+                                          "--data",
+                                          "ds",
+                                          "--heads",
+                                          "synthetic:hard",
+                                          "--strategy",
+                                          "sampling",
+                                          "--samples-per-vertex",
+                                          "200",
+                                          "--out",
+                                          "out",
+                                          "--threads",
+                                          "1"};
   fs::create_directories(base / "reference");
   CopyTree(fx.ds(), base / "reference/ds");
   const Reference ref = RunReference(base / "reference", infer, "out");
-  const std::vector<std::string> eval = {"eval", "--data", "ds", "--pred", "out", "--out", "report",
-                                         "--symmetric-rotations", "100000"};
+  const std::vector<std::string> eval = {
+      "eval", "--data", "ds", "--pred", "out", "--out", "report", "--symmetric-rotations", "100000"};
   const Reference ref_eval = RunReference(base / "reference", eval, "report");
   int infer_interrupted = 0, eval_interrupted = 0;
   for (int trial = 0; trial < 3; ++trial) {
@@ -220,8 +233,8 @@ TEST(Interruption, InferAndEvalKilledLeaveOnlyCompleteFiles) {
     EXPECT_EQ(DiffTrees(ref_eval.files, DigestTree(dir / "report"), "uninterrupted", "rerun"), "");
   }
   EXPECT_GE(infer_interrupted + eval_interrupted, 1);
-  std::printf("infer: %d of 3 trials interrupted (%.3f s); eval: %d of 3 (%.3f s)\n", infer_interrupted, ref.seconds,
-              eval_interrupted, ref_eval.seconds);
+  std::printf("infer: %d of 3 trials interrupted (%.3f s); eval: %d of 3 (%.3f s)\n", infer_interrupted,
+              ref.seconds, eval_interrupted, ref_eval.seconds);
 }
 
 // show writes its PNG in one atomic rename: a kill leaves the old picture or the
@@ -230,7 +243,8 @@ TEST(Interruption, ShowReplacesItsPngAtomically) {
   const Fixture& fx = GetFixture();
   const fs::path base = Base("show");
   CopyTree(fx.ds(), base / "ds");
-  const std::vector<std::string> sheet = {"show", "ds", "--sheet", "--frames", "3", "--scale", "4", "--out", "p.png"};
+  const std::vector<std::string> sheet = {"show",    "ds", "--sheet", "--frames", "3",
+                                          "--scale", "4",  "--out",   "p.png"};
   ASSERT_TRUE(RunOk({"show", "ds/frames/000000.json", "--out", "p.png"}, base));
   const std::string old_png = ReadText(base / "p.png");
   CheckEncodedImage(old_png, "old p.png");
@@ -248,7 +262,8 @@ TEST(Interruption, ShowReplacesItsPngAtomically) {
     WriteText(base / "p.png", old_png);
     interrupted += RunAndKill(base, sheet, KillDelay(400 + trial, o.seconds));
     const std::string now = ReadText(base / "p.png");
-    EXPECT_TRUE(now == old_png || now == new_png) << "trial " << trial << ": p.png is neither the old nor the new picture";
+    EXPECT_TRUE(now == old_png || now == new_png)
+        << "trial " << trial << ": p.png is neither the old nor the new picture";
   }
   std::printf("show: %d of 4 trials interrupted (%.3f s)\n", interrupted, o.seconds);
 }
@@ -270,7 +285,8 @@ TEST(Interruption, DiskFullIsOneLineAndResumable) {
   } unmount{mnt};
   const Fixture& fx = GetFixture();
   fs::copy_file(fx.scene(), base / "tiny.yaml");
-  const std::vector<std::string> render = {"render", "--scene", "tiny.yaml", "--frames", "12", "--progress", "none"};
+  const std::vector<std::string> render = {"render", "--scene",    "tiny.yaml", "--frames",
+                                           "12",     "--progress", "none"};
   auto with = [&](const std::string& out, std::vector<std::string> extra = {}) {
     std::vector<std::string> a = render;
     a.insert(a.end(), {"--out", out});
@@ -291,7 +307,8 @@ TEST(Interruption, DiskFullIsOneLineAndResumable) {
   for (const auto& [path, v] : partial) EXPECT_FALSE(IsTemp(path)) << "temporary left behind: " << path;
   // infer on a full disk: no output folders left.
   CopyTree(fx.ds(), base / "ds");
-  spec.args = {"infer", "--data", "ds", "--heads", "oracle", "--out", "small/pred", "--dump-heads", "small/heads"};
+  spec.args = {"infer", "--data",     "ds",           "--heads",    "oracle",
+               "--out", "small/pred", "--dump-heads", "small/heads"};
   const ChildOutput oi = RunCpsim(spec);
   EXPECT_EQ(oi.exit_code, 2) << oi.Describe();
   EXPECT_EQ(CountLines(oi.err), 1u) << oi.err;

@@ -37,7 +37,8 @@ struct LimitCase {
 
 void RunLimitCases(const std::vector<LimitCase>& cases) {
   const Fixture& fx = GetFixture();
-  const fs::path base = fs::temp_directory_path() / "cpsim_tests" / ("reliability_limits." + std::to_string(::getpid()));
+  const fs::path base =
+      fs::temp_directory_path() / "cpsim_tests" / ("reliability_limits." + std::to_string(::getpid()));
   fs::remove_all(base);
   for (const LimitCase& c : cases) {
     SCOPED_TRACE(c.name);
@@ -65,22 +66,43 @@ void RunLimitCases(const std::vector<LimitCase>& cases) {
 void Nothing(const fs::path&) {}
 
 TEST(Limits, AbsurdRequestsAreRefusedUpFront) {
-  auto scene = [](const std::string& text) { return [text](const fs::path& d) { WriteText(d / "s.yaml", text); }; };
+  auto scene = [](const std::string& text) {
+    return [text](const fs::path& d) { WriteText(d / "s.yaml", text); };
+  };
   const std::vector<std::string> render = {"render", "--scene", "s.yaml", "--frames", "1", "--out", "out"};
   const std::vector<LimitCase> cases = {
-      {"scene_100k_targets", scene("version: 1\ncategory: mug\ntargets: {count: 100000}\n"), render, {"targets.count"}},
-      {"scene_100k_distractors", scene("version: 1\ncategory: mug\ndistractors: {count: [0, 100000]}\n"), render,
+      {"scene_100k_targets",
+       scene("version: 1\ncategory: mug\ntargets: {count: 100000}\n"),
+       render,
+       {"targets.count"}},
+      {"scene_100k_distractors",
+       scene("version: 1\ncategory: mug\ndistractors: {count: [0, 100000]}\n"),
+       render,
        {"distractors.count"}},
-      {"scene_100k_lights", scene("version: 1\ncategory: mug\nlights: {count: 100000}\n"), render, {"lights.count"}},
-      {"scene_image_100k_by_100k", scene("version: 1\ncategory: mug\nimage: {width: 100000, height: 100000}\n"), render,
+      {"scene_100k_lights",
+       scene("version: 1\ncategory: mug\nlights: {count: 100000}\n"),
+       render,
+       {"lights.count"}},
+      {"scene_image_100k_by_100k",
+       scene("version: 1\ncategory: mug\nimage: {width: 100000, height: 100000}\n"),
+       render,
        {"image.width"}},
-      {"scene_image_16k_by_16k", scene("version: 1\ncategory: mug\nimage: {width: 16384, height: 16384}\n"), render,
+      {"scene_image_16k_by_16k",
+       scene("version: 1\ncategory: mug\nimage: {width: 16384, height: 16384}\n"),
+       render,
        {"image"}},
-      {"scene_samples_1e9", scene("version: 1\ncategory: mug\nrender: {samples_per_pixel: 1000000000}\n"), render,
+      {"scene_samples_1e9",
+       scene("version: 1\ncategory: mug\nrender: {samples_per_pixel: 1000000000}\n"),
+       render,
        {"render.samples_per_pixel"}},
-      {"scene_sequence_1e9", scene("version: 1\ncategory: mug\ncamera: {mode: sequence, sequence: {frames: 1000000000}}\n"),
-       render, {"camera.sequence.frames"}},
-      {"frames_1e12", Nothing, {"render", "--scene", "tiny.yaml", "--frames", "1000000000000", "--out", "out"}, {"--frames"}},
+      {"scene_sequence_1e9",
+       scene("version: 1\ncategory: mug\ncamera: {mode: sequence, sequence: {frames: 1000000000}}\n"),
+       render,
+       {"camera.sequence.frames"}},
+      {"frames_1e12",
+       Nothing,
+       {"render", "--scene", "tiny.yaml", "--frames", "1000000000000", "--out", "out"},
+       {"--frames"}},
       {"run_frames_1e12", Nothing, {"run", "--out", "out", "--frames", "1000000000000"}, {"--frames"}},
       {"npy_huge_shape",
        [](const fs::path& d) {
@@ -91,7 +113,8 @@ TEST(Limits, AbsurdRequestsAreRefusedUpFront) {
          npy.replace(at, 9, "(100000, 100000, 100000)");
          WriteText(d / "heads/tiny/000000/hm.npy", npy);
        },
-       {"infer", "--data", "ds", "--heads", "npy:heads", "--out", "out"}, {"heads/tiny/000000/hm.npy", "shape"}},
+       {"infer", "--data", "ds", "--heads", "npy:heads", "--out", "out"},
+       {"heads/tiny/000000/hm.npy", "shape"}},
       {"npy_large_shape_truncated",
        [](const fs::path& d) {
          // A plausible-looking (1, 40000, 40000) header (6.4 GB of floats) with 4 bytes of data.
@@ -100,12 +123,16 @@ TEST(Limits, AbsurdRequestsAreRefusedUpFront) {
          npy.replace(at, 9, "(1, 40000, 40000)");
          WriteText(d / "heads/tiny/000000/hm.npy", npy);
        },
-       {"infer", "--data", "ds", "--heads", "npy:heads", "--out", "out"}, {"heads/tiny/000000/hm.npy", "truncated"}},
+       {"infer", "--data", "ds", "--heads", "npy:heads", "--out", "out"},
+       {"heads/tiny/000000/hm.npy", "truncated"}},
       {"annotation_absurd_dims",
        [](const fs::path& d) {
-         EditJson(d / "ds/frames/000001.json", [](OJson& j) { j["objects"][0]["dims"] = {1e300, 1e300, 1e300}; });
+         EditJson(d / "ds/frames/000001.json", [](OJson& j) {
+           j["objects"][0]["dims"] = {1e300, 1e300, 1e300};
+         });
        },
-       {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"}, {"ds/frames/000001.json", "objects[0].dims"}},
+       {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"},
+       {"ds/frames/000001.json", "objects[0].dims"}},
       {"annotation_huge_image",
        [](const fs::path& d) {
          EditJson(d / "ds/frames/000001.json", [](OJson& j) {
@@ -113,19 +140,32 @@ TEST(Limits, AbsurdRequestsAreRefusedUpFront) {
            j["image"]["height"] = 16384;
          });
        },
-       {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"}, {"ds/frames/000001.json", "image"}},
+       {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"},
+       {"ds/frames/000001.json", "image"}},
       {"manifest_1e8_frames",
-       [](const fs::path& d) { EditJson(d / "ds/manifest.json", [](OJson& j) { j["frame_count"] = 100000000; }); },
-       {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"}, {"frame 3 is missing"}},
+       [](const fs::path& d) {
+         EditJson(d / "ds/manifest.json", [](OJson& j) { j["frame_count"] = 100000000; });
+       },
+       {"infer", "--data", "ds", "--heads", "oracle", "--out", "out"},
+       {"frame 3 is missing"}},
       {"merge_manifest_1e8_frames",
-       [](const fs::path& d) { EditJson(d / "ds/manifest.json", [](OJson& j) { j["frame_count"] = 100000000; }); },
-       {"merge", "ds", "--out", "out"}, {"frame 3"}},
-      {"input_size_huge", Nothing, {"infer", "--data", "ds", "--heads", "oracle", "--input-size", "65536", "--out", "out"},
+       [](const fs::path& d) {
+         EditJson(d / "ds/manifest.json", [](OJson& j) { j["frame_count"] = 100000000; });
+       },
+       {"merge", "ds", "--out", "out"},
+       {"frame 3"}},
+      {"input_size_huge",
+       Nothing,
+       {"infer", "--data", "ds", "--heads", "oracle", "--input-size", "65536", "--out", "out"},
        {"input_width"}},
-      {"symmetric_rotations_huge", Nothing,
+      {"symmetric_rotations_huge",
+       Nothing,
        {"eval", "--data", "ds", "--pred", "ds", "--out", "out", "--symmetric-rotations", "1000000000"},
        {"--symmetric-rotations"}},
-      {"k_huge", Nothing, {"infer", "--data", "ds", "--heads", "oracle", "--k", "1000000000", "--out", "out"}, {"--k"}},
+      {"k_huge",
+       Nothing,
+       {"infer", "--data", "ds", "--heads", "oracle", "--k", "1000000000", "--out", "out"},
+       {"--k"}},
   };
   RunLimitCases(cases);
 }

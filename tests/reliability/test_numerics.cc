@@ -18,8 +18,8 @@ namespace {
 
 // Keys whose value may legitimately be null in an eval report: undefined APs and
 // means (no GT, nothing matched) are null by contract (report_io.h).
-const std::set<std::string> kNullableReportKeys = {"ap_iou_50", "mean_error_2d", "ap_azimuth_15", "ap_elevation_10",
-                                                   "mean_error_2d_all", "ap", "mean"};
+const std::set<std::string> kNullableReportKeys = {
+    "ap_iou_50", "mean_error_2d", "ap_azimuth_15", "ap_elevation_10", "mean_error_2d_all", "ap", "mean"};
 
 std::string LastKey(const std::string& path) {
   const auto dot = path.find_last_of('.');
@@ -41,7 +41,8 @@ void ExpectCleanReport(const fs::path& dir) {
   EXPECT_EQ(FirstNonFinite(j), "");
   std::vector<std::string> nulls;
   NullPaths(j, &nulls);
-  for (const auto& p : nulls) EXPECT_TRUE(kNullableReportKeys.count(LastKey(p))) << "unexpected null at " << p;
+  for (const auto& p : nulls)
+    EXPECT_TRUE(kNullableReportKeys.count(LastKey(p))) << "unexpected null at " << p;
   std::istringstream records(ReadText(dir / "records.jsonl"));
   int n = 0;
   for (std::string line; std::getline(records, line); ++n) {
@@ -71,8 +72,8 @@ std::multiset<std::string> ExpectCleanPredictions(const fs::path& dir) {
     for (const auto& o : f["objects"]) statuses.insert(o["pose_status"].get<std::string>());
   }
   for (const auto& s : statuses) {
-    EXPECT_TRUE(std::set<std::string>({"ok", "too_few_points", "solver_failed", "behind_camera", "post_check",
-                                       "not_run"})
+    EXPECT_TRUE(std::set<std::string>(
+                    {"ok", "too_few_points", "solver_failed", "behind_camera", "post_check", "not_run"})
                     .count(s))
         << s;
   }
@@ -80,7 +81,8 @@ std::multiset<std::string> ExpectCleanPredictions(const fs::path& dir) {
 }
 
 fs::path CaseDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / "cpsim_tests" / ("reliability_numerics." + std::to_string(::getpid())) / name;
+  const fs::path d = fs::temp_directory_path() / "cpsim_tests" /
+                     ("reliability_numerics." + std::to_string(::getpid())) / name;
   fs::remove_all(d);
   fs::create_directories(d);
   const Fixture& fx = GetFixture();
@@ -188,7 +190,8 @@ TEST(Numerics, NoCountedFrameGivesUndefinedAP) {
   const OJson j = ReadJson(d / "report/report.json");
   const OJson& mug = j["categories"][0];
   EXPECT_EQ(mug["frames"]["frames_counted"], 0);
-  EXPECT_TRUE(mug["headline"]["ap_iou_50"].is_null()) << "no GT in counted frames: AP must be n/a, not a number";
+  EXPECT_TRUE(mug["headline"]["ap_iou_50"].is_null())
+      << "no GT in counted frames: AP must be n/a, not a number";
 }
 
 TEST(Numerics, MicroscopicAndFlatPredictedBoxes) {
@@ -202,13 +205,15 @@ TEST(Numerics, MicroscopicAndFlatPredictedBoxes) {
       for (auto& p : k) {
         if (line == 0) {
           // Shrink the box about its centre to 1e-12 of its size (IoU with a point-like box).
-          for (int a = 0; a < 3; ++a) p[a] = k[0][a].get<double>() + 1e-12 * (p[a].get<double>() - k[0][a].get<double>());
+          for (int a = 0; a < 3; ++a)
+            p[a] = k[0][a].get<double>() + 1e-12 * (p[a].get<double>() - k[0][a].get<double>());
         } else {
           p[2] = cz;  // a flat box (zero volume)
         }
       }
-      if (line == 0) o["dims"] = {1e-12 * o["dims"][0].get<double>(), 1e-12 * o["dims"][1].get<double>(),
-                                  1e-12 * o["dims"][2].get<double>()};
+      if (line == 0)
+        o["dims"] = {1e-12 * o["dims"][0].get<double>(), 1e-12 * o["dims"][1].get<double>(),
+                     1e-12 * o["dims"][2].get<double>()};
     }
     ++line;
   });
@@ -250,8 +255,8 @@ void RunDegenerateHeads(bool collinear) {
       SCOPED_TRACE(std::string(strategy) + ", scale " + scale);
       const std::string pred = "pred_" + std::to_string(k), report = "report_" + std::to_string(k);
       ++k;
-      ASSERT_TRUE(RunOk({"infer", "--data", "ds", "--heads", "npy:heads", "--strategy", strategy, "--scale", scale,
-                         "--out", pred},
+      ASSERT_TRUE(RunOk({"infer", "--data", "ds", "--heads", "npy:heads", "--strategy", strategy, "--scale",
+                         scale, "--out", pred},
                         d));
       const auto statuses = ExpectCleanPredictions(d / pred);
       if (std::string(strategy) != "heatmap") {

@@ -371,7 +371,6 @@ TEST(Sampler, ViewpointConvention) {
   EXPECT_NEAR(ViewpointDegrees(cam_at(Vec3(1, 1, 0)), box).y(), 45.0, 1e-12);
 }
 
-
 // targets.in_view (default true): every placed target has its projected centre
 // and at least 5 corners inside the image, recomputed here from the cuboid.
 TEST(Sampler, InViewKeepsEveryTargetDetectable) {
@@ -396,14 +395,16 @@ TEST(Sampler, InViewKeepsEveryTargetDetectable) {
           const Vec3 p = sf.scene.cam_from_world * (o.world_from_object * kps[i]);
           ASSERT_GT(p.z(), 0.0);
           const bool in = k.Contains(k.Project(p));
-          if (i == 0) EXPECT_TRUE(in) << "centre outside, frame " << f;
-          else if (in) ++inside;
+          if (i == 0)
+            EXPECT_TRUE(in) << "centre outside, frame " << f;
+          else if (in)
+            ++inside;
         }
         EXPECT_GE(inside, 5) << "frame " << f << " id " << o.instance_id;
       }
     }
   }
-  EXPECT_GT(targets, 120);  // 10 categories x 10 frames, at least the primary each
+  EXPECT_GT(targets, 120);           // 10 categories x 10 frames, at least the primary each
   EXPECT_GT(rejected_somewhere, 0);  // the option does something on these specs
 }
 

@@ -38,15 +38,17 @@ void DecodeFixture(const std::string& dir) {
   Decoder decoder(options);
   const std::vector<Detection> dets = decoder.DecodeCandidates(heads, 0.05);
   const Json& expected = ref.at("detections");
-  Check(dets.size() == expected.size() && !dets.empty(),
-        "decode: " + std::to_string(dets.size()) + " detections, reference " + std::to_string(expected.size()));
+  Check(
+      dets.size() == expected.size() && !dets.empty(),
+      "decode: " + std::to_string(dets.size()) + " detections, reference " + std::to_string(expected.size()));
   double worst = 0.0;
   for (size_t i = 0; i < dets.size() && i < expected.size(); ++i) {
     worst = std::max(worst, std::abs(dets[i].score - expected[i].at("score").get<double>()));
     const Json& kps = expected[i].at("kps_displacement_mean");
     for (size_t j = 0; j < kNumVertices; ++j) {
       worst = std::max(worst, std::abs(dets[i].grid.kps_displacement_mean[j].x() - kps[2 * j].get<double>()));
-      worst = std::max(worst, std::abs(dets[i].grid.kps_displacement_mean[j].y() - kps[2 * j + 1].get<double>()));
+      worst =
+          std::max(worst, std::abs(dets[i].grid.kps_displacement_mean[j].y() - kps[2 * j + 1].get<double>()));
     }
   }
   Check(worst < 1e-4, "decode: max |cpsim - CenterPose| = " + std::to_string(worst) + " (< 1e-4)");
@@ -58,8 +60,8 @@ void SolveKnownPose() {
   const Intrinsics k = Intrinsics::ObjectronPortrait();
   Box3 box;
   box.dims = Vec3(0.8, 1.0, 0.6);  // relative dims (x/y, 1, z/y): the unit-height model
-  const Rigid3 cam_from_object(
-      Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Vec3(0.3, 1.0, 0.2).normalized())), Vec3(0.1, -0.05, 3.0));
+  const Rigid3 cam_from_object(Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Vec3(0.3, 1.0, 0.2).normalized())),
+                               Vec3(0.1, -0.05, 3.0));
   const Keypoints3 model = box.Keypoints();
   PoseInput input;
   for (int j = 0; j < kNumVertices; ++j) {
@@ -87,8 +89,8 @@ void IouPairs(const std::string& file) {
                                          GetKeypoints3(pairs[i].at("b"), at[i] / "b"));
     worst = std::max(worst, std::abs(r.iou - pairs[i].at("iou").get<double>()));
   }
-  Check(pairs.size() == 67 && worst < 1e-9,
-        "iou3d: " + std::to_string(pairs.size()) + " pairs, max |cpsim - Objectron| = " + std::to_string(worst));
+  Check(pairs.size() == 67 && worst < 1e-9, "iou3d: " + std::to_string(pairs.size()) +
+                                                " pairs, max |cpsim - Objectron| = " + std::to_string(worst));
 }
 
 }  // namespace
