@@ -16,6 +16,7 @@ cpsim_add_library(cpsim_core
     random.cc
     rigid3.cc
     shard.cc
+    text.cc
     version.cc
   PUBLIC_DEPS
     Eigen3::Eigen

@@ -78,13 +78,13 @@ size_t TooDeepAt(const std::string& text) {
 
 // Parses `text`; every failure is an InputError naming `file` and a line.
 // `line_of` maps a byte offset to the line reported; `what_expected` prefixes the reason.
-Json ParseChecked(const std::string& text, const std::string& file, const std::function<long(size_t)>& line_of,
-                  const std::string& what_expected) {
+Json ParseChecked(const std::string& text, const std::string& file,
+                  const std::function<long(size_t)>& line_of, const std::string& what_expected) {
   const size_t deep = TooDeepAt(text);
   if (deep != std::string::npos) {
-    throw InputError(file, std::to_string(line_of(deep)),
-                     what_expected + " (arrays and objects nested at most " + std::to_string(kMaxJsonDepth) +
-                         " deep)");
+    throw InputError(
+        file, std::to_string(line_of(deep)),
+        what_expected + " (arrays and objects nested at most " + std::to_string(kMaxJsonDepth) + " deep)");
   }
   try {
     return Json::parse(text);
@@ -105,9 +105,9 @@ Json ParseChecked(const std::string& text, const std::string& file, const std::f
       if (at != std::string::npos) offset = at;
     }
     const auto bracket = what.find("] ");
-    throw InputError(file, std::to_string(line_of(offset)),
-                     what_expected + " (" + (bracket == std::string::npos ? what : what.substr(bracket + 2)) +
-                         ")");
+    throw InputError(
+        file, std::to_string(line_of(offset)),
+        what_expected + " (" + (bracket == std::string::npos ? what : what.substr(bracket + 2)) + ")");
   }
 }
 }  // namespace
@@ -170,9 +170,12 @@ long long GetInt(const Json& v, const JsonPath& at, long long min, long long max
   if (!v.is_number_integer()) {
     if (v.is_number_float()) {
       const double d = v.get<double>();
-      if (!(std::isfinite(d) && d == std::floor(d) && std::abs(d) < 9e15)) at.Fail("an integer, got " + TypeName(v));
+      if (!(std::isfinite(d) && d == std::floor(d) && std::abs(d) < 9e15))
+        at.Fail("an integer, got " + TypeName(v));
       const auto x = static_cast<long long>(d);
-      if (x < min || x > max) at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + std::to_string(x));
+      if (x < min || x > max)
+        at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
+                std::to_string(x));
       return x;
     }
     at.Fail("an integer, got " + TypeName(v));
@@ -180,12 +183,16 @@ long long GetInt(const Json& v, const JsonPath& at, long long min, long long max
   long long x = 0;
   if (v.is_number_unsigned()) {
     const auto u = v.get<unsigned long long>();
-    if (u > static_cast<unsigned long long>(max)) at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + std::to_string(u));
+    if (u > static_cast<unsigned long long>(max))
+      at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
+              std::to_string(u));
     x = static_cast<long long>(u);
   } else {
     x = v.get<long long>();
   }
-  if (x < min || x > max) at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + std::to_string(x));
+  if (x < min || x > max)
+    at.Fail("an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " +
+            std::to_string(x));
   return x;
 }
 
@@ -221,7 +228,8 @@ Vec3 GetVec3(const Json& v, const JsonPath& at) {
 
 Keypoints3 GetKeypoints3(const Json& v, const JsonPath& at) {
   if (!v.is_array() || v.size() != kNumKeypoints) {
-    at.Fail("9 keypoints as a 9x3 list, got " + (v.is_array() ? std::to_string(v.size()) + " rows" : TypeName(v)));
+    at.Fail("9 keypoints as a 9x3 list, got " +
+            (v.is_array() ? std::to_string(v.size()) + " rows" : TypeName(v)));
   }
   Keypoints3 out;
   for (int i = 0; i < kNumKeypoints; ++i) out[i] = GetVec3(v[i], at[i]);
@@ -230,7 +238,8 @@ Keypoints3 GetKeypoints3(const Json& v, const JsonPath& at) {
 
 Keypoints2 GetKeypoints2(const Json& v, const JsonPath& at) {
   if (!v.is_array() || v.size() != kNumKeypoints) {
-    at.Fail("9 keypoints as a 9x2 list, got " + (v.is_array() ? std::to_string(v.size()) + " rows" : TypeName(v)));
+    at.Fail("9 keypoints as a 9x2 list, got " +
+            (v.is_array() ? std::to_string(v.size()) + " rows" : TypeName(v)));
   }
   Keypoints2 out;
   for (int i = 0; i < kNumKeypoints; ++i) out[i] = GetVec2(v[i], at[i]);
@@ -279,6 +288,8 @@ OrderedJson ToJson(const Mat4& m) {
   for (int r = 0; r < 4; ++r) a.push_back(OrderedJson::array({m(r, 0), m(r, 1), m(r, 2), m(r, 3)}));
   return a;
 }
+
+OrderedJson ToJson(const std::optional<double>& v) { return v ? OrderedJson(*v) : OrderedJson(nullptr); }
 
 OrderedJson ToJson(const Rigid3& t) {
   Eigen::Quaterniond q = StableNormalized(t.rotation);

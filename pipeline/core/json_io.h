@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,8 @@ OrderedJson ToJson(const Keypoints3& kps);
 OrderedJson ToJson(const Keypoints2& kps);
 OrderedJson ToJson(const Mat4& m);
 OrderedJson ToJson(const Rigid3& t);
+// The value, or null when there is none (an undefined metric).
+OrderedJson ToJson(const std::optional<double>& v);
 
 // Serialises with a fixed format (indent 1, numbers with 17 significant digits
 // as nlohmann writes doubles round-trip exactly), newline-terminated.
