@@ -12,10 +12,13 @@ project(cpsim VERSION 0.1.0 LANGUAGES CXX)
 #   pipeline/eval    cpsim_eval     core, Qhull
 #   pipeline/infer   cpsim_infer    decode, heads, pose, core (no Embree, no assimp)
 #   pipeline/calibrate cpsim_calibrate decode, heads, core (fits the synthetic network to a real one)
+#   pipeline/experiment cpsim_experiment infer, eval (ablation grids and sweeps, regression golden files)
+#   pipeline/report  cpsim_report   experiment, eval, OpenCV (HTML page, overlays, plots, ablation tables)
 #   sim/scene        cpsim_scene    core, yaml-cpp, assimp
 #   sim/render       cpsim_render   scene, Embree 3, OpenEXR
 #   sim/dataset      cpsim_dataset  render, core, OpenCV (imgcodecs)
-#   sim/cli          cpsim          everything
+#   sim/jobs         cpsim_jobs     dataset, experiment, report (cpsim run / ablate / regress)
+#   sim/cli          cpsim          jobs, calibrate: the subcommands and their options
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -75,9 +78,12 @@ add_subdirectory(pipeline/pose)
 add_subdirectory(pipeline/eval)
 add_subdirectory(pipeline/infer)
 add_subdirectory(pipeline/calibrate)
+add_subdirectory(pipeline/experiment)
+add_subdirectory(pipeline/report)
 add_subdirectory(sim/scene)
 add_subdirectory(sim/render)
 add_subdirectory(sim/dataset)
+add_subdirectory(sim/jobs)
 add_subdirectory(sim/cli)
 if(CPSIM_PYTHON)
   add_subdirectory(python)

@@ -2,8 +2,9 @@
 # their headers, the trained models, and a CMake package (docs/library.md):
 #
 #   find_package(cpsim CONFIG REQUIRED)
-#   target_link_libraries(app PRIVATE cpsim::pipeline)   # core heads decode pose eval infer
-#   target_link_libraries(app PRIVATE cpsim::sim)        # + scene render dataset (Embree, assimp)
+#   target_link_libraries(app PRIVATE cpsim::pipeline)   # core heads decode pose eval infer calibrate
+#                                                        # experiment report
+#   target_link_libraries(app PRIVATE cpsim::sim)        # + scene render dataset jobs (Embree, assimp)
 #
 # The two export sets are separate files so that cpsim::pipeline never needs
 # Embree or assimp: cpsimConfig.cmake looks for them only when the sim
@@ -11,11 +12,9 @@
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(CPSIM_PIPELINE_LIBRARIES cpsim_core cpsim_heads cpsim_decode cpsim_pose cpsim_eval cpsim_infer)
-if(TARGET cpsim_calibrate)
-  list(APPEND CPSIM_PIPELINE_LIBRARIES cpsim_calibrate)
-endif()
-set(CPSIM_SIM_LIBRARIES cpsim_scene cpsim_render cpsim_dataset)
+set(CPSIM_PIPELINE_LIBRARIES cpsim_core cpsim_heads cpsim_decode cpsim_pose cpsim_eval cpsim_infer cpsim_calibrate
+    cpsim_experiment cpsim_report)
+set(CPSIM_SIM_LIBRARIES cpsim_scene cpsim_render cpsim_dataset cpsim_jobs)
 
 add_library(cpsim_pipeline INTERFACE)
 target_link_libraries(cpsim_pipeline INTERFACE ${CPSIM_PIPELINE_LIBRARIES})
@@ -47,7 +46,7 @@ install(EXPORT cpsimSimTargets NAMESPACE cpsim:: DESTINATION ${CPSIM_INSTALL_CMA
 # Headers keep their repository paths: #include "pipeline/decode/decoder.h".
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/pipeline/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cpsim/pipeline
         FILES_MATCHING PATTERN "*.h")
-foreach(module scene render dataset)
+foreach(module scene render dataset jobs)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/sim/${module}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cpsim/sim/${module}
           FILES_MATCHING PATTERN "*.h")
 endforeach()

@@ -4,6 +4,7 @@
 cpsim_add_library(cpsim_calibrate
   SOURCES
     calibrate.cc
+    calibrate_datasets.cc
   PUBLIC_DEPS
     cpsim_decode
     cpsim_heads

@@ -1,6 +1,8 @@
 #include "pipeline/core/text.h"
 
 #include <charconv>
+#include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <system_error>
 
@@ -20,6 +22,13 @@ std::string FormatShortest(double v) {
   const auto [end, ec] = std::to_chars(buf, buf + sizeof(buf), v);
   CPSIM_CHECK(ec == std::errc(), "to_chars failed");
   return std::string(buf, end);
+}
+
+std::string FormatFixed(const std::optional<double>& v, int digits) {
+  if (!v || !std::isfinite(*v)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, *v);
+  return buf;
 }
 
 std::string Join(const std::vector<std::string>& items, const std::string& sep) {

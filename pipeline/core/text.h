@@ -3,6 +3,7 @@
 #pragma once
 
 #include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,9 @@ std::string FormatNumber(double v, int significant_digits = 6);
 // The shortest text that reads back to the same double (std::to_chars: "0.03",
 // "1e-05", "0.30000000000000004").
 std::string FormatShortest(double v);
+// Fixed-point text of an optional value with `digits` decimals ("n/a" when
+// undefined or not finite).
+std::string FormatFixed(const std::optional<double>& v, int digits = 4);
 // items[0] + sep + items[1] + ... ("" for none).
 std::string Join(const std::vector<std::string>& items, const std::string& sep);
 // A CSV field (RFC 4180): `s` itself, or in double quotes with inner quotes

@@ -88,6 +88,15 @@ struct CategoryReport {
   std::optional<double> MeanError2d() const { return metrics[kMetricError2d].mean; }
   std::optional<double> ApAzimuth15() const { return ApAt(kMetricAzimuth); }
   std::optional<double> ApElevation10() const { return ApAt(kMetricElevation); }
+  // GT objects with at least one matched prediction (a GT matched by several
+  // counts once): matched - shared_gt.
+  long long GtDetected() const { return predictions.matched - predictions.shared_gt; }
+  // Detection recall: GtDetected() / gt_denominator (nullopt without GT). For
+  // the mean row, the sums' ratio; ablation tables average the categories'.
+  std::optional<double> Recall() const {
+    if (gt_denominator <= 0) return std::nullopt;
+    return static_cast<double>(GtDetected()) / static_cast<double>(gt_denominator);
+  }
 };
 
 struct EvalReport {

@@ -1,31 +1,11 @@
-# sim/cli: the cpsim command. cpsim_app holds the orchestration of the stages
-# (render, infer, eval, run, ...) and cpsim_cli the command-line layer (CLI11),
-# so that tests can call and inspect both; the executable is main.cc.
-cpsim_add_library(cpsim_app
-  SOURCES
-    ablate_job.cc
-    infer_job.cc
-    report_html.cc
-    run_job.cc
-    viz.cc
-  PUBLIC_DEPS
-    cpsim_dataset
-    cpsim_decode
-    cpsim_eval
-    cpsim_heads
-    cpsim_infer
-    cpsim_pose
-    cpsim_core
-    opencv_core
-  PRIVATE_DEPS
-    opencv_imgcodecs
-    opencv_imgproc
-)
-
+# sim/cli: the cpsim command: its subcommands and their options (CLI11) in
+# cpsim_cli, so that tests can call the command layer; the jobs and stages
+# they run are libraries (sim/jobs, pipeline/). The executable is main.cc.
 cpsim_add_library(cpsim_cli
   SOURCES
     cli.cc
     cmd_ablate.cc
+    cmd_regress.cc
     cmd_calibrate.cc
     cmd_infer.cc
     cmd_render.cc
@@ -33,7 +13,7 @@ cpsim_add_library(cpsim_cli
     cmd_show.cc
     shard_option.cc
   PUBLIC_DEPS
-    cpsim_app
+    cpsim_jobs
     CLI11::CLI11
   PRIVATE_DEPS
     cpsim_calibrate

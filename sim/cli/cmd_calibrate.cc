@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "pipeline/calibrate/calibrate.h"
+#include "pipeline/calibrate/calibrate_datasets.h"
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
@@ -20,26 +21,19 @@ namespace fs = std::filesystem;
 
 namespace cpsim::cli {
 
-void RegisterCalibrate(CLI::App& root, CommandList& commands) {
-  struct Args {
-    std::string data, out, report, report_json, description;
-    long long frames = 0;
-    std::string base = "typical";
-    int rounds = 2;
-    int repeats = 4;
-    bool force = false;
-    InferArgs infer;
-  };
-  auto args = std::make_shared<Args>();
-  args->infer.heads = "";
-  CLI::App* app = root.add_subcommand(
-      "calibrate",
-      "Fit the synthetic network's error model to a real network: measure its heads (onnx:MODEL, npy:DIR, or "
-      "synthetic heads for a known-answer check) against the oracle targets of the same frames, term by "
-      "term, "
-      "fit every parameter with its standard error, correct the fit by simulation, and write a preset file "
-      "for "
-      "--heads synthetic:FILE plus a report of what the model cannot express (docs/calibration.md)");
+namespace {
+
+struct CalibrateArgs {
+  std::string data, out, report, report_json, description;
+  long long frames = 0;
+  std::string base = "typical";
+  int rounds = 2;
+  int repeats = 4;
+  bool force = false;
+  InferArgs infer;
+};
+
+void AddCalibrateOptions(CLI::App* app, CalibrateArgs* args) {
   app->add_option("--data", args->data, "Dataset or suite folder: the calibration frames")->required();
   app->add_option("--heads", args->infer.heads,
                   "The real network's heads: onnx:MODEL, npy:DIR (or synthetic:...)")
@@ -73,102 +67,94 @@ void RegisterCalibrate(CLI::App& root, CommandList& commands) {
                   "The preset's description (default: what it was fitted on)");
   app->add_flag("--force", args->force, "Replace an existing --out that is a preset file");
   AddThreadsOption(app, &args->infer.threads);
-  commands.push_back(
-      {app, [args] {
-         const fs::path data = args->data, out = args->out;
-         std::vector<NamedPath> inputs = {{"--data", data}};
-         CheckOutputApart({"--out", out}, inputs);
-         if (!args->report.empty()) CheckOutputApart({"--report", args->report}, inputs);
-         if (!args->report_json.empty()) CheckOutputApart({"--report-json", args->report_json}, inputs);
-         std::error_code ec;
-         if (fs::exists(out, ec)) {
-           if (!args->force) {
-             throw InputError("--out", DisplayPath(out),
-                              "expected a new file (it exists; --force replaces a preset file)");
-           }
-           const std::string old = ReadFileBytes(out, kMaxSceneBytes, "a preset file");
-           if (!LooksLikeSyntheticPresetFile(old)) {
-             throw InputError(
-                 "--out", DisplayPath(out),
-                 "expected a preset file to replace (this file is not one; cpsim leaves it alone)");
-           }
-         }
-         const InferOptions io = args->infer.ToOptions();
-         if (io.heads.kind == HeadSourceSpec::Kind::kOracle) {
-           throw InputError("--heads", "'oracle'",
-                            "expected a network's heads (onnx:MODEL, npy:DIR or synthetic), not the oracle");
-         }
-         if (io.heads.kind == HeadSourceSpec::Kind::kOnnx &&
-             IsTaoDecodedLayout(OutputNames(ReadOnnxGraphInfo(io.heads.path)))) {
-           // Its heads are rows, not the 7 maps that calibration measures (docs/heads.md).
-           throw InputError("--heads", "'" + io.heads.ToString() + "'",
-                            "expected a model with the 7 dense heads, not one in the decoded layout");
-         }
-         CalibrationOptions co;
-         co.base = args->base;
-         co.refine_rounds = args->rounds;
-         co.simulation_repeats = args->repeats;
-         co.oracle = io.head_options.oracle;
-         co.threads = args->infer.threads;
-         co.Check();
-         const std::unique_ptr<HeadSource> source = MakeHeadSource(io.heads, io.head_options);
-         const std::vector<DatasetIndex> datasets = OpenDatasets(data);
-         struct Ref {
-           const DatasetIndex* ds;
-           long long frame;
-         };
-         std::vector<Ref> refs;
-         for (const auto& ds : datasets) {
-           long long taken = 0;
-           for (long long f : ds.frames) {
-             if (args->frames > 0 && taken >= args->frames) break;
-             refs.push_back({&ds, f});
-             ++taken;
-           }
-         }
-         if (refs.empty()) throw InputError(DisplayPath(data), "", "expected a dataset with frames");
-         SyntheticNetworkOptions shape = SyntheticPreset(co.base);
-         std::vector<FrameAnnotation> frames(refs.size());
-         std::vector<LetterboxTransform> transforms(refs.size());
-         std::vector<CalibrationSamples> samples(refs.size());
-         ParallelFor(static_cast<long long>(refs.size()), co.threads, [&](long long n) {
-           const size_t i = static_cast<size_t>(n);
-           frames[i] = refs[i].ds->ReadFrame(refs[i].frame);
-           HeadRequest req;
-           req.annotation = &frames[i];
-           req.dataset = refs[i].ds->manifest.scene;
-           req.frame_index = refs[i].frame;
-           cv::Mat image;
-           if (source->NeedsImage()) {
-             image = ReadFrameRgb(refs[i].ds->root, frames[i]);
-             req.image_bgr = &image;
-           }
-           const Heads heads = source->Produce(req);
-           transforms[i] = heads.transform;
-           samples[i] = MeasureFrame(frames[i], heads, shape, co);
-         });
-         CalibrationSamples all;
-         for (const auto& s : samples) all.Append(s);
-         const CalibrationResult r = Calibrate(all, frames, transforms, co);
-         std::string description = args->description;
-         if (description.empty()) {
-           description = "calibrated against " + io.heads.ToString() + " (input " +
-                         std::to_string(io.head_options.input_width) + "x" +
-                         std::to_string(io.head_options.input_height) + ") on " +
-                         std::to_string(refs.size()) + " frames of " + DisplayPath(data);
-         }
-         const std::string title = "Calibration of " + io.heads.ToString();
-         const std::string md = CalibrationReportMarkdown(r, title);
-         WriteFileAtomic(out, SyntheticPresetFileText(CalibrationPreset(r, description)));
-         if (!args->report.empty()) WriteFileAtomic(args->report, md);
-         if (!args->report_json.empty()) {
-           WriteFileAtomic(args->report_json, CalibrationReportJson(r).dump(2) + "\n");
-         }
-         std::cout << md << "\ncpsim calibrate: wrote " << out.string()
-                   << (args->report.empty() ? "" : ", " + args->report)
-                   << (args->report_json.empty() ? "" : ", " + args->report_json) << "\n";
-         return 0;
-       }});
+}
+
+// --out (and the reports): apart from the data; an existing --out only with
+// --force, and only if it is a preset file.
+void CheckCalibrateOutputs(const CalibrateArgs& a) {
+  const fs::path data = a.data, out = a.out;
+  std::vector<NamedPath> inputs = {{"--data", data}};
+  CheckOutputApart({"--out", out}, inputs);
+  if (!a.report.empty()) CheckOutputApart({"--report", a.report}, inputs);
+  if (!a.report_json.empty()) CheckOutputApart({"--report-json", a.report_json}, inputs);
+  std::error_code ec;
+  if (fs::exists(out, ec)) {
+    if (!a.force) {
+      throw InputError("--out", DisplayPath(out),
+                       "expected a new file (it exists; --force replaces a preset file)");
+    }
+    const std::string old = ReadFileBytes(out, kMaxSceneBytes, "a preset file");
+    if (!LooksLikeSyntheticPresetFile(old)) {
+      throw InputError("--out", DisplayPath(out),
+                       "expected a preset file to replace (this file is not one; cpsim leaves it alone)");
+    }
+  }
+}
+
+// Heads that calibration can measure: a network's 7 dense maps.
+void CheckCalibrateHeads(const InferOptions& io) {
+  if (io.heads.kind == HeadSourceSpec::Kind::kOracle) {
+    throw InputError("--heads", "'oracle'",
+                     "expected a network's heads (onnx:MODEL, npy:DIR or synthetic), not the oracle");
+  }
+  if (io.heads.kind == HeadSourceSpec::Kind::kOnnx &&
+      IsTaoDecodedLayout(OutputNames(ReadOnnxGraphInfo(io.heads.path)))) {
+    // Its heads are rows, not the 7 maps that calibration measures (docs/heads.md).
+    throw InputError("--heads", "'" + io.heads.ToString() + "'",
+                     "expected a model with the 7 dense heads, not one in the decoded layout");
+  }
+}
+
+int RunCalibrateCommand(const CalibrateArgs& a) {
+  CheckCalibrateOutputs(a);
+  const fs::path data = a.data, out = a.out;
+  const InferOptions io = a.infer.ToOptions();
+  CheckCalibrateHeads(io);
+  CalibrationOptions co;
+  co.base = a.base;
+  co.refine_rounds = a.rounds;
+  co.simulation_repeats = a.repeats;
+  co.oracle = io.head_options.oracle;
+  co.threads = a.infer.threads;
+  co.Check();
+  const std::unique_ptr<HeadSource> source = MakeHeadSource(io.heads, io.head_options);
+  const DatasetCalibration calibration =
+      CalibrateDatasets(OpenDatasets(data), DisplayPath(data), *source, a.frames, co);
+  const CalibrationResult& r = calibration.result;
+  std::string description = a.description;
+  if (description.empty()) {
+    description = "calibrated against " + io.heads.ToString() + " (input " +
+                  std::to_string(io.head_options.input_width) + "x" +
+                  std::to_string(io.head_options.input_height) + ") on " +
+                  std::to_string(calibration.frames) + " frames of " + DisplayPath(data);
+  }
+  const std::string title = "Calibration of " + io.heads.ToString();
+  const std::string md = CalibrationReportMarkdown(r, title);
+  WriteFileAtomic(out, SyntheticPresetFileText(CalibrationPreset(r, description)));
+  if (!a.report.empty()) WriteFileAtomic(a.report, md);
+  if (!a.report_json.empty()) {
+    WriteFileAtomic(a.report_json, CalibrationReportJson(r).dump(2) + "\n");
+  }
+  std::cout << md << "\ncpsim calibrate: wrote " << out.string() << (a.report.empty() ? "" : ", " + a.report)
+            << (a.report_json.empty() ? "" : ", " + a.report_json) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void RegisterCalibrate(CLI::App& root, CommandList& commands) {
+  auto args = std::make_shared<CalibrateArgs>();
+  args->infer.heads = "";
+  CLI::App* app = root.add_subcommand(
+      "calibrate",
+      "Fit the synthetic network's error model to a real network: measure its heads (onnx:MODEL, npy:DIR, or "
+      "synthetic heads for a known-answer check) against the oracle targets of the same frames, term by "
+      "term, "
+      "fit every parameter with its standard error, correct the fit by simulation, and write a preset file "
+      "for "
+      "--heads synthetic:FILE plus a report of what the model cannot express (docs/calibration.md)");
+  AddCalibrateOptions(app, args.get());
+  commands.push_back({app, [args] { return RunCalibrateCommand(*args); }});
 }
 
 }  // namespace cpsim::cli

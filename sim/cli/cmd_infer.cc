@@ -11,9 +11,9 @@
 #include "pipeline/eval/report_io.h"
 #include "pipeline/heads/onnx_graph.h"
 #include "pipeline/heads/tao_decoded.h"
+#include "pipeline/infer/dataset_infer.h"
 #include "sim/cli/command.h"
 #include "sim/cli/infer_args.h"
-#include "sim/cli/infer_job.h"
 #include "sim/cli/shard_option.h"
 
 namespace cpsim::cli {

@@ -1,4 +1,5 @@
 // cpsim render / merge / scenes.
+#include <cstdint>
 #include <iostream>
 #include <sstream>
 
@@ -41,23 +42,66 @@ std::vector<std::string> SplitNonEmptyList(const std::string& text, const std::s
   return out;
 }
 
+namespace {
+
+struct RenderArgs {
+  std::string scene;
+  long long frames = 0;
+  std::string seed;
+  std::string out;
+  int threads = 0;
+  std::string shard = "0/1";
+  int shard_count = 0;
+  bool resume = false;
+  bool force = false;
+  std::string format = "cpsim";
+  std::string png_compression = "fast";
+  std::string depth_compression = "zip";
+  std::string progress = "auto";
+};
+
+// --seed: a non-negative integer (CLI11 would accept "-1" for an unsigned).
+std::uint64_t ParseSeedOption(const std::string& text) {
+  try {
+    size_t used = 0;
+    const std::uint64_t seed = std::stoull(text, &used);
+    if (used != text.size() || text[0] == '-') throw std::invalid_argument("");
+    return seed;
+  } catch (const std::exception&) {
+    throw InputError("--seed", "", "a non-negative integer, got '" + text + "'");
+  }
+}
+
+int RunRenderCommand(const RenderArgs& a) {
+  sim::RenderJobOptions o;
+  o.write.png_compression = sim::ParsePngCompression(a.png_compression);
+  o.write.depth_compression = sim::ParseDepthCompression(a.depth_compression);
+  const sim::SceneSpec spec = sim::LoadScene(a.scene);
+  o.out = a.out;
+  // --force clears the folder: never one holding the scene file being read.
+  std::error_code ec;
+  if (a.force && std::filesystem::exists(a.scene, ec)) {
+    CheckOutputApart({"--out", o.out}, {{"--scene", a.scene}});
+  }
+  o.frames = a.frames;
+  if (!a.seed.empty()) o.seed = ParseSeedOption(a.seed);
+  o.threads = a.threads;
+  o.shard = ResolveShardOption(a.shard, a.shard_count, "render");
+  o.resume = a.resume;
+  o.force = a.force;
+  o.write.format = sim::ParseExportFormat(a.format);
+  o.progress = sim::ParseProgressMode(a.progress);
+  const sim::RenderJobResult r = sim::RenderDataset(spec, o);
+  std::cout << "cpsim render: " << r.rendered << " frames rendered";
+  if (r.skipped > 0) std::cout << ", " << r.skipped << " complete frames kept";
+  std::cout << " in " << r.seconds << " s; dataset in " << a.out << "\n";
+  return 0;
+}
+
+}  // namespace
+
 void RegisterRender(CLI::App& root, CommandList& commands) {
-  struct Args {
-    std::string scene;
-    long long frames = 0;
-    std::string seed;
-    std::string out;
-    int threads = 0;
-    std::string shard = "0/1";
-    int shard_count = 0;
-    bool resume = false;
-    bool force = false;
-    std::string format = "cpsim";
-    std::string png_compression = "fast";
-    std::string depth_compression = "zip";
-    std::string progress = "auto";
-  };
-  auto args = std::make_shared<Args>();
+  auto args = std::make_shared<RenderArgs>();
   CLI::App* app = root.add_subcommand(
       "render",
       "Render a dataset: frames 0..N-1 of a scene, each a pure function of (scene, seed, frame index), with "
@@ -99,41 +143,7 @@ void RegisterRender(CLI::App& root, CommandList& commands) {
   app->add_option("--progress", args->progress,
                   "Progress output: auto (a bar on a terminal, lines otherwise), bar, lines, none")
       ->default_val("auto");
-  commands.push_back({app, [args] {
-                        sim::RenderJobOptions o;
-                        o.write.png_compression = sim::ParsePngCompression(args->png_compression);
-                        o.write.depth_compression = sim::ParseDepthCompression(args->depth_compression);
-                        const sim::SceneSpec spec = sim::LoadScene(args->scene);
-                        o.out = args->out;
-                        // --force clears the folder: never one holding the scene file being read.
-                        std::error_code ec;
-                        if (args->force && std::filesystem::exists(args->scene, ec)) {
-                          CheckOutputApart({"--out", o.out}, {{"--scene", args->scene}});
-                        }
-                        o.frames = args->frames;
-                        if (!args->seed.empty()) {
-                          try {
-                            size_t used = 0;
-                            o.seed = std::stoull(args->seed, &used);
-                            if (used != args->seed.size() || args->seed[0] == '-')
-                              throw std::invalid_argument("");
-                          } catch (const std::exception&) {
-                            throw InputError("--seed", "",
-                                             "a non-negative integer, got '" + args->seed + "'");
-                          }
-                        }
-                        o.threads = args->threads;
-                        o.shard = ResolveShardOption(args->shard, args->shard_count, "render");
-                        o.resume = args->resume;
-                        o.force = args->force;
-                        o.write.format = sim::ParseExportFormat(args->format);
-                        o.progress = sim::ParseProgressMode(args->progress);
-                        const sim::RenderJobResult r = sim::RenderDataset(spec, o);
-                        std::cout << "cpsim render: " << r.rendered << " frames rendered";
-                        if (r.skipped > 0) std::cout << ", " << r.skipped << " complete frames kept";
-                        std::cout << " in " << r.seconds << " s; dataset in " << args->out << "\n";
-                        return 0;
-                      }});
+  commands.push_back({app, [args] { return RunRenderCommand(*args); }});
 }
 
 void RegisterMerge(CLI::App& root, CommandList& commands) {

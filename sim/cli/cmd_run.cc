@@ -7,7 +7,7 @@
 #include "pipeline/eval/report_io.h"
 #include "sim/cli/command.h"
 #include "sim/cli/infer_args.h"
-#include "sim/cli/run_job.h"
+#include "sim/jobs/run_job.h"
 
 namespace cpsim::cli {
 

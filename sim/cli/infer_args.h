@@ -5,7 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "sim/cli/infer_job.h"
+#include "pipeline/infer/dataset_infer.h"
 
 namespace cpsim::cli {
 

@@ -57,3 +57,12 @@ add_test(NAME Architecture.CheckerFindsPlantedErrors
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_link_graph.py --self-test
                  ${CMAKE_CURRENT_BINARY_DIR}/link_graph.txt ${CMAKE_SOURCE_DIR}/docs/architecture.md)
 set_tests_properties(Architecture.CheckerFindsPlantedErrors PROPERTIES LABELS architecture TIMEOUT 60)
+
+# The layout rules of docs/architecture.md: sim/cli files at most 400 lines, no
+# sim/ header included from pipeline/ or python/, no function over 80 lines.
+add_test(NAME Architecture.LayoutRules
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_layout.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(Architecture.LayoutRules PROPERTIES LABELS architecture TIMEOUT 60)
+add_test(NAME Architecture.LayoutCheckerFindsPlantedErrors
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_layout.py --self-test)
+set_tests_properties(Architecture.LayoutCheckerFindsPlantedErrors PROPERTIES LABELS architecture TIMEOUT 60)

@@ -20,8 +20,8 @@ import sys
 
 POLICY = {"cpsim_warnings", "cpsim_opt"}
 PIPELINE = {"cpsim_core", "cpsim_heads", "cpsim_decode", "cpsim_pose", "cpsim_eval", "cpsim_infer", "cpsim_calibrate",
-            "cpsim_python"}
-FORBIDDEN = {"cpsim_scene", "cpsim_render", "cpsim_dataset", "cpsim_app", "cpsim_cli", "embree", "assimp::assimp"}
+            "cpsim_experiment", "cpsim_report", "cpsim_python"}
+FORBIDDEN = {"cpsim_scene", "cpsim_render", "cpsim_dataset", "cpsim_jobs", "cpsim_cli", "embree", "assimp::assimp"}
 
 
 def clean(dep):

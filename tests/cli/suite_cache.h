@@ -18,8 +18,10 @@
 #include <vector>
 
 #include "pipeline/core/dataset_index.h"
-#include "sim/cli/ablate_job.h"
-#include "sim/cli/run_job.h"
+#include "pipeline/report/ablation_report.h"
+#include "sim/jobs/ablate_job.h"
+#include "sim/jobs/regress_job.h"
+#include "sim/jobs/run_job.h"
 
 namespace cpsim::testing {
 
@@ -47,7 +49,7 @@ inline std::filesystem::path CachedSuite(const std::string& name, const std::vec
   const fs::path tmp = root / (name + ".tmp-" + std::to_string(::getpid()));
   fs::remove_all(tmp, ec);
   std::ostringstream log;
-  cli::RenderBuiltinSuite(categories, frames, seed, samples_per_pixel, 0, sim::ProgressMode::kNone, tmp, log);
+  RenderBuiltinSuite(categories, frames, seed, samples_per_pixel, 0, sim::ProgressMode::kNone, tmp, log);
   fs::rename(tmp, dir, ec);
   if (ec) fs::remove_all(tmp, ec);  // another process was first
   return dir;
@@ -61,7 +63,7 @@ inline std::filesystem::path CachedSuite(const std::string& name, const std::vec
 inline std::filesystem::path AllCategoriesSuite() {
   std::uint64_t seed = 3;
   if (const char* env = std::getenv("CPSIM_TEST_SUITE_SEED")) seed = std::strtoull(env, nullptr, 10);
-  return CachedSuite("all10x8-seed" + std::to_string(seed), cli::DefaultSuite(), 8, seed, 1);
+  return CachedSuite("all10x8-seed" + std::to_string(seed), DefaultSuite(), 8, seed, 1);
 }
 
 }  // namespace cpsim::testing

@@ -5,7 +5,7 @@
 
 #include <sstream>
 
-#include "sim/cli/run_job.h"
+#include "sim/jobs/run_job.h"
 #include "tests/testing/matchers.h"
 
 namespace cpsim::cli {

@@ -10,7 +10,9 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
-#include "sim/cli/ablate_job.h"
+#include "pipeline/report/ablation_report.h"
+#include "sim/jobs/ablate_job.h"
+#include "sim/jobs/regress_job.h"
 #include "tests/cli/suite_cache.h"
 #include "tests/testing/matchers.h"
 

@@ -15,9 +15,12 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "pipeline/core/fs_util.h"
-#include "sim/cli/ablate_job.h"
-#include "sim/cli/report_html.h"
-#include "sim/cli/run_job.h"
+#include "pipeline/core/text.h"
+#include "pipeline/report/ablation_report.h"
+#include "pipeline/report/report_html.h"
+#include "sim/jobs/ablate_job.h"
+#include "sim/jobs/regress_job.h"
+#include "sim/jobs/run_job.h"
 #include "tests/testing/matchers.h"
 
 namespace cpsim::cli {
@@ -136,8 +139,8 @@ TEST_F(RunReport, PageIsSelfContainedWithTableIAndOverlays) {
   // The Table I cells are the report's values.
   const CategoryReport& book = result_->report.categories.front();
   ASSERT_EQ(book.category, "book");
-  EXPECT_NE(html.find("<tr><td>book</td><td>" + FormatValue(book.ApIou50()) + "</td><td>" +
-                      FormatValue(book.MeanError2d()) + "</td>"),
+  EXPECT_NE(html.find("<tr><td>book</td><td>" + FormatFixed(book.ApIou50()) + "</td><td>" +
+                      FormatFixed(book.MeanError2d()) + "</td>"),
             std::string::npos);
   // Protocol and provenance.
   for (const char* s :

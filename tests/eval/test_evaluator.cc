@@ -167,6 +167,28 @@ TEST(Evaluator, StrictCountsDuplicatesAsFalsePositivesCenterPoseDoesNot) {
             0);
 }
 
+// Recall counts each GT once: two predictions on one GT of two, under nearest
+// matching, detect 1 of 2 (while AP, which counts both, reaches 1 at recall 1).
+TEST(Evaluator, RecallCountsEachDetectedGtOnce) {
+  const FrameAnnotation g = MakeFrame("s", 0, {Book(1, -0.15), Book(2, 0.15)});
+  const FramePrediction both_on_first =
+      MakeFramePrediction(g, {PerfectPrediction(g.objects[0], 0.9), PerfectPrediction(g.objects[0], 0.8)});
+  const CategoryReport cp = Evaluate({g}, {both_on_first}, Protocol(Protocol::kCenterPose)).categories[0];
+  EXPECT_EQ(cp.predictions.matched, 2);
+  EXPECT_EQ(cp.GtDetected(), 1);
+  ASSERT_TRUE(cp.Recall().has_value());
+  EXPECT_DOUBLE_EQ(*cp.Recall(), 0.5);
+  // One prediction per GT: both detected.
+  const FramePrediction one_each =
+      MakeFramePrediction(g, {PerfectPrediction(g.objects[0], 0.9), PerfectPrediction(g.objects[1], 0.8)});
+  EXPECT_DOUBLE_EQ(*Evaluate({g}, {one_each}, Protocol(Protocol::kStrict)).categories[0].Recall(), 1.0);
+  // No prediction: recall 0, not undefined; no GT: undefined.
+  const FramePrediction none = MakeFramePrediction(g, {});
+  EXPECT_DOUBLE_EQ(*Evaluate({g}, {none}, EvalOptions()).categories[0].Recall(), 0.0);
+  CategoryReport empty;
+  EXPECT_FALSE(empty.Recall().has_value());
+}
+
 // The AP-above-1 note names the causes that apply, with their counts.
 TEST(ReportWriters, ApAboveOneNoteNamesItsCauses) {
   const FrameAnnotation g = MakeFrame("s", 0, {Book(1, 0.0)});

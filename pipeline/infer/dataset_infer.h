@@ -18,7 +18,7 @@
 #include "pipeline/pose/pose_solver.h"
 #include "pipeline/pose/scale.h"
 
-namespace cpsim::cli {
+namespace cpsim {
 
 // The options of the per-frame pipeline (decode, pose, scale: --strategy, --dims,
 // --scale, ...) plus where the heads come from and how the dataset loop runs.
@@ -47,4 +47,8 @@ std::vector<FramePrediction> InferDatasets(const std::vector<DatasetIndex>& data
 InferSummary RunInference(const std::filesystem::path& data, const std::filesystem::path& out,
                           const InferOptions& options, bool force);
 
-}  // namespace cpsim::cli
+// True when inference with these options reads a frame's image files: heads
+// that run on the pixels (onnx:) or the depth-based scale (--scale depth).
+bool InferReadsImages(const InferOptions& infer);
+
+}  // namespace cpsim

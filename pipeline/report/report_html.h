@@ -27,9 +27,9 @@
 #include "pipeline/core/prediction.h"
 #include "pipeline/eval/evaluator.h"
 #include "pipeline/eval/records.h"
-#include "sim/cli/infer_job.h"
+#include "pipeline/infer/dataset_infer.h"
 
-namespace cpsim::cli {
+namespace cpsim {
 
 // RFC 4648 base64 (standard alphabet, '=' padding, no line breaks).
 std::string Base64Encode(std::string_view bytes);
@@ -74,15 +74,6 @@ std::string RenderHtmlPage(const HtmlPage& page);
 std::string EncodePng(const cv::Mat& image);
 std::string EncodeJpeg(const cv::Mat& image, int quality = 85);
 
-// The line every table states: "Protocol P; heads H (head seed S); strategy;
-// dims; scale; <data>" (data: e.g. "data seed 1, 20 frames per category").
-// with_pipeline false leaves out strategy and dims (tables whose rows vary them).
-std::string ProtocolLine(const EvalOptions& eval, const InferOptions& infer, const std::string& data,
-                         bool with_pipeline = true);
-
-// Fixed-point text of an optional value ("n/a" when undefined).
-std::string FormatValue(const std::optional<double>& v, int digits = 4);
-
 // Table I layout (id "table-i": per category, mean, and the paper's CenterPose
 // row from docs/reference.md#published-numbers), further metrics ("further-metrics") and counts ("counts")
 // of `report`, with `protocol_line` as the section's first paragraph.
@@ -123,4 +114,4 @@ void WriteRunHtmlReport(const std::filesystem::path& file, const EvalReport& rep
                         const std::vector<std::pair<std::string, std::string>>& provenance,
                         const std::string& protocol_line);
 
-}  // namespace cpsim::cli
+}  // namespace cpsim

@@ -12,7 +12,7 @@
 #include "pipeline/core/annotation.h"
 #include "pipeline/core/prediction.h"
 
-namespace cpsim::cli {
+namespace cpsim {
 
 // Draws the 12 edges of a projected cuboid (Objectron order); the front face
 // (+z: keypoints 2, 4, 8, 6) is drawn thicker and the top face (+y) has a
@@ -57,4 +57,4 @@ cv::Mat RenderLinePlot(const LinePlot& plot, int width = 640, int height = 420);
 // Writes an 8-bit image as PNG atomically (throws InputError on failure).
 void WritePng(const std::string& file, const cv::Mat& image);
 
-}  // namespace cpsim::cli
+}  // namespace cpsim

@@ -1,4 +1,4 @@
-#include "sim/cli/run_job.h"
+#include "sim/jobs/run_job.h"
 
 #include <chrono>
 #include <fstream>
@@ -8,69 +8,24 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/text.h"
 #include "pipeline/eval/evaluate_stored.h"
 #include "pipeline/eval/report_io.h"
-#include "sim/cli/report_html.h"
+#include "pipeline/experiment/ablation_metrics.h"
+#include "pipeline/report/report_html.h"
+#include "sim/jobs/suite.h"
 #include "sim/scene/categories.h"
 #include "sim/scene/scene_spec.h"
 
 namespace fs = std::filesystem;
 
-namespace cpsim::cli {
+namespace cpsim {
 namespace {
-
-double SecondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // A previous run folder (its marker says so) is replaced, with or without
 // --force; a folder holding anything else is refused (PrepareOutputDir).
 void PrepareRunDir(const fs::path& out, bool force) {
   PrepareOutputDir(out, force || OutputMarkerKind(out) == "run", false, "run");
-}
-
-}  // namespace
-
-std::vector<std::string> DefaultSuite() { return sim::CategoryNames(); }
-
-bool InferReadsImages(const InferOptions& infer) {
-  return infer.heads.kind == HeadSourceSpec::Kind::kOnnx || infer.scale == ScaleMethod::kDepth;
-}
-
-void RenderShownPictures(const fs::path& data, const std::vector<std::string>& folders,
-                         const std::vector<sim::SceneSpec>& scenes, long long frames, std::uint64_t seed,
-                         const RecordSet& records, int threads) {
-  CPSIM_CHECK(folders.size() == scenes.size(), "RenderShownPictures: a folder per scene");
-  std::map<std::string, std::vector<long long>> shown;
-  for (const OverlayPick& p : PickBestWorst(records)) shown[p.dataset].push_back(p.frame_index);
-  for (size_t i = 0; i < scenes.size(); ++i) {
-    const sim::SceneSpec& spec = scenes[i];
-    const auto it = shown.find(spec.name);
-    if (it == shown.end()) continue;
-    sim::RenderJobOptions r;
-    r.out = data / folders[i];
-    r.frames = frames;
-    r.seed = seed;
-    r.threads = threads;
-    r.resume = true;
-    r.only_frames = it->second;
-    r.progress = sim::ProgressMode::kNone;
-    sim::RenderDataset(spec, r);
-  }
-}
-
-namespace {
-
-std::string Join(const std::vector<std::string>& items, const std::string& sep) {
-  std::string out;
-  for (size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
-  return out;
-}
-
-std::string Num(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
 }
 
 }  // namespace
@@ -86,7 +41,7 @@ std::string RunCommandLine(const RunOptions& o) {
   cmd += " --seed " + std::to_string(i.head_options.seed);
   cmd += " --strategy " + StrategyName(i.decode.strategy) + " --dims " + DimsSourceName(i.pose.dims_source) +
          " --scale " + ScaleMethodName(i.scale);
-  if (i.scale == ScaleMethod::kHeight) cmd += " --height " + Num(i.known_height_m);
+  if (i.scale == ScaleMethod::kHeight) cmd += " --height " + FormatNumber(i.known_height_m);
   if (i.scale == ScaleMethod::kGroundTruth) cmd += " --gt-scale " + GtScaleModeName(i.gt_scale);
   cmd += " --protocol " + ProtocolName(o.eval.protocol);
   return cmd;
@@ -113,14 +68,14 @@ std::vector<std::pair<std::string, std::string>> RunProvenance(const RunOptions&
                                       std::to_string(i.head_options.input_height) + ", " +
                                       ResizeModeName(i.head_options.resize));
   p.emplace_back("decoding", StrategyName(i.decode.strategy) + ", K " + std::to_string(i.decode.top_k) +
-                                 ", vertex threshold " + Num(i.decode.vertex_threshold) +
-                                 ", keep threshold " + Num(i.decode.keep_threshold) +
+                                 ", vertex threshold " + FormatNumber(i.decode.vertex_threshold) +
+                                 ", keep threshold " + FormatNumber(i.decode.keep_threshold) +
                                  (i.decode.soft_nms ? ", soft-NMS" : ", no soft-NMS"));
   p.emplace_back("pose", "dims " + DimsSourceName(i.pose.dims_source) +
                              (i.pose.pnp.reference_post_checks ? ", reference post-checks" : ""));
   p.emplace_back("scale", ScaleMethodName(i.scale));
   p.emplace_back("evaluation",
-                 "visibility > " + Num(o.eval.visibility_threshold) + ", symmetry " +
+                 "visibility > " + FormatNumber(o.eval.visibility_threshold) + ", symmetry " +
                      (o.eval.symmetry.enabled ? std::to_string(o.eval.symmetry.rotations) + " rotations"
                                               : std::string("off")) +
                      (o.eval.require_metric_scale ? ", metric scale required" : ""));
@@ -207,4 +162,4 @@ RunResult RunMainJob(const RunOptions& o, std::ostream& log) {
   return result;
 }
 
-}  // namespace cpsim::cli
+}  // namespace cpsim

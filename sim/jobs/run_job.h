@@ -20,10 +20,11 @@
 #include "pipeline/eval/eval_options.h"
 #include "pipeline/eval/evaluator.h"
 #include "pipeline/eval/records.h"
-#include "sim/cli/infer_job.h"
+#include "pipeline/infer/dataset_infer.h"
 #include "sim/dataset/render_job.h"
+#include "sim/jobs/suite.h"
 
-namespace cpsim::cli {
+namespace cpsim {
 
 struct RunOptions {
   std::filesystem::path out = "cpsim-out";  // run folder: data/, pred/, report/
@@ -43,18 +44,6 @@ struct RunOptions {
   bool all_images = false;
 };
 
-// True when inference with these options reads a frame's image files: heads
-// that run on the pixels (onnx:) or the depth-based scale (--scale depth).
-bool InferReadsImages(const InferOptions& infer);
-
-// Renders the images of the frames the HTML report shows (PickBestWorst of
-// `records`) into the datasets data/<folders[i]> of scenes[i] (a record names
-// its dataset by scene name) that were rendered without them. What `cpsim run`
-// and `cpsim ablate` do before writing index.html.
-void RenderShownPictures(const std::filesystem::path& data, const std::vector<std::string>& folders,
-                         const std::vector<sim::SceneSpec>& scenes, long long frames, std::uint64_t seed,
-                         const RecordSet& records, int threads);
-
 // The equivalent command line of `o` (for the report's provenance).
 std::string RunCommandLine(const RunOptions& o);
 // Provenance rows of the HTML report: version, command, suite, heads, decoder,
@@ -70,9 +59,6 @@ struct RunResult {
   double html_seconds = 0.0;  // writing report/index.html (0 without html)
 };
 
-// The default suite: every built-in scene.
-std::vector<std::string> DefaultSuite();
-
 RunResult RunMainJob(const RunOptions& options, std::ostream& log);
 
-}  // namespace cpsim::cli
+}  // namespace cpsim

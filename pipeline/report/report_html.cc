@@ -1,4 +1,4 @@
-#include "sim/cli/report_html.h"
+#include "pipeline/report/report_html.h"
 
 #include <algorithm>
 #include <cctype>
@@ -12,12 +12,13 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
 #include "pipeline/core/image_io.h"
+#include "pipeline/core/text.h"
 #include "pipeline/eval/report_io.h"
-#include "sim/cli/viz.h"
+#include "pipeline/report/viz.h"
 
 namespace fs = std::filesystem;
 
-namespace cpsim::cli {
+namespace cpsim {
 
 std::string Base64Encode(std::string_view bytes) {
   static const char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -163,29 +164,6 @@ std::string EncodeJpeg(const cv::Mat& image, int quality) {
   return std::string(bytes.begin(), bytes.end());
 }
 
-std::string ProtocolLine(const EvalOptions& eval, const InferOptions& infer, const std::string& data,
-                         bool with_pipeline) {
-  std::string heads = infer.heads.ToString();
-  if (!infer.head_options.synthetic_overrides.empty())
-    heads += " [" + infer.head_options.synthetic_overrides + "]";
-  std::string line = "Protocol " + ProtocolName(eval.protocol) + "; heads " + heads + " (head seed " +
-                     std::to_string(infer.head_options.seed) + ")";
-  if (with_pipeline) {
-    line += "; strategy " + StrategyName(infer.decode.strategy) + "; dims " +
-            DimsSourceName(infer.pose.dims_source);
-  }
-  line += "; scale " + ScaleMethodName(infer.scale);
-  if (!data.empty()) line += "; " + data;
-  return line;
-}
-
-std::string FormatValue(const std::optional<double>& v, int digits) {
-  if (!v || !std::isfinite(*v)) return "n/a";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, *v);
-  return buf;
-}
-
 namespace {
 
 std::string Count(long long n) { return std::to_string(n); }
@@ -207,8 +185,8 @@ HtmlSection EvalReportSection(const EvalReport& report, const std::string& proto
       "AP at 0.5 3D IoU, mean 2D error (matched), AP at 15 degrees azimuth, AP at 10 degrees elevation";
   t1.header = {"category", "AP@0.5 3D IoU", "mean 2D error", "AP@15° azimuth", "AP@10° elevation"};
   for (const CategoryReport* c : rows) {
-    t1.rows.push_back({c->category, FormatValue(c->ApIou50()), FormatValue(c->MeanError2d()),
-                       FormatValue(c->ApAzimuth15()), FormatValue(c->ApElevation10())});
+    t1.rows.push_back({c->category, FormatFixed(c->ApIou50()), FormatFixed(c->MeanError2d()),
+                       FormatFixed(c->ApAzimuth15()), FormatFixed(c->ApElevation10())});
   }
   t1.rows.push_back(
       {"paper: CenterPose (Objectron test, mean of 9)", "0.7218", "0.0520", "0.8398", "0.8560"});
@@ -236,10 +214,10 @@ HtmlSection EvalReportSection(const EvalReport& report, const std::string& proto
                "mean ADD-S (m)"};
   for (const CategoryReport* c : rows) {
     t2.rows.push_back(
-        {c->category, FormatValue(c->metrics[kMetricIou].mean),
-         FormatValue(c->metrics[kMetricAzimuth].mean, 2), FormatValue(c->metrics[kMetricElevation].mean, 2),
-         FormatValue(c->metrics[kMetricRelDims].mean), FormatValue(c->metrics[kMetricScale].mean),
-         FormatValue(c->metrics[kMetricAdd].mean), FormatValue(c->metrics[kMetricAddS].mean)});
+        {c->category, FormatFixed(c->metrics[kMetricIou].mean),
+         FormatFixed(c->metrics[kMetricAzimuth].mean, 2), FormatFixed(c->metrics[kMetricElevation].mean, 2),
+         FormatFixed(c->metrics[kMetricRelDims].mean), FormatFixed(c->metrics[kMetricScale].mean),
+         FormatFixed(c->metrics[kMetricAdd].mean), FormatFixed(c->metrics[kMetricAddS].mean)});
   }
   s.tables.push_back(std::move(t2));
 
@@ -385,7 +363,7 @@ HtmlSection OverlaySection(const RecordSet& records, const std::vector<DatasetIn
   t.header = {"category", "pick", "dataset", "frame", "prediction", "outcome", "3D IoU"};
   for (const auto& p : picks) {
     t.rows.push_back({p.category, p.best ? "best" : "worst", p.dataset, std::to_string(p.frame_index),
-                      std::to_string(p.prediction_index), p.outcome, FormatValue(p.iou, 3)});
+                      std::to_string(p.prediction_index), p.outcome, FormatFixed(p.iou, 3)});
   }
   s.tables.push_back(std::move(t));
   HtmlImage im;
@@ -419,4 +397,4 @@ void WriteRunHtmlReport(const fs::path& file, const EvalReport& report, const Re
   WriteFileAtomic(file, RenderHtmlPage(page));
 }
 
-}  // namespace cpsim::cli
+}  // namespace cpsim

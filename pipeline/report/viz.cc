@@ -1,4 +1,4 @@
-#include "sim/cli/viz.h"
+#include "pipeline/report/viz.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +12,7 @@
 #include "pipeline/core/fs_util.h"
 #include "pipeline/eval/iou3d.h"
 
-namespace cpsim::cli {
+namespace cpsim {
 namespace {
 
 const cv::Scalar kGreen(60, 200, 60);
@@ -254,4 +254,4 @@ void WritePng(const std::string& file, const cv::Mat& image) {
   WriteFileAtomic(file, std::string(bytes.begin(), bytes.end()));
 }
 
-}  // namespace cpsim::cli
+}  // namespace cpsim

@@ -1,4 +1,4 @@
-#include "sim/cli/infer_job.h"
+#include "pipeline/infer/dataset_infer.h"
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -15,7 +15,7 @@
 
 namespace fs = std::filesystem;
 
-namespace cpsim::cli {
+namespace cpsim {
 
 void InferOptions::Check() const {
   head_options.Check();
@@ -153,4 +153,8 @@ InferSummary RunInference(const fs::path& data, const fs::path& out, const Infer
   return summary;
 }
 
-}  // namespace cpsim::cli
+bool InferReadsImages(const InferOptions& infer) {
+  return infer.heads.kind == HeadSourceSpec::Kind::kOnnx || infer.scale == ScaleMethod::kDepth;
+}
+
+}  // namespace cpsim
