@@ -1,10 +1,14 @@
 #include "pipeline/core/fs_util.h"
 
+#include <signal.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
-
+#include <charconv>
+#include <chrono>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <system_error>
 #include <vector>
@@ -16,11 +20,52 @@ namespace fs = std::filesystem;
 
 namespace cpsim {
 
+namespace {
+
+// This machine's name as temporaries carry it.
+std::string TemporaryHostTag() {
+  char buf[256] = {0};
+  std::string host = ::gethostname(buf, sizeof(buf) - 1) == 0 ? std::string(buf) : std::string();
+  for (char& c : host) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '_')
+      c = '_';  // no '-': the pid follows the last one
+  }
+  return host.empty() ? std::string("localhost") : host.substr(0, 64);
+}
+
+}  // namespace
+
 fs::path TempPathFor(const fs::path& file) {
-  return file.parent_path() / (file.filename().string() + ".tmp-" + std::to_string(::getpid()));
+  static const std::string host = TemporaryHostTag();
+  return file.parent_path() / (file.filename().string() + ".tmp-" + host + "-" + std::to_string(::getpid()));
 }
 
 bool IsTempName(const std::string& name) { return name.find(".tmp-") != std::string::npos; }
+
+bool IsStaleTemporary(const fs::path& file, std::chrono::seconds other_host_age) {
+  const std::string name = file.filename().string();
+  const size_t at = name.rfind(".tmp-");
+  if (at == std::string::npos) return false;
+  const std::string tag = name.substr(at + 5);
+  const size_t dash = tag.rfind('-');
+  if (dash == std::string::npos) return true;  // "<file>.tmp-<pid>": written by an older cpsim
+  const std::string host = tag.substr(0, dash), pid_text = tag.substr(dash + 1);
+  long long pid = 0;
+  const auto [end, err] = std::from_chars(pid_text.data(), pid_text.data() + pid_text.size(), pid);
+  const bool pid_ok = err == std::errc() && end == pid_text.data() + pid_text.size() && pid > 0 &&
+                      pid <= std::numeric_limits<pid_t>::max();
+  if (pid_ok && host == TemporaryHostTag()) {
+    // Its writer, if still running, is writing it now (another shard in a shared folder).
+    const bool alive = ::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM;
+    return !alive;
+  }
+  // Another machine's (a shared folder on a network file system): its process
+  // cannot be asked, so only a temporary left long ago is stale.
+  std::error_code ec;
+  const auto written = fs::last_write_time(file, ec);
+  if (ec) return false;
+  return fs::file_time_type::clock::now() - written > other_host_age;
+}
 
 void WriteAtomicWith(const fs::path& file, const std::function<void(const fs::path& tmp)>& write) {
   std::error_code ec;
@@ -276,11 +321,11 @@ void PrepareOutputDir(const fs::path& dir, bool force, bool resume, const std::s
         }
       }
     }
-    // Remove temporaries left by an interrupted run.
+    // Remove temporaries left by an interrupted run, never those of a running
+    // writer (another shard rendering into the same folder).
     std::vector<fs::path> stale;
     for (const auto& entry : fs::recursive_directory_iterator(dir, ec)) {
-      if (entry.is_regular_file() && IsTempName(entry.path().filename().string()))
-        stale.push_back(entry.path());
+      if (entry.is_regular_file() && IsStaleTemporary(entry.path())) stale.push_back(entry.path());
     }
     for (const auto& p : stale) fs::remove(p, ec);
   }

@@ -2,6 +2,7 @@
 // interrupted run never leaves a partial file under a final name.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -10,7 +11,7 @@
 
 namespace cpsim {
 
-// Writes `bytes` to `file` atomically: `<file>.tmp-<pid>` then rename(2).
+// Writes `bytes` to `file` atomically: TempPathFor(file) then rename(2).
 // Creates parent folders. Throws InputError if the folder is not writable.
 void WriteFileAtomic(const std::filesystem::path& file, const std::string& bytes);
 
@@ -19,8 +20,18 @@ void WriteFileAtomic(const std::filesystem::path& file, const std::string& bytes
 void WriteAtomicWith(const std::filesystem::path& file,
                      const std::function<void(const std::filesystem::path& tmp)>& write);
 
-// Temporary name used by the atomic writers for `file` (same folder).
+// Temporary name used by the atomic writers for `file` (same folder):
+// `<file>.tmp-<host>-<pid>` (host: gethostname, characters other than
+// [A-Za-z0-9._] as '_').
 std::filesystem::path TempPathFor(const std::filesystem::path& file);
+// Whether the temporary `file` (IsTempName) was left by a writer that is gone,
+// so that an output folder's preparation may remove it: one of this machine
+// whose process no longer runs, one of another machine older than
+// `other_host_age`, or one in the older `<file>.tmp-<pid>` form. A running
+// writer's temporary (another shard rendering into the same folder) is never
+// stale.
+bool IsStaleTemporary(const std::filesystem::path& file,
+                      std::chrono::seconds other_host_age = std::chrono::hours(24));
 // True iff `name` is one of cpsim's temporary names (left behind by a kill).
 bool IsTempName(const std::string& name);
 

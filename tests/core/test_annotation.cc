@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <fstream>
 
 #include "pipeline/core/annotation.h"
@@ -120,6 +123,48 @@ TEST(DatasetIndex, OpensCompleteAndRejectsIncomplete) {
   EXPECT_EQ(full.frames.size(), 2u);
   EXPECT_EQ(full.ReadFrame(1).frame_index, 1);
   EXPECT_EQ(FrameStem(42), "000042");
+}
+
+// Shards rendering into one shared folder: preparing it (--resume) removes only
+// the temporaries whose writer is gone, never a running writer's.
+TEST(FsUtil, PreparingAFolderKeepsARunningWritersTemporaries) {
+  namespace fs = std::filesystem;
+  const auto dir = testing::TestTempDir() / "shared";
+  PrepareOutputDir(dir, false, false, "dataset");
+  fs::create_directories(dir / "frames");
+  // This process is a running writer: its temporary's name carries this host and pid.
+  const fs::path mine = TempPathFor(dir / "frames" / "000001.png");
+  const std::string name = mine.filename().string();
+  const size_t tag = name.rfind(".tmp-") + 5, dash = name.rfind('-');
+  ASSERT_GT(dash, tag);
+  const std::string host = name.substr(tag, dash - tag);
+  EXPECT_EQ(name.substr(dash + 1), std::to_string(::getpid()));
+  // A writer of this host that is gone: a child that has exited.
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  ::waitpid(child, nullptr, 0);
+  const fs::path gone = dir / "frames" / ("000002.png.tmp-" + host + "-" + std::to_string(child));
+  const fs::path other_fresh = dir / "frames" / "000003.png.tmp-othermachine-12";
+  const fs::path other_old = dir / "frames" / "000004.png.tmp-othermachine-13";
+  const fs::path old_form = dir / "frames" / "000005.png.tmp-14";
+  for (const fs::path& p : {mine, gone, other_fresh, other_old, old_form}) {
+    std::ofstream(p) << "partial";
+    ASSERT_TRUE(fs::exists(p)) << p;
+  }
+  fs::last_write_time(other_old, fs::file_time_type::clock::now() - std::chrono::hours(48));
+  EXPECT_FALSE(IsStaleTemporary(mine));
+  EXPECT_TRUE(IsStaleTemporary(gone));
+  EXPECT_FALSE(IsStaleTemporary(other_fresh));
+  EXPECT_TRUE(IsStaleTemporary(other_old));
+  EXPECT_TRUE(IsStaleTemporary(other_fresh, std::chrono::seconds(-1)));  // any age counts as old
+  EXPECT_TRUE(IsStaleTemporary(old_form));
+  PrepareOutputDir(dir, false, true, "dataset");
+  EXPECT_TRUE(fs::exists(mine));
+  EXPECT_FALSE(fs::exists(gone));
+  EXPECT_TRUE(fs::exists(other_fresh));
+  EXPECT_FALSE(fs::exists(other_old));
+  EXPECT_FALSE(fs::exists(old_form));
 }
 
 TEST(FsUtil, OutputDirNeedsForce) {
