@@ -336,9 +336,9 @@ TEST(DataSafety, PathsFromDataStayInsideTheirFolder) {
        RenderScene(),
        {"s.yaml:2:", "'name'"}},
       {"scene_name_absolute",
-       Scene("version: 1\nname: /tmp/x\ncategory: mug\n"),
+       Scene("version: 1\nname: /tmp/x\ncategory: mug\n"),  // path-check: allow
        RenderScene(),
-       {"s.yaml:2:", "'name'"}},  // path-check: allow
+       {"s.yaml:2:", "'name'"}},
       {"scene_name_with_slash",
        Scene("version: 1\nname: a/b\ncategory: mug\n"),
        RenderScene(),
@@ -376,8 +376,9 @@ TEST(DataSafety, PathsFromDataStayInsideTheirFolder) {
        With(InferOracle(), {"--scale", "depth"}),
        {kFrame, "image.depth"}},
       {"asset_climbs",
-       Scene("version: 1\ncategory: mug\nmaterials: {images: [../../../../etc/passwd]}\n"),
-       RenderScene(),  // path-check: allow
+       Scene("version: 1\ncategory: mug\n"
+             "materials: {images: [../../../../etc/passwd]}\n"),  // path-check: allow
+       RenderScene(),
        {"s.yaml:3:", "materials.images", "inside the scene's folder"}},
       {"asset_symlink_leads_out",
        All({Symlink("/etc/passwd", "tex.png"),
