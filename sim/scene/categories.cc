@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <sstream>
 
 #include "pipeline/core/error.h"
 #include "sim/scene/geometry.h"
@@ -39,10 +40,11 @@ Symmetry ContinuousY(int training_rotations) {
   return s;
 }
 
-std::vector<CategoryInfo> MakeCategories() {
+// The table of the category models (docs/categories.md), one function per
+// category; MakeCategories lists them in CategoryNames() order.
+CategoryInfo BikeInfo() {
   using MS = MaterialStyle;
-  std::vector<CategoryInfo> c;
-  c.push_back(CategoryInfo{
+  return CategoryInfo{
       "bike",
       "two torus wheels (tyre, rim, spokes, hubs) and a capsule-tube diamond frame with fork, seat, stem, "
       "handlebar and crankset; length along z, front wheel at +z",
@@ -56,8 +58,12 @@ std::vector<CategoryInfo> MakeCategories() {
       {{"frame", MS::kRandom}, {"tyre", MS::kDark}, {"metal", MS::kMetal}, {"saddle", MS::kDark}},
       NoSymmetry(),
       Vec3(0.55, 1.0, 1.34),
-      ""});
-  c.push_back(CategoryInfo{
+      ""};
+}
+
+CategoryInfo BookInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{
       "book",
       "page block between two cover boards and a spine (boxes); lying flat (long side along x, spine at -z) "
       "or "
@@ -70,22 +76,29 @@ std::vector<CategoryInfo> MakeCategories() {
       {{"cover", MS::kRandom}, {"pages", MS::kPaper}},
       NoSymmetry(),
       Vec3(11.0, 1.0, 8.5),
-      ""});
-  c.push_back(
-      CategoryInfo{"bottle",
-                   "cylindrical body, frustum shoulder, cylindrical neck and cap, axis y",
-                   {P("body_radius", 0.025, 0.05, 0.01, 0.2, "m", "radius of the body"),
-                    P("body_height", 0.1, 0.22, 0.03, 0.6, "m", "height of the cylindrical body"),
-                    P("shoulder_height", 0.015, 0.05, 0.005, 0.2, "m", "height of the frustum shoulder"),
-                    P("neck_radius_fraction", 0.3, 0.5, 0.1, 0.9, "ratio", "neck radius / body radius"),
-                    P("neck_height", 0.01, 0.05, 0.002, 0.2, "m", "height of the neck below the cap"),
-                    P("cap_height", 0.01, 0.025, 0.002, 0.08, "m", "height of the cap"),
-                    P("cap_radius_fraction", 1.05, 1.25, 1.0, 1.6, "ratio", "cap radius / neck radius")},
-                   {{"body", MS::kLabel}, {"cap", MS::kRandom}},
-                   ContinuousY(12),
-                   Vec3(0.31, 1.0, 0.27),
-                   ""});
-  c.push_back(CategoryInfo{
+      ""};
+}
+
+CategoryInfo BottleInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{"bottle",
+                      "cylindrical body, frustum shoulder, cylindrical neck and cap, axis y",
+                      {P("body_radius", 0.025, 0.05, 0.01, 0.2, "m", "radius of the body"),
+                       P("body_height", 0.1, 0.22, 0.03, 0.6, "m", "height of the cylindrical body"),
+                       P("shoulder_height", 0.015, 0.05, 0.005, 0.2, "m", "height of the frustum shoulder"),
+                       P("neck_radius_fraction", 0.3, 0.5, 0.1, 0.9, "ratio", "neck radius / body radius"),
+                       P("neck_height", 0.01, 0.05, 0.002, 0.2, "m", "height of the neck below the cap"),
+                       P("cap_height", 0.01, 0.025, 0.002, 0.08, "m", "height of the cap"),
+                       P("cap_radius_fraction", 1.05, 1.25, 1.0, 1.6, "ratio", "cap radius / neck radius")},
+                      {{"body", MS::kLabel}, {"cap", MS::kRandom}},
+                      ContinuousY(12),
+                      Vec3(0.31, 1.0, 0.27),
+                      ""};
+}
+
+CategoryInfo CameraInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{
       "camera",
       "box body, cylindrical lens barrel with front glass and metal ring along +z, viewfinder box and "
       "shutter "
@@ -102,17 +115,25 @@ std::vector<CategoryInfo> MakeCategories() {
       {{"body", MS::kRandom}, {"lens", MS::kDark}, {"metal", MS::kMetal}},
       NoSymmetry(),
       Vec3(1.83, 1.0, 0.5),
-      ""});
-  c.push_back(CategoryInfo{"cereal_box",
-                           "one box with label art",
-                           {P("width", 0.14, 0.3, 0.03, 0.6, "m", "size along x (front face width)"),
-                            P("height", 0.2, 0.4, 0.05, 0.8, "m", "size along y"),
-                            P("depth", 0.04, 0.1, 0.01, 0.3, "m", "size along z")},
-                           {{"box", MS::kLabel}},
-                           NoSymmetry(),
-                           Vec3(0.75, 1.0, 0.25),
-                           ""});
-  c.push_back(CategoryInfo{
+      ""};
+}
+
+CategoryInfo CerealBoxInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{"cereal_box",
+                      "one box with label art",
+                      {P("width", 0.14, 0.3, 0.03, 0.6, "m", "size along x (front face width)"),
+                       P("height", 0.2, 0.4, 0.05, 0.8, "m", "size along y"),
+                       P("depth", 0.04, 0.1, 0.01, 0.3, "m", "size along z")},
+                      {{"box", MS::kLabel}},
+                      NoSymmetry(),
+                      Vec3(0.75, 1.0, 0.25),
+                      ""};
+}
+
+CategoryInfo ChairInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{
       "chair",
       "box seat, box back tilted about x, four splayed cylinder legs; front +z",
       {P("seat_width", 0.38, 0.55, 0.2, 1.0, "m", "seat size along x"),
@@ -127,19 +148,27 @@ std::vector<CategoryInfo> MakeCategories() {
       {{"seat", MS::kRandom}, {"legs", MS::kRandom}},
       NoSymmetry(4),
       Vec3(0.47, 1.0, 0.57),
-      ""});
-  c.push_back(
-      CategoryInfo{"cup",
-                   "frustum (narrower at the bottom) with a torus rim and a dark inside disk; no handle",
-                   {P("top_radius", 0.03, 0.05, 0.01, 0.2, "m", "outer radius at the rim"),
-                    P("bottom_radius_fraction", 0.6, 0.95, 0.3, 1.0, "ratio", "bottom radius / top radius"),
-                    P("height", 0.06, 0.14, 0.02, 0.4, "m", "height of the frustum"),
-                    P("rim_radius", 0.0015, 0.004, 0.0005, 0.01, "m", "torus rim tube radius")},
-                   {{"body", MS::kRandom}, {"inside", MS::kInside}},
-                   ContinuousY(12),
-                   Vec3(0.82, 1.0, 0.82),
-                   ""});
-  c.push_back(CategoryInfo{
+      ""};
+}
+
+CategoryInfo CupInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{
+      "cup",
+      "frustum (narrower at the bottom) with a torus rim and a dark inside disk; no handle",
+      {P("top_radius", 0.03, 0.05, 0.01, 0.2, "m", "outer radius at the rim"),
+       P("bottom_radius_fraction", 0.6, 0.95, 0.3, 1.0, "ratio", "bottom radius / top radius"),
+       P("height", 0.06, 0.14, 0.02, 0.4, "m", "height of the frustum"),
+       P("rim_radius", 0.0015, 0.004, 0.0005, 0.01, "m", "torus rim tube radius")},
+      {{"body", MS::kRandom}, {"inside", MS::kInside}},
+      ContinuousY(12),
+      Vec3(0.82, 1.0, 0.82),
+      ""};
+}
+
+CategoryInfo MugInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{
       "mug",
       "cylinder with a torus rim, a dark inside disk and a torus handle on the +x side",
       {P("body_radius", 0.035, 0.05, 0.01, 0.2, "m", "outer radius of the body"),
@@ -153,8 +182,12 @@ std::vector<CategoryInfo> MakeCategories() {
       {{"body", MS::kRandom}, {"inside", MS::kInside}},
       NoSymmetry(),
       std::nullopt,
-      ""});
-  c.push_back(CategoryInfo{
+      ""};
+}
+
+CategoryInfo LaptopInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{
       "laptop",
       "box base with keyboard quad, box lid with screen quad rotated about the back top edge of the base by "
       "the hinge angle (0 = closed, 90 = upright)",
@@ -167,8 +200,12 @@ std::vector<CategoryInfo> MakeCategories() {
       {{"shell", MS::kMetal}, {"screen", MS::kDark}, {"keyboard", MS::kDark}},
       NoSymmetry(),
       Vec3(1.67, 1.0, 1.19),
-      ""});
-  c.push_back(CategoryInfo{
+      ""};
+}
+
+CategoryInfo ShoeInfo() {
+  using MS = MaterialStyle;
+  return CategoryInfo{
       "shoe",
       "triangle mesh asset (sole, heel, upper, toe cap) scaled per axis to the sampled length, width and "
       "height; toe at +z",
@@ -178,8 +215,12 @@ std::vector<CategoryInfo> MakeCategories() {
       {{"upper", MS::kFabric}, {"sole", MS::kRubber}, {"toe", MS::kRandom}, {"heel", MS::kRubber}},
       NoSymmetry(),
       Vec3(0.96, 1.0, 2.57),
-      "shoe.obj"});
-  return c;
+      "shoe.obj"};
+}
+
+std::vector<CategoryInfo> MakeCategories() {
+  return {BikeInfo(),  BookInfo(), BottleInfo(), CameraInfo(), CerealBoxInfo(),
+          ChairInfo(), CupInfo(),  MugInfo(),    LaptopInfo(), ShoeInfo()};
 }
 
 const std::vector<CategoryInfo>& Categories() {
@@ -432,11 +473,12 @@ void BuildLaptop(const ShapeValues& v, ObjectInstance* o) {
   o->attributes["hinge_angle_deg"] = V(v, "hinge_angle_deg");
 }
 
-bool BuildShoe(const ShapeValues& v, const std::shared_ptr<const MeshAsset>& mesh, ObjectInstance* o,
-               std::string* why_not) {
+// kOk, or kMissingMesh / kDegenerateMesh with `message` saying why.
+BuildStatus BuildShoe(const ShapeValues& v, const std::shared_ptr<const MeshAsset>& mesh, ObjectInstance* o,
+                      std::string* message) {
   if (!mesh || mesh->parts.empty()) {
-    *why_not = "the shoe model needs a mesh asset with at least one part";
-    return false;
+    *message = "the shoe model needs a mesh asset with at least one part";
+    return BuildStatus::kMissingMesh;
   }
   Aabb local;
   for (const auto& part : mesh->parts) {
@@ -444,8 +486,8 @@ bool BuildShoe(const ShapeValues& v, const std::shared_ptr<const MeshAsset>& mes
   }
   const Vec3 size = local.Size();
   if (local.Empty() || !(size.minCoeff() > 0.0)) {
-    *why_not = "the shoe mesh '" + mesh->name + "' has zero extent along an axis";
-    return false;
+    *message = "the shoe mesh '" + mesh->name + "' has zero extent along an axis";
+    return BuildStatus::kDegenerateMesh;
   }
   const double len = V(v, "length");
   const Vec3 target(len * V(v, "width_ratio"), len * V(v, "height_ratio"), len);
@@ -460,7 +502,15 @@ bool BuildShoe(const ShapeValues& v, const std::shared_ptr<const MeshAsset>& mes
     o->parts.push_back(p);
   }
   o->attributes["mesh"] = mesh->name;
-  return true;
+  return BuildStatus::kOk;
+}
+
+// A failed result with `status` and `message` (no object).
+BuildResult BuildFailure(BuildStatus status, std::string message) {
+  BuildResult r;
+  r.status = status;
+  r.message = std::move(message);
+  return r;
 }
 
 }  // namespace
@@ -485,6 +535,38 @@ std::string MaterialStyleName(MaterialStyle style) {
       return "inside";
   }
   return "?";
+}
+
+std::string BuildStatusName(BuildStatus status) {
+  switch (status) {
+    case BuildStatus::kNotRun:
+      return "not_run";
+    case BuildStatus::kOk:
+      return "ok";
+    case BuildStatus::kUnknownCategory:
+      return "unknown_category";
+    case BuildStatus::kMissingParameter:
+      return "missing_parameter";
+    case BuildStatus::kMissingMesh:
+      return "missing_mesh";
+    case BuildStatus::kDegenerateMesh:
+      return "degenerate_mesh";
+    case BuildStatus::kDegenerateCuboid:
+      return "degenerate_cuboid";
+  }
+  return "not_run";
+}
+
+std::string BuildResult::ToString() const {
+  std::ostringstream os;
+  os.precision(9);
+  os << "BuildResult(status=" << BuildStatusName(status);
+  if (ok()) {
+    os << ", category=" << object.category << ", parts=" << object.parts.size() << ", dims=["
+       << object.dims.x() << ", " << object.dims.y() << ", " << object.dims.z() << "]";
+  }
+  os << ", message='" << message << "')";
+  return os.str();
 }
 
 const ShapeParamInfo* CategoryInfo::FindParam(const std::string& param) const {
@@ -544,19 +626,17 @@ void CenterOnCuboid(ObjectInstance* object) {
 
 BuildResult BuildCategoryObject(const std::string& category, const ShapeValues& values,
                                 const std::shared_ptr<const MeshAsset>& mesh) {
-  BuildResult result;
   const CategoryInfo* info = FindCategory(category);
-  if (info == nullptr) {
-    result.why_not = "unknown category '" + category + "'";
-    return result;
-  }
+  if (info == nullptr)
+    return BuildFailure(BuildStatus::kUnknownCategory, "unknown category '" + category + "'");
   for (const ShapeParamInfo& p : info->params) {
     const auto it = values.find(p.name);
     if (it == values.end() || !std::isfinite(it->second)) {
-      result.why_not = "shape parameter '" + p.name + "' of '" + category + "' is missing or not finite";
-      return result;
+      return BuildFailure(BuildStatus::kMissingParameter,
+                          "shape parameter '" + p.name + "' of '" + category + "' is missing or not finite");
     }
   }
+  BuildResult result;
   ObjectInstance& o = result.object;
   o.category = category;
   o.symmetry = info->symmetry;
@@ -583,14 +663,17 @@ BuildResult BuildCategoryObject(const std::string& category, const ShapeValues& 
   else if (category == "laptop")
     BuildLaptop(values, &o);
   else if (category == "shoe") {
-    if (!BuildShoe(values, mesh, &o, &result.why_not)) return result;
+    std::string message;
+    const BuildStatus status = BuildShoe(values, mesh, &o, &message);
+    if (status != BuildStatus::kOk) return BuildFailure(status, std::move(message));
   }
   CenterOnCuboid(&o);
   if (!AllFinite(o.dims) || !(o.dims.minCoeff() > 0.0)) {
-    result.why_not = "the '" + category + "' model produced a degenerate cuboid";
-    return result;
+    return BuildFailure(BuildStatus::kDegenerateCuboid,
+                        "the '" + category + "' model produced a degenerate cuboid");
   }
-  result.ok = true;
+  result.status = BuildStatus::kOk;
+  result.message = "ok";
   return result;
 }
 

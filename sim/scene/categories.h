@@ -111,11 +111,30 @@ struct MeshAsset {
   std::vector<Part> parts;
 };
 
+// Why a category model was or was not built.
+enum class BuildStatus {
+  kNotRun,            // nothing built yet (a default-constructed result)
+  kOk,                // `object` holds the model
+  kUnknownCategory,   // not one of CategoryNames()
+  kMissingParameter,  // a shape parameter of the category is missing or not finite
+  kMissingMesh,       // a mesh-based category (shoe) without a mesh asset with parts
+  kDegenerateMesh,    // the mesh asset has zero extent along an axis
+  kDegenerateCuboid,  // the parts' bounds are not a finite box of positive size
+};
+// "not_run", "ok", "unknown_category", "missing_parameter", "missing_mesh",
+// "degenerate_mesh", "degenerate_cuboid".
+std::string BuildStatusName(BuildStatus status);
+
 // Result of building a category model.
 struct BuildResult {
-  bool ok = false;
-  std::string why_not;  // set when !ok (a missing value, a missing mesh)
-  ObjectInstance object;
+  BuildStatus status = BuildStatus::kNotRun;
+  // "ok", or one line saying why not (which parameter, which mesh).
+  std::string message = "not run";
+  ObjectInstance object;  // the model when ok()
+
+  bool ok() const { return status == BuildStatus::kOk; }
+  // One line: status, (when ok) category, number of parts and cuboid dims, message.
+  std::string ToString() const;
 };
 
 // Builds one object of `category` from parameter values (every parameter of the

@@ -420,6 +420,420 @@ bool InView(const Intrinsics& k, const Rigid3& world_from_object, const Vec3& di
   return true;
 }
 
+// ---------------------------------------------------------------- frame sections
+
+// SampleFrameWithReport draws each section below from its own streams
+// (sampler.h); the order and number of the draws within each stream are part
+// of the sampled scenes, so a change here changes every frame.
+
+// What every section of one frame reads.
+struct FrameContext {
+  const SceneSpec& spec;
+  const CategoryInfo& info;
+  Intrinsics k;
+  Streams stream;
+  std::uint64_t key;  // the frame index (orbit) or the sequence index (sequence)
+};
+
+// The targets in their cuboid frames, with their layout draws (one per target).
+struct TargetDraws {
+  std::vector<double> yaws, gaps, depths;
+  std::vector<ObjectInstance> objects;
+};
+
+// Targets: count, yaws, gaps and depth offsets ("target_layout"), then the
+// shape of each ("target_shape").
+TargetDraws SampleTargets(const FrameContext& f, SampleReport& report) {
+  const SceneSpec& spec = f.spec;
+  TargetDraws t;
+  Rng layout = f.stream("target_layout", f.key);
+  const long long n_targets = UniformCount(layout, spec.targets.count);
+  for (long long i = 0; i < n_targets; ++i) {
+    t.yaws.push_back(spec.targets.yaw_deg.Sample(layout) * kDeg);
+    t.gaps.push_back(spec.targets.gap.Sample(layout));
+    t.depths.push_back(spec.targets.depth_offset.Sample(layout));
+  }
+  report.targets_requested = static_cast<int>(n_targets);
+  for (long long i = 0; i < n_targets; ++i) {
+    Rng rng = f.stream("target_shape", f.key, static_cast<std::uint64_t>(i));
+    const ShapeValues values = SampleShape(f.info, spec.shape, rng);
+    BuildResult built = BuildCategoryObject(spec.category, values, spec.assets.mesh);
+    CPSIM_CHECK(built.ok(), "category model failed on checked parameters: " + built.message);
+    t.objects.push_back(std::move(built.object));
+  }
+  return t;
+}
+
+// The cameras of a frame: this frame's, a reference one (the layout's view
+// direction), the ones checked for occlusion and the centres to keep clear.
+struct CameraSet {
+  CameraPlacement camera, reference;
+  std::vector<CameraPlacement> checked;
+  std::vector<Vec3> keep_clear;
+  double clearance = 0.0;  // camera.clearance, plus the largest step between checked cameras
+};
+
+// Orbit mode ("camera"): viewpoints drawn until one is exact, at most 16.
+CameraSet SampleOrbitCamera(const FrameContext& f, const Rigid3& world_from_primary, const Vec3& primary_dims,
+                            SampleReport& report) {
+  const SceneSpec& spec = f.spec;
+  const Intrinsics& k = f.k;
+  Rng cam_rng = f.stream("camera", f.key);
+  CameraSet c;
+  c.clearance = spec.camera.clearance;
+  Viewpoint v{};
+  for (int attempt = 0; attempt < 16; ++attempt) {
+    v.az_deg = spec.camera.azimuth_deg.Sample(cam_rng);
+    v.el_deg = spec.camera.elevation_deg.Sample(cam_rng);
+    v.fraction = spec.camera.height_fraction.Sample(cam_rng);
+    v.jitter = Vec2(cam_rng.Uniform(-1.0, 1.0) * spec.camera.center_jitter * k.width,
+                    cam_rng.Uniform(-1.0, 1.0) * spec.camera.center_jitter * k.height);
+    c.camera = PlaceCamera(k, world_from_primary, primary_dims, v.az_deg, v.el_deg, v.fraction, v.jitter,
+                           c.clearance);
+    // With targets.in_view the primary target must be detectable too: a wide
+    // object (bike, laptop) at a large height fraction can overflow the
+    // portrait frame's width, so such a draw is redrawn.
+    if (c.camera.exact && (!spec.targets.in_view || InView(k, world_from_primary, primary_dims, {c.camera})))
+      break;
+  }
+  report.requested_height_fraction = v.fraction;
+  c.reference = c.camera;
+  c.keep_clear.push_back(c.camera.center);
+  c.checked.push_back(c.camera);
+  return c;
+}
+
+// Sequence mode ("camera": the trajectory): this frame's camera, the middle one
+// as the reference, and up to kMaxCheckedCameras evenly spaced checked ones.
+CameraSet SampleSequenceCameras(const FrameContext& f, long long frame_in_sequence,
+                                const Rigid3& world_from_primary, const Vec3& primary_dims,
+                                SampleReport& report) {
+  const SceneSpec& spec = f.spec;
+  const Intrinsics& k = f.k;
+  const long long n_frames = spec.camera.sequence.frames;
+  Rng cam_rng = f.stream("camera", f.key);
+  CameraSet c;
+  c.clearance = spec.camera.clearance;
+  const Trajectory traj = SampleTrajectory(cam_rng, spec.camera);
+  auto at = [&](double t) {
+    const Viewpoint v = traj.At(t, k);
+    return PlaceCamera(k, world_from_primary, primary_dims, v.az_deg, v.el_deg, v.fraction, v.jitter,
+                       c.clearance);
+  };
+  const double t_frame = static_cast<double>(frame_in_sequence) / static_cast<double>(n_frames - 1);
+  c.camera = at(t_frame);
+  report.requested_height_fraction = traj.At(t_frame, k).fraction;
+  c.reference = at(0.5);
+  const int n_check = static_cast<int>(std::min<long long>(n_frames, kMaxCheckedCameras));
+  for (int i = 0; i < n_check; ++i) c.checked.push_back(at(static_cast<double>(i) / (n_check - 1)));
+  double step = 0.0;
+  if (n_check < n_frames) {
+    for (int i = 1; i < n_check; ++i)
+      step = std::max(step, (c.checked[i].center - c.checked[i - 1].center).norm());
+  }
+  c.clearance += step;
+  for (const CameraPlacement& p : c.checked) c.keep_clear.push_back(p.center);
+  c.keep_clear.push_back(c.camera.center);
+  return c;
+}
+
+// The primary target (already posed) and targets 1.. beside it, alternately
+// right and left of the view direction; a target not clear of the cameras and
+// the placed objects (or, with targets.in_view, not in view) is left out.
+std::vector<Placed> PlaceTargets(const FrameContext& f, TargetDraws& targets, const CameraSet& cams,
+                                 const Vec3& h, const Vec3& lateral, SampleReport& report) {
+  const Vec3 primary_dims = targets.objects[0].dims;
+  std::vector<Placed> placed;
+  placed.push_back({targets.objects[0], f.info.material_slots, 0});
+  double extent[2] = {HorizontalRadius(primary_dims), HorizontalRadius(primary_dims)};
+  const auto n_targets = static_cast<long long>(targets.objects.size());
+  for (long long i = 1; i < n_targets; ++i) {
+    ObjectInstance& o = targets.objects[static_cast<size_t>(i)];
+    const int side = i % 2 == 1 ? 0 : 1;
+    const double r = HorizontalRadius(o.dims);
+    const double offset = extent[side] + targets.gaps[static_cast<size_t>(i)] + r;
+    const Vec3 p = (side == 0 ? 1.0 : -1.0) * offset * lateral + targets.depths[static_cast<size_t>(i)] * h;
+    const Rigid3 pose = Upright(targets.yaws[static_cast<size_t>(i)], p.x(), p.z(), o.dims);
+    if (!ClearOfCameras(pose, o.dims, cams.keep_clear, cams.clearance) ||
+        !ClearOfObjects(pose, o.dims, placed))
+      continue;
+    if (f.spec.targets.in_view) {
+      std::vector<CameraPlacement> views = cams.checked;
+      views.push_back(cams.camera);
+      if (!InView(f.k, pose, o.dims, views)) continue;
+    }
+    extent[side] = offset + r;
+    o.world_from_object = pose;
+    placed.push_back({o, f.info.material_slots, static_cast<std::uint64_t>(i)});
+  }
+  report.targets_placed = static_cast<int>(placed.size());
+  return placed;
+}
+
+// Distractor j in its cuboid frame ("distractor_shape"): a model of another
+// category scaled to the drawn height, or a plain primitive.
+Placed SampleDistractor(const FrameContext& f, long long j, const Vec3& primary_dims) {
+  const SceneSpec& spec = f.spec;
+  const DistractorOptions& dopt = spec.distractors;
+  Rng shape_rng = f.stream("distractor_shape", f.key, static_cast<std::uint64_t>(j));
+  const double height = dopt.height_fraction.Sample(shape_rng) * primary_dims.y();
+  const bool as_category = !dopt.categories.empty() && shape_rng.Uniform() < dopt.category_probability;
+  Placed d;
+  d.material_id = 1000 + static_cast<std::uint64_t>(j);
+  if (as_category) {
+    const std::string& cat = PickUniform(shape_rng, dopt.categories);
+    const CategoryInfo& dinfo = GetCategory(cat);
+    const ShapeValues values = SampleShape(dinfo, {}, shape_rng);
+    const auto mesh_it = spec.assets.distractor_meshes.find(cat);
+    BuildResult built = BuildCategoryObject(
+        cat, values, mesh_it == spec.assets.distractor_meshes.end() ? nullptr : mesh_it->second);
+    CPSIM_CHECK(built.ok(), "distractor model failed: " + built.message);
+    d.object = std::move(built.object);
+    const double scale = height / d.object.dims.y();
+    ScaleParts(scale, &d.object.parts);
+    CenterOnCuboid(&d.object);
+    d.object.attributes["scale"] = scale;
+    d.slots = dinfo.material_slots;
+  } else {
+    d.object = PrimitiveDistractor(shape_rng, PickUniform(shape_rng, dopt.primitives), height);
+    d.slots = {MaterialSlot{"surface", MaterialStyle::kRandom}};
+  }
+  d.object.is_target = false;
+  return d;
+}
+
+// Placement attempts for distractor j ("distractor_layout"): in front of the
+// primary target (an occluder) or around it, until one is clear of the placed
+// objects and the cameras and hides at most max_occlusion of the primary
+// target from every checked camera. False (d unchanged) after `attempts`.
+bool PlaceDistractor(const FrameContext& f, long long j, const CameraSet& cams,
+                     const Rigid3& world_from_primary, const Vec3& lateral, const std::vector<Placed>& placed,
+                     Placed* d) {
+  const DistractorOptions& dopt = f.spec.distractors;
+  const Vec3 primary_dims = placed[0].object.dims;  // placed[0]: the primary target
+  const Vec3 ct = world_from_primary.translation;
+  const Vec3 ref_h(cams.reference.center.x(), 0.0, cams.reference.center.z());
+  const double r_target = HorizontalRadius(primary_dims);
+  const Vec3 dims = d->object.dims;
+  const double r_d = HorizontalRadius(dims);
+  Rng place_rng = f.stream("distractor_layout", f.key, static_cast<std::uint64_t>(j));
+  for (int attempt = 0; attempt < dopt.attempts; ++attempt) {
+    const bool occluder = place_rng.Uniform() < dopt.occluder_probability;
+    const double yaw = place_rng.Uniform(0.0, 2.0 * kPi);
+    Vec3 p;
+    if (occluder) {
+      const double alpha = place_rng.Uniform(0.3, 0.7);
+      const double side = place_rng.Uniform(-1.0, 1.0) * (r_target + r_d);
+      p = Vec3(ct.x(), 0.0, ct.z()) + alpha * (ref_h - Vec3(ct.x(), 0.0, ct.z())) + side * lateral;
+    } else {
+      const double dist = r_target + r_d + dopt.around_distance.Sample(place_rng);
+      const double ang = place_rng.Uniform(0.0, 2.0 * kPi);
+      p = Vec3(ct.x() + dist * std::cos(ang), 0.0, ct.z() + dist * std::sin(ang));
+    }
+    const Rigid3 pose = Upright(yaw, p.x(), p.z(), dims);
+    if (!ClearOfObjects(pose, dims, placed) || !ClearOfCameras(pose, dims, cams.keep_clear, cams.clearance))
+      continue;
+    bool visible_enough = true;
+    for (const CameraPlacement& c : cams.checked) {
+      if (OcclusionFraction(f.k, c.cam_from_world, world_from_primary, primary_dims, pose, dims,
+                            cams.clearance) > dopt.max_occlusion) {
+        visible_enough = false;
+        break;
+      }
+    }
+    if (!visible_enough) continue;
+    d->object.world_from_object = pose;
+    return true;
+  }
+  return false;
+}
+
+// Distractors ("distractor_count", then each one's shape and layout streams),
+// appended to `placed` after the targets.
+void SampleDistractors(const FrameContext& f, const CameraSet& cams, const Rigid3& world_from_primary,
+                       const Vec3& lateral, std::vector<Placed>* placed, SampleReport& report) {
+  Rng count_rng = f.stream("distractor_count", f.key);
+  const long long n_distractors = UniformCount(count_rng, f.spec.distractors.count);
+  report.distractors_requested = static_cast<int>(n_distractors);
+  const Vec3 primary_dims = (*placed)[0].object.dims;  // the primary target's
+  for (long long j = 0; j < n_distractors; ++j) {
+    Placed d = SampleDistractor(f, j, primary_dims);
+    if (PlaceDistractor(f, j, cams, world_from_primary, lateral, *placed, &d))
+      placed->push_back(std::move(d));
+  }
+  report.distractors_placed = static_cast<int>(placed->size()) - report.targets_placed;
+}
+
+// The placed objects into the scene: one material per slot ("materials"),
+// part material indices into scene.materials, instance ids 1.. in order.
+void AddObjects(const FrameContext& f, std::vector<Placed>& placed, SceneInstance& scene) {
+  for (std::size_t i = 0; i < placed.size(); ++i) {
+    Placed& p = placed[i];
+    const int offset = static_cast<int>(scene.materials.size());
+    for (std::size_t s = 0; s < p.slots.size(); ++s) {
+      Rng rng = f.stream("materials", f.key, p.material_id, static_cast<std::uint64_t>(s));
+      scene.materials.push_back(StyledMaterial(rng, f.spec, p.slots[s].style));
+    }
+    for (Primitive& part : p.object.parts) {
+      CPSIM_CHECK(part.material_index >= 0 && part.material_index < static_cast<int>(p.slots.size()),
+                  "part material slot out of range");
+      part.material_index += offset;
+    }
+    p.object.instance_id = static_cast<int>(i) + 1;
+    p.object.supporting_plane = scene.ground_plane;
+    scene.objects.push_back(std::move(p.object));
+  }
+}
+
+// The ground quad under the primary target ("background" 0: its material).
+void AddGround(const FrameContext& f, const Vec3& ct, SceneInstance& scene) {
+  const SceneSpec& spec = f.spec;
+  Rng rng = f.stream("background", f.key, 0);
+  Primitive g;
+  g.type = Primitive::Type::kQuad;
+  g.object_from_primitive = Rigid3(Q::Identity(), Vec3(ct.x(), 0.0, ct.z()));
+  g.half_extents = Vec3(spec.ground.half_size, 0.0, spec.ground.half_size);
+  g.material_index = static_cast<int>(scene.materials.size());
+  scene.materials.push_back(RandomMaterial(rng, spec, spec.ground.material));
+  scene.background.push_back(g);
+}
+
+// The backdrop quad behind the objects and the kept-clear cameras, facing the
+// camera side ("background" 1: its distance, then its material).
+void AddBackdrop(const FrameContext& f, const CameraSet& cams, const Vec3& ct, const Vec3& h,
+                 const Vec3& lateral, SceneInstance& scene) {
+  const SceneSpec& spec = f.spec;
+  Rng rng = f.stream("background", f.key, 1);
+  double behind = 0.0;  // farthest object extent behind the target (along -h)
+  for (const ObjectInstance& o : scene.objects) {
+    behind = std::max(behind, -(o.world_from_object.translation - ct).dot(h) + HorizontalRadius(o.dims));
+  }
+  double dist = behind + spec.backdrop.distance.Sample(rng);
+  for (const Vec3& c : cams.keep_clear) dist = std::max(dist, -(c - ct).dot(h) + cams.clearance + 0.05);
+  Mat3 r;
+  r.col(0) = lateral;
+  r.col(1) = h;  // the quad's normal faces the camera side
+  r.col(2) = lateral.cross(h);
+  Primitive b;
+  b.type = Primitive::Type::kQuad;
+  b.object_from_primitive = Rigid3(r, Vec3(ct.x(), 0.5 * spec.backdrop.height, ct.z()) - dist * h);
+  b.half_extents = Vec3(spec.backdrop.half_width, 0.0, 0.5 * spec.backdrop.height);
+  b.material_index = static_cast<int>(scene.materials.size());
+  scene.materials.push_back(RandomMaterial(rng, spec, spec.backdrop.material));
+  scene.background.push_back(b);
+}
+
+// True iff `p` lies within 1 cm of an object's cuboid.
+bool InsideAnObject(const std::vector<ObjectInstance>& objects, const Vec3& p) {
+  for (const ObjectInstance& o : objects) {
+    if (PointInBox(o.world_from_object, o.dims, p, 0.01)) return true;
+  }
+  return false;
+}
+
+// One light from the "lights" stream (type, direction, tint, distance, sizes),
+// aimed at the primary target's centre `ct`; `e`: its irradiance there;
+// view_az: the azimuth of the camera side. Pushed outwards out of the objects.
+Light DrawLight(Rng& rng, const LightOptions& lo, double view_az, double e, const Vec3& ct,
+                const std::vector<ObjectInstance>& objects) {
+  Light l;
+  const std::string type = PickWeighted(rng, lo.types);
+  const double el = lo.elevation_deg.Sample(rng) * kDeg;
+  const double az = view_az + lo.azimuth_deg.Sample(rng) * kDeg;
+  const Vec3 to_light(std::cos(el) * std::cos(az), std::sin(el), std::cos(el) * std::sin(az));
+  Vec3 tint(1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter),
+            1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter),
+            1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter));
+  tint /= tint.mean();
+  double dist = lo.distance.Sample(rng);
+  const double angular = lo.angular_radius_deg.Sample(rng) * kDeg;
+  const double point_radius = lo.point_radius.Sample(rng);
+  const double side = lo.area_size.Sample(rng);
+  for (int push = 0; push < 8 && InsideAnObject(objects, ct + dist * to_light); ++push) dist *= 1.5;
+  if (type == "directional") {
+    l.type = Light::Type::kDirectional;
+    l.direction = -to_light;
+    l.radiance = e * tint;
+    l.angular_radius = angular;
+  } else if (type == "point") {
+    l.type = Light::Type::kPoint;
+    l.position = ct + dist * to_light;
+    l.radius = point_radius;
+    l.radiance = e * dist * dist * tint;  // I = E d^2 at the target
+  } else {
+    l.type = Light::Type::kArea;
+    const Vec3 n = -to_light;  // emitting toward the target
+    const Vec3 cross_y = n.cross(Vec3::UnitY());
+    const Vec3 a = cross_y.norm() > 1e-6 ? Vec3(cross_y.normalized()) : Vec3(Vec3::UnitX());
+    const Vec3 b = a.cross(n);
+    // Emission side is edge_u x edge_v: choose the order that points along n.
+    l.edge_u = side * a;
+    l.edge_v = side * b;
+    if (l.edge_u.cross(l.edge_v).dot(n) < 0.0) std::swap(l.edge_u, l.edge_v);
+    l.position = ct + dist * to_light - 0.5 * (l.edge_u + l.edge_v);
+    l.radiance = e * dist * dist / (side * side) * tint;  // E ~ L A / d^2 for a small source
+  }
+  return l;
+}
+
+// The lights ("lights": count, total irradiance, relative weights, then each
+// light), azimuths relative to the camera side `h` of the target.
+void AddLights(const FrameContext& f, const Vec3& ct, const Vec3& h, SceneInstance& scene) {
+  const LightOptions& lo = f.spec.lights;
+  Rng rng = f.stream("lights", f.key);
+  const long long n_lights = UniformCount(rng, lo.count);
+  const double total = lo.irradiance.Sample(rng);
+  std::vector<double> weights;
+  double wsum = 0.0;
+  for (long long i = 0; i < n_lights; ++i) {
+    weights.push_back(i == 0 ? 1.0 : rng.Uniform(0.25, 0.6));
+    wsum += weights.back();
+  }
+  const double view_az = std::atan2(h.z(), h.x());
+  for (long long i = 0; i < n_lights; ++i) {
+    const double e = total * weights[static_cast<size_t>(i)] / wsum;
+    scene.lights.push_back(DrawLight(rng, lo, view_az, e, ct, scene.objects));
+  }
+}
+
+// The environment ("environment"): a map with map_probability, else a uniform colour.
+void SampleEnvironment(const FrameContext& f, Environment& env) {
+  const SceneSpec& spec = f.spec;
+  const EnvironmentOptions& eo = spec.environment;
+  Rng rng = f.stream("environment", f.key);
+  const bool map = !eo.maps.empty() && rng.Uniform() < eo.map_probability;
+  env.visible = eo.visible;
+  if (map) {
+    env.type = Environment::Type::kMap;
+    const std::string& ref = PickUniform(rng, eo.maps);
+    env.map = spec.assets.environments.at(ref);
+    env.rotation_y = rng.Uniform(0.0, 2.0 * kPi);
+    env.color = Vec3::Constant(eo.map_intensity.Sample(rng));
+  } else {
+    env.type = Environment::Type::kUniform;
+    const double v = eo.color_value.Sample(rng);
+    Vec3 tint(1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter),
+              1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter),
+              1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter));
+    env.color = v * tint / tint.mean();
+  }
+}
+
+// The render settings, with this frame's noise and blur ("render", keyed by the frame index).
+void SampleRenderSettings(const SceneSpec& spec, const Streams& stream, long long frame_index,
+                          RenderSettings& s) {
+  const SceneRenderOptions& ro = spec.render;
+  Rng rng = stream("render", static_cast<std::uint64_t>(frame_index));
+  s.samples_per_pixel = ro.samples_per_pixel;
+  s.shadows = ro.shadows;
+  s.light_samples = ro.light_samples;
+  s.ambient_occlusion = ro.ambient_occlusion;
+  s.exposure = ro.exposure;
+  s.noise_sigma = ro.noise_sigma.Sample(rng);
+  s.blur_sigma = ro.blur_sigma.Sample(rng);
+  s.write_normals = ro.normals;
+}
+
 }  // namespace
 
 double ProjectedHeightFraction(const Intrinsics& k, const Rigid3& cam_from_world,
@@ -552,346 +966,60 @@ SampledFrame SampleFrameWithReport(const SceneSpec& spec, std::uint64_t seed, lo
   SampledFrame result;
   SampleReport& report = result.report;
   SceneInstance& scene = result.scene;
-  const Intrinsics k = spec.image.ToIntrinsics();
   const bool sequence = spec.camera.mode == CameraOptions::Mode::kSequence;
   const long long n_frames = spec.camera.sequence.frames;
   const auto key = static_cast<std::uint64_t>(sequence ? frame_index / n_frames : frame_index);
   const long long frame_in_sequence = sequence ? frame_index % n_frames : 0;
-  const CategoryInfo& info = GetCategory(spec.category);
-  const Streams stream{seed, HashString(spec.category)};
+  const FrameContext f{spec, GetCategory(spec.category), spec.image.ToIntrinsics(),
+                       Streams{seed, HashString(spec.category)}, key};
 
   scene.scene_name = spec.name;
   scene.category = spec.category;
   scene.seed = seed;
   scene.frame_index = frame_index;
   scene.sequence_index = sequence ? static_cast<long long>(key) : -1;
-  scene.intrinsics = k;
+  scene.intrinsics = f.k;
   scene.ground_plane = Plane{Vec3::Zero(), Vec3::UnitY()};
 
   // ---- Targets: count, yaws, gaps, depth offsets; shapes.
-  Rng layout = stream("target_layout", key);
-  const long long n_targets = UniformCount(layout, spec.targets.count);
-  std::vector<double> yaws, gaps, depths;
-  for (long long i = 0; i < n_targets; ++i) {
-    yaws.push_back(spec.targets.yaw_deg.Sample(layout) * kDeg);
-    gaps.push_back(spec.targets.gap.Sample(layout));
-    depths.push_back(spec.targets.depth_offset.Sample(layout));
-  }
-  report.targets_requested = static_cast<int>(n_targets);
-  std::vector<ObjectInstance> targets;
-  for (long long i = 0; i < n_targets; ++i) {
-    Rng rng = stream("target_shape", key, static_cast<std::uint64_t>(i));
-    const ShapeValues values = SampleShape(info, spec.shape, rng);
-    BuildResult built = BuildCategoryObject(spec.category, values, spec.assets.mesh);
-    CPSIM_CHECK(built.ok, "category model failed on checked parameters: " + built.why_not);
-    targets.push_back(std::move(built.object));
-  }
-  const Rigid3 world_from_primary = Upright(yaws[0], 0.0, 0.0, targets[0].dims);
-  targets[0].world_from_object = world_from_primary;
-  const Vec3 primary_dims = targets[0].dims;
+  TargetDraws targets = SampleTargets(f, report);
+  const Rigid3 world_from_primary = Upright(targets.yaws[0], 0.0, 0.0, targets.objects[0].dims);
+  targets.objects[0].world_from_object = world_from_primary;
+  const Vec3 primary_dims = targets.objects[0].dims;
   const Vec3 ct = world_from_primary.translation;
 
   // ---- Cameras: this frame's, a reference one (layout), the ones to keep clear.
-  Rng cam_rng = stream("camera", key);
-  CameraPlacement camera, reference;
-  std::vector<Vec3> keep_clear;
-  double clearance = spec.camera.clearance;
-  std::vector<CameraPlacement> checked;  // cameras for the occlusion test
-  if (!sequence) {
-    Viewpoint v{};
-    for (int attempt = 0; attempt < 16; ++attempt) {
-      v.az_deg = spec.camera.azimuth_deg.Sample(cam_rng);
-      v.el_deg = spec.camera.elevation_deg.Sample(cam_rng);
-      v.fraction = spec.camera.height_fraction.Sample(cam_rng);
-      v.jitter = Vec2(cam_rng.Uniform(-1.0, 1.0) * spec.camera.center_jitter * k.width,
-                      cam_rng.Uniform(-1.0, 1.0) * spec.camera.center_jitter * k.height);
-      camera = PlaceCamera(k, world_from_primary, primary_dims, v.az_deg, v.el_deg, v.fraction, v.jitter,
-                           clearance);
-      // With targets.in_view the primary target must be detectable too: a wide
-      // object (bike, laptop) at a large height fraction can overflow the
-      // portrait frame's width, so such a draw is redrawn.
-      if (camera.exact && (!spec.targets.in_view || InView(k, world_from_primary, primary_dims, {camera})))
-        break;
-    }
-    report.requested_height_fraction = v.fraction;
-    reference = camera;
-    keep_clear.push_back(camera.center);
-    checked.push_back(camera);
-  } else {
-    const Trajectory traj = SampleTrajectory(cam_rng, spec.camera);
-    auto at = [&](double t) {
-      const Viewpoint v = traj.At(t, k);
-      return PlaceCamera(k, world_from_primary, primary_dims, v.az_deg, v.el_deg, v.fraction, v.jitter,
-                         clearance);
-    };
-    const double t_frame = static_cast<double>(frame_in_sequence) / static_cast<double>(n_frames - 1);
-    camera = at(t_frame);
-    report.requested_height_fraction = traj.At(t_frame, k).fraction;
-    reference = at(0.5);
-    const int n_check = static_cast<int>(std::min<long long>(n_frames, kMaxCheckedCameras));
-    for (int i = 0; i < n_check; ++i) checked.push_back(at(static_cast<double>(i) / (n_check - 1)));
-    double step = 0.0;
-    if (n_check < n_frames) {
-      for (int i = 1; i < n_check; ++i)
-        step = std::max(step, (checked[i].center - checked[i - 1].center).norm());
-    }
-    clearance += step;
-    for (const CameraPlacement& c : checked) keep_clear.push_back(c.center);
-    keep_clear.push_back(camera.center);
-  }
-  scene.cam_from_world = camera.cam_from_world;
-  report.camera_exact = camera.exact;
-  report.height_fraction = camera.fraction;
-  const Vec2 viewpoint = ViewpointDegrees(camera.cam_from_world, world_from_primary);
+  const CameraSet cams =
+      sequence ? SampleSequenceCameras(f, frame_in_sequence, world_from_primary, primary_dims, report)
+               : SampleOrbitCamera(f, world_from_primary, primary_dims, report);
+  scene.cam_from_world = cams.camera.cam_from_world;
+  report.camera_exact = cams.camera.exact;
+  report.height_fraction = cams.camera.fraction;
+  const Vec2 viewpoint = ViewpointDegrees(cams.camera.cam_from_world, world_from_primary);
   report.azimuth_deg = viewpoint.x();
   report.elevation_deg = viewpoint.y();
 
   // Horizontal view direction (target -> reference camera) and the lateral axis.
-  Vec3 h = reference.center - ct;
+  Vec3 h = cams.reference.center - ct;
   h.y() = 0.0;
   h = h.norm() > 1e-9 ? Vec3(h.normalized()) : Vec3(Vec3::UnitZ());
   const Vec3 lateral(h.z(), 0.0, -h.x());
 
   // ---- Place the secondary targets beside the primary one.
-  std::vector<Placed> placed;
-  placed.push_back({targets[0], info.material_slots, 0});
-  double extent[2] = {HorizontalRadius(primary_dims), HorizontalRadius(primary_dims)};
-  for (long long i = 1; i < n_targets; ++i) {
-    ObjectInstance& o = targets[static_cast<size_t>(i)];
-    const int side = i % 2 == 1 ? 0 : 1;
-    const double r = HorizontalRadius(o.dims);
-    const double offset = extent[side] + gaps[static_cast<size_t>(i)] + r;
-    const Vec3 p = (side == 0 ? 1.0 : -1.0) * offset * lateral + depths[static_cast<size_t>(i)] * h;
-    const Rigid3 pose = Upright(yaws[static_cast<size_t>(i)], p.x(), p.z(), o.dims);
-    if (!ClearOfCameras(pose, o.dims, keep_clear, clearance) || !ClearOfObjects(pose, o.dims, placed))
-      continue;
-    if (spec.targets.in_view) {
-      std::vector<CameraPlacement> views = checked;
-      views.push_back(camera);
-      if (!InView(k, pose, o.dims, views)) continue;
-    }
-    extent[side] = offset + r;
-    o.world_from_object = pose;
-    placed.push_back({o, info.material_slots, static_cast<std::uint64_t>(i)});
-  }
-  report.targets_placed = static_cast<int>(placed.size());
-
+  std::vector<Placed> placed = PlaceTargets(f, targets, cams, h, lateral, report);
   // ---- Distractors.
-  const DistractorOptions& dopt = spec.distractors;
-  Rng count_rng = stream("distractor_count", key);
-  const long long n_distractors = UniformCount(count_rng, dopt.count);
-  report.distractors_requested = static_cast<int>(n_distractors);
-  const Vec3 ref_h(reference.center.x(), 0.0, reference.center.z());
-  const double r_target = HorizontalRadius(primary_dims);
-  for (long long j = 0; j < n_distractors; ++j) {
-    Rng shape_rng = stream("distractor_shape", key, static_cast<std::uint64_t>(j));
-    const double height = dopt.height_fraction.Sample(shape_rng) * primary_dims.y();
-    const bool as_category = !dopt.categories.empty() && shape_rng.Uniform() < dopt.category_probability;
-    Placed d;
-    d.material_id = 1000 + static_cast<std::uint64_t>(j);
-    if (as_category) {
-      const std::string& cat = PickUniform(shape_rng, dopt.categories);
-      const CategoryInfo& dinfo = GetCategory(cat);
-      const ShapeValues values = SampleShape(dinfo, {}, shape_rng);
-      const auto mesh_it = spec.assets.distractor_meshes.find(cat);
-      BuildResult built = BuildCategoryObject(
-          cat, values, mesh_it == spec.assets.distractor_meshes.end() ? nullptr : mesh_it->second);
-      CPSIM_CHECK(built.ok, "distractor model failed: " + built.why_not);
-      d.object = std::move(built.object);
-      const double scale = height / d.object.dims.y();
-      ScaleParts(scale, &d.object.parts);
-      CenterOnCuboid(&d.object);
-      d.object.attributes["scale"] = scale;
-      d.slots = dinfo.material_slots;
-    } else {
-      d.object = PrimitiveDistractor(shape_rng, PickUniform(shape_rng, dopt.primitives), height);
-      d.slots = {MaterialSlot{"surface", MaterialStyle::kRandom}};
-    }
-    d.object.is_target = false;
-    const Vec3 dims = d.object.dims;
-    const double r_d = HorizontalRadius(dims);
-    Rng place_rng = stream("distractor_layout", key, static_cast<std::uint64_t>(j));
-    bool ok = false;
-    for (int attempt = 0; attempt < dopt.attempts && !ok; ++attempt) {
-      const bool occluder = place_rng.Uniform() < dopt.occluder_probability;
-      const double yaw = place_rng.Uniform(0.0, 2.0 * kPi);
-      Vec3 p;
-      if (occluder) {
-        const double alpha = place_rng.Uniform(0.3, 0.7);
-        const double side = place_rng.Uniform(-1.0, 1.0) * (r_target + r_d);
-        p = Vec3(ct.x(), 0.0, ct.z()) + alpha * (ref_h - Vec3(ct.x(), 0.0, ct.z())) + side * lateral;
-      } else {
-        const double dist = r_target + r_d + dopt.around_distance.Sample(place_rng);
-        const double ang = place_rng.Uniform(0.0, 2.0 * kPi);
-        p = Vec3(ct.x() + dist * std::cos(ang), 0.0, ct.z() + dist * std::sin(ang));
-      }
-      const Rigid3 pose = Upright(yaw, p.x(), p.z(), dims);
-      if (!ClearOfObjects(pose, dims, placed) || !ClearOfCameras(pose, dims, keep_clear, clearance)) continue;
-      bool visible_enough = true;
-      for (const CameraPlacement& c : checked) {
-        if (OcclusionFraction(k, c.cam_from_world, world_from_primary, primary_dims, pose, dims, clearance) >
-            dopt.max_occlusion) {
-          visible_enough = false;
-          break;
-        }
-      }
-      if (!visible_enough) continue;
-      d.object.world_from_object = pose;
-      ok = true;
-    }
-    if (ok) placed.push_back(std::move(d));
-  }
-  report.distractors_placed = static_cast<int>(placed.size()) - report.targets_placed;
-
+  SampleDistractors(f, cams, world_from_primary, lateral, &placed, report);
   // ---- Materials and instance ids.
-  for (std::size_t i = 0; i < placed.size(); ++i) {
-    Placed& p = placed[i];
-    const int offset = static_cast<int>(scene.materials.size());
-    for (std::size_t s = 0; s < p.slots.size(); ++s) {
-      Rng rng = stream("materials", key, p.material_id, static_cast<std::uint64_t>(s));
-      scene.materials.push_back(StyledMaterial(rng, spec, p.slots[s].style));
-    }
-    for (Primitive& part : p.object.parts) {
-      CPSIM_CHECK(part.material_index >= 0 && part.material_index < static_cast<int>(p.slots.size()),
-                  "part material slot out of range");
-      part.material_index += offset;
-    }
-    p.object.instance_id = static_cast<int>(i) + 1;
-    p.object.supporting_plane = scene.ground_plane;
-    scene.objects.push_back(std::move(p.object));
-  }
-
+  AddObjects(f, placed, scene);
   // ---- Background: ground quad and backdrop.
-  if (spec.ground.enabled) {
-    Rng rng = stream("background", key, 0);
-    Primitive g;
-    g.type = Primitive::Type::kQuad;
-    g.object_from_primitive = Rigid3(Q::Identity(), Vec3(ct.x(), 0.0, ct.z()));
-    g.half_extents = Vec3(spec.ground.half_size, 0.0, spec.ground.half_size);
-    g.material_index = static_cast<int>(scene.materials.size());
-    scene.materials.push_back(RandomMaterial(rng, spec, spec.ground.material));
-    scene.background.push_back(g);
-  }
-  if (spec.backdrop.enabled) {
-    Rng rng = stream("background", key, 1);
-    double behind = 0.0;  // farthest object extent behind the target (along -h)
-    for (const ObjectInstance& o : scene.objects) {
-      behind = std::max(behind, -(o.world_from_object.translation - ct).dot(h) + HorizontalRadius(o.dims));
-    }
-    double dist = behind + spec.backdrop.distance.Sample(rng);
-    for (const Vec3& c : keep_clear) dist = std::max(dist, -(c - ct).dot(h) + clearance + 0.05);
-    Mat3 r;
-    r.col(0) = lateral;
-    r.col(1) = h;  // the quad's normal faces the camera side
-    r.col(2) = lateral.cross(h);
-    Primitive b;
-    b.type = Primitive::Type::kQuad;
-    b.object_from_primitive = Rigid3(r, Vec3(ct.x(), 0.5 * spec.backdrop.height, ct.z()) - dist * h);
-    b.half_extents = Vec3(spec.backdrop.half_width, 0.0, 0.5 * spec.backdrop.height);
-    b.material_index = static_cast<int>(scene.materials.size());
-    scene.materials.push_back(RandomMaterial(rng, spec, spec.backdrop.material));
-    scene.background.push_back(b);
-  }
-
+  if (spec.ground.enabled) AddGround(f, ct, scene);
+  if (spec.backdrop.enabled) AddBackdrop(f, cams, ct, h, lateral, scene);
   // ---- Lights (azimuths relative to the camera side of the target).
-  {
-    const LightOptions& lo = spec.lights;
-    Rng rng = stream("lights", key);
-    const long long n_lights = UniformCount(rng, lo.count);
-    const double total = lo.irradiance.Sample(rng);
-    std::vector<double> weights;
-    double wsum = 0.0;
-    for (long long i = 0; i < n_lights; ++i) {
-      weights.push_back(i == 0 ? 1.0 : rng.Uniform(0.25, 0.6));
-      wsum += weights.back();
-    }
-    const double view_az = std::atan2(h.z(), h.x());
-    auto inside_object = [&](const Vec3& p) {
-      for (const ObjectInstance& o : scene.objects) {
-        if (PointInBox(o.world_from_object, o.dims, p, 0.01)) return true;
-      }
-      return false;
-    };
-    for (long long i = 0; i < n_lights; ++i) {
-      Light l;
-      const std::string type = PickWeighted(rng, lo.types);
-      const double el = lo.elevation_deg.Sample(rng) * kDeg;
-      const double az = view_az + lo.azimuth_deg.Sample(rng) * kDeg;
-      const Vec3 to_light(std::cos(el) * std::cos(az), std::sin(el), std::cos(el) * std::sin(az));
-      Vec3 tint(1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter),
-                1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter),
-                1.0 + rng.Uniform(-lo.color_jitter, lo.color_jitter));
-      tint /= tint.mean();
-      const double e = total * weights[static_cast<size_t>(i)] / wsum;
-      double dist = lo.distance.Sample(rng);
-      const double angular = lo.angular_radius_deg.Sample(rng) * kDeg;
-      const double point_radius = lo.point_radius.Sample(rng);
-      const double side = lo.area_size.Sample(rng);
-      for (int push = 0; push < 8 && inside_object(ct + dist * to_light); ++push) dist *= 1.5;
-      if (type == "directional") {
-        l.type = Light::Type::kDirectional;
-        l.direction = -to_light;
-        l.radiance = e * tint;
-        l.angular_radius = angular;
-      } else if (type == "point") {
-        l.type = Light::Type::kPoint;
-        l.position = ct + dist * to_light;
-        l.radius = point_radius;
-        l.radiance = e * dist * dist * tint;  // I = E d^2 at the target
-      } else {
-        l.type = Light::Type::kArea;
-        const Vec3 n = -to_light;  // emitting toward the target
-        const Vec3 cross_y = n.cross(Vec3::UnitY());
-        const Vec3 a = cross_y.norm() > 1e-6 ? Vec3(cross_y.normalized()) : Vec3(Vec3::UnitX());
-        const Vec3 b = a.cross(n);
-        // Emission side is edge_u x edge_v: choose the order that points along n.
-        l.edge_u = side * a;
-        l.edge_v = side * b;
-        if (l.edge_u.cross(l.edge_v).dot(n) < 0.0) std::swap(l.edge_u, l.edge_v);
-        l.position = ct + dist * to_light - 0.5 * (l.edge_u + l.edge_v);
-        l.radiance = e * dist * dist / (side * side) * tint;  // E ~ L A / d^2 for a small source
-      }
-      scene.lights.push_back(l);
-    }
-  }
-
+  AddLights(f, ct, h, scene);
   // ---- Environment.
-  {
-    const EnvironmentOptions& eo = spec.environment;
-    Rng rng = stream("environment", key);
-    const bool map = !eo.maps.empty() && rng.Uniform() < eo.map_probability;
-    Environment& env = scene.environment;
-    env.visible = eo.visible;
-    if (map) {
-      env.type = Environment::Type::kMap;
-      const std::string& ref = PickUniform(rng, eo.maps);
-      env.map = spec.assets.environments.at(ref);
-      env.rotation_y = rng.Uniform(0.0, 2.0 * kPi);
-      env.color = Vec3::Constant(eo.map_intensity.Sample(rng));
-    } else {
-      env.type = Environment::Type::kUniform;
-      const double v = eo.color_value.Sample(rng);
-      Vec3 tint(1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter),
-                1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter),
-                1.0 + rng.Uniform(-eo.color_jitter, eo.color_jitter));
-      env.color = v * tint / tint.mean();
-    }
-  }
-
+  SampleEnvironment(f, scene.environment);
   // ---- Render settings (noise and blur per frame).
-  {
-    const SceneRenderOptions& ro = spec.render;
-    Rng rng = stream("render", static_cast<std::uint64_t>(frame_index));
-    RenderSettings& s = scene.settings;
-    s.samples_per_pixel = ro.samples_per_pixel;
-    s.shadows = ro.shadows;
-    s.light_samples = ro.light_samples;
-    s.ambient_occlusion = ro.ambient_occlusion;
-    s.exposure = ro.exposure;
-    s.noise_sigma = ro.noise_sigma.Sample(rng);
-    s.blur_sigma = ro.blur_sigma.Sample(rng);
-    s.write_normals = ro.normals;
-  }
+  SampleRenderSettings(spec, f.stream, frame_index, scene.settings);
   return result;
 }
 

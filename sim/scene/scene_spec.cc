@@ -1,6 +1,5 @@
 #include "sim/scene/scene_spec.h"
 
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -12,6 +11,7 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/text.h"
 #include "sim/scene/assets.h"
 #include "sim/scene/yaml_reader.h"
 
@@ -26,19 +26,6 @@ const std::vector<std::string> kTextureNames = {"none",  "checker",     "stripes
 const std::vector<std::string> kLightTypes = {"directional", "point", "area"};
 const std::vector<std::string> kPrimitiveNames = {"box", "cylinder", "sphere", "capsule", "torus", "frustum"};
 
-std::string Num(double x) {
-  char buf[64];
-  const auto [end, ec] = std::to_chars(buf, buf + sizeof(buf), x);
-  CPSIM_CHECK(ec == std::errc(), "to_chars failed");
-  return std::string(buf, end);
-}
-
-std::string Join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const std::string& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
-}
-
 // ---------------------------------------------------------------- validation
 
 class Checker {
@@ -49,12 +36,13 @@ class Checker {
   }
   void Value(const std::string& path, double v, double lo, double hi) const {
     if (!(std::isfinite(v) && v >= lo && v <= hi)) {
-      Fail(path, "a number in [" + Num(lo) + ", " + Num(hi) + "], got " + Num(v));
+      Fail(path,
+           "a number in [" + FormatShortest(lo) + ", " + FormatShortest(hi) + "], got " + FormatShortest(v));
     }
   }
   void Positive(const std::string& path, double v, double hi) const {
     if (!(std::isfinite(v) && v > 0.0 && v <= hi))
-      Fail(path, "a number in (0, " + Num(hi) + "], got " + Num(v));
+      Fail(path, "a number in (0, " + FormatShortest(hi) + "], got " + FormatShortest(v));
   }
   void IntValue(const std::string& path, long long v, long long lo, long long hi) const {
     if (v < lo || v > hi) {
@@ -64,8 +52,8 @@ class Checker {
   }
   void RangeIn(const std::string& path, const Range& r, double lo, double hi) const {
     if (!(std::isfinite(r.lo) && std::isfinite(r.hi) && lo <= r.lo && r.lo <= r.hi && r.hi <= hi)) {
-      Fail(path, "a range [lo, hi] with " + Num(lo) + " <= lo <= hi <= " + Num(hi) + ", got [" + Num(r.lo) +
-                     ", " + Num(r.hi) + "]");
+      Fail(path, "a range [lo, hi] with " + FormatShortest(lo) + " <= lo <= hi <= " + FormatShortest(hi) +
+                     ", got [" + FormatShortest(r.lo) + ", " + FormatShortest(r.hi) + "]");
     }
   }
   void IntRangeIn(const std::string& path, const IntRange& r, long long lo, long long hi) const {
@@ -82,9 +70,9 @@ class Checker {
     for (const auto& [name, weight] : w) {
       bool ok = false;
       for (const std::string& a : allowed) ok = ok || a == name;
-      if (!ok) Fail(path + "." + name, "a weight name among " + Join(allowed));
+      if (!ok) Fail(path + "." + name, "a weight name among " + Join(allowed, ", "));
       if (!(std::isfinite(weight) && weight >= 0.0 && weight <= 1e6)) {
-        Fail(path + "." + name, "a weight in [0, 1e6], got " + Num(weight));
+        Fail(path + "." + name, "a weight in [0, 1e6], got " + FormatShortest(weight));
       }
       sum += weight;
     }
@@ -136,148 +124,181 @@ void ParseMaterial(YamlMap& m, MaterialOptions* o) {
   m.StringList("images", &o->images);
 }
 
+// Reads the "image" section into *s.
+void ParseImage(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("image");
+  ImageOptions& im = s->image;
+  m.Int("width", &im.width);
+  m.Int("height", &im.height);
+  // Intrinsics default to the Objectron portrait frame scaled to the image size.
+  im.fx = im.fy = 663.03 * im.height / 800.0;
+  im.cx = 300.28 * im.width / 600.0;
+  im.cy = 395.00 * im.height / 800.0;
+  m.Number("fx", &im.fx);
+  m.Number("fy", &im.fy);
+  m.Number("cx", &im.cx);
+  m.Number("cy", &im.cy);
+  m.Finish();
+}
+
+// Reads the "shape" section into *s.
+void ParseShape(YamlMap& root, const CategoryInfo& info, SceneSpec* s) {
+  YamlMap m = root.Child("shape");
+  for (const ShapeParamInfo& p : info.params) {
+    if (!m.Has(p.name)) continue;
+    if (p.kind == ShapeParamInfo::Kind::kProbability) {
+      double x = 0.0;
+      m.Number(p.name, &x);
+      s->shape[p.name] = Range{x, x};
+    } else {
+      m.RangeOf(p.name, &s->shape[p.name]);
+    }
+  }
+  if (!info.default_mesh.empty()) m.String("mesh", &s->shape_mesh);
+  m.Finish();
+}
+
+// Reads the "camera" section into *s.
+void ParseCamera(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("camera");
+  CameraOptions& c = s->camera;
+  std::string mode = CameraModeName(c.mode);
+  m.Enum("mode", {"orbit", "sequence"}, &mode);
+  c.mode = mode == "sequence" ? CameraOptions::Mode::kSequence : CameraOptions::Mode::kOrbit;
+  m.RangeOf("azimuth_deg", &c.azimuth_deg);
+  m.RangeOf("elevation_deg", &c.elevation_deg);
+  m.RangeOf("height_fraction", &c.height_fraction);
+  m.Number("center_jitter", &c.center_jitter);
+  m.Number("clearance", &c.clearance);
+  YamlMap q = m.Child("sequence");
+  q.Int("frames", &c.sequence.frames);
+  q.RangeOf("azimuth_span_deg", &c.sequence.azimuth_span_deg);
+  q.RangeOf("elevation_amplitude_deg", &c.sequence.elevation_amplitude_deg);
+  q.RangeOf("height_fraction_amplitude", &c.sequence.height_fraction_amplitude);
+  q.Finish();
+  m.Finish();
+}
+
+// Reads the "targets" section into *s.
+void ParseTargets(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("targets");
+  TargetOptions& t = s->targets;
+  m.IntRangeOf("count", &t.count.lo, &t.count.hi);
+  m.RangeOf("yaw_deg", &t.yaw_deg);
+  m.RangeOf("gap", &t.gap);
+  m.RangeOf("depth_offset", &t.depth_offset);
+  m.Bool("in_view", &t.in_view);
+  m.Finish();
+}
+
+// Reads the "distractors" section into *s.
+void ParseDistractors(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("distractors");
+  DistractorOptions& d = s->distractors;
+  m.IntRangeOf("count", &d.count.lo, &d.count.hi);
+  m.Number("category_probability", &d.category_probability);
+  m.StringList("categories", &d.categories);
+  m.StringList("primitives", &d.primitives);
+  m.RangeOf("height_fraction", &d.height_fraction);
+  m.Number("occluder_probability", &d.occluder_probability);
+  m.Number("max_occlusion", &d.max_occlusion);
+  m.RangeOf("around_distance", &d.around_distance);
+  m.Int("attempts", &d.attempts);
+  m.Finish();
+}
+
+// Reads the "ground" section into *s.
+void ParseGround(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("ground");
+  m.Bool("enabled", &s->ground.enabled);
+  m.Number("half_size", &s->ground.half_size);
+  YamlMap mat = m.Child("material");
+  ParseMaterial(mat, &s->ground.material);
+  mat.Finish();
+  m.Finish();
+}
+
+// Reads the "backdrop" section into *s.
+void ParseBackdrop(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("backdrop");
+  m.Bool("enabled", &s->backdrop.enabled);
+  m.RangeOf("distance", &s->backdrop.distance);
+  m.Number("half_width", &s->backdrop.half_width);
+  m.Number("height", &s->backdrop.height);
+  YamlMap mat = m.Child("material");
+  ParseMaterial(mat, &s->backdrop.material);
+  mat.Finish();
+  m.Finish();
+}
+
+// Reads the "materials" section into *s.
+void ParseObjectMaterials(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("materials");
+  ParseMaterial(m, &s->materials.base);
+  m.StringList("label_images", &s->materials.label_images);
+  m.StringList("fabric_images", &s->materials.fabric_images);
+  m.Finish();
+}
+
+// Reads the "lights" section into *s.
+void ParseLights(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("lights");
+  LightOptions& l = s->lights;
+  m.IntRangeOf("count", &l.count.lo, &l.count.hi);
+  m.WeightMap("types", kLightTypes, &l.types);
+  m.RangeOf("irradiance", &l.irradiance);
+  m.RangeOf("elevation_deg", &l.elevation_deg);
+  m.RangeOf("azimuth_deg", &l.azimuth_deg);
+  m.RangeOf("distance", &l.distance);
+  m.Number("color_jitter", &l.color_jitter);
+  m.RangeOf("angular_radius_deg", &l.angular_radius_deg);
+  m.RangeOf("point_radius", &l.point_radius);
+  m.RangeOf("area_size", &l.area_size);
+  m.Finish();
+}
+
+// Reads the "environment" section into *s.
+void ParseEnvironment(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("environment");
+  EnvironmentOptions& e = s->environment;
+  m.Number("map_probability", &e.map_probability);
+  m.StringList("maps", &e.maps);
+  m.RangeOf("color_value", &e.color_value);
+  m.Number("color_jitter", &e.color_jitter);
+  m.RangeOf("map_intensity", &e.map_intensity);
+  m.Bool("visible", &e.visible);
+  m.Finish();
+}
+
+// Reads the "render" section into *s.
+void ParseRender(YamlMap& root, SceneSpec* s) {
+  YamlMap m = root.Child("render");
+  SceneRenderOptions& r = s->render;
+  m.Int("samples_per_pixel", &r.samples_per_pixel);
+  m.Bool("shadows", &r.shadows);
+  m.Int("light_samples", &r.light_samples);
+  m.Bool("ambient_occlusion", &r.ambient_occlusion);
+  m.Number("exposure", &r.exposure);
+  m.RangeOf("noise_sigma", &r.noise_sigma);
+  m.RangeOf("blur_sigma", &r.blur_sigma);
+  m.Bool("normals", &r.normals);
+  m.Finish();
+}
+
 void ParseAll(YamlMap& root, const CategoryInfo& info, SceneSpec* s) {
   root.String("name", &s->name);
   root.Uint64("seed", &s->seed);
-  {
-    YamlMap m = root.Child("image");
-    ImageOptions& im = s->image;
-    m.Int("width", &im.width);
-    m.Int("height", &im.height);
-    // Intrinsics default to the Objectron portrait frame scaled to the image size.
-    im.fx = im.fy = 663.03 * im.height / 800.0;
-    im.cx = 300.28 * im.width / 600.0;
-    im.cy = 395.00 * im.height / 800.0;
-    m.Number("fx", &im.fx);
-    m.Number("fy", &im.fy);
-    m.Number("cx", &im.cx);
-    m.Number("cy", &im.cy);
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("shape");
-    for (const ShapeParamInfo& p : info.params) {
-      if (!m.Has(p.name)) continue;
-      if (p.kind == ShapeParamInfo::Kind::kProbability) {
-        double x = 0.0;
-        m.Number(p.name, &x);
-        s->shape[p.name] = Range{x, x};
-      } else {
-        m.RangeOf(p.name, &s->shape[p.name]);
-      }
-    }
-    if (!info.default_mesh.empty()) m.String("mesh", &s->shape_mesh);
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("camera");
-    CameraOptions& c = s->camera;
-    std::string mode = CameraModeName(c.mode);
-    m.Enum("mode", {"orbit", "sequence"}, &mode);
-    c.mode = mode == "sequence" ? CameraOptions::Mode::kSequence : CameraOptions::Mode::kOrbit;
-    m.RangeOf("azimuth_deg", &c.azimuth_deg);
-    m.RangeOf("elevation_deg", &c.elevation_deg);
-    m.RangeOf("height_fraction", &c.height_fraction);
-    m.Number("center_jitter", &c.center_jitter);
-    m.Number("clearance", &c.clearance);
-    YamlMap q = m.Child("sequence");
-    q.Int("frames", &c.sequence.frames);
-    q.RangeOf("azimuth_span_deg", &c.sequence.azimuth_span_deg);
-    q.RangeOf("elevation_amplitude_deg", &c.sequence.elevation_amplitude_deg);
-    q.RangeOf("height_fraction_amplitude", &c.sequence.height_fraction_amplitude);
-    q.Finish();
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("targets");
-    TargetOptions& t = s->targets;
-    m.IntRangeOf("count", &t.count.lo, &t.count.hi);
-    m.RangeOf("yaw_deg", &t.yaw_deg);
-    m.RangeOf("gap", &t.gap);
-    m.RangeOf("depth_offset", &t.depth_offset);
-    m.Bool("in_view", &t.in_view);
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("distractors");
-    DistractorOptions& d = s->distractors;
-    m.IntRangeOf("count", &d.count.lo, &d.count.hi);
-    m.Number("category_probability", &d.category_probability);
-    m.StringList("categories", &d.categories);
-    m.StringList("primitives", &d.primitives);
-    m.RangeOf("height_fraction", &d.height_fraction);
-    m.Number("occluder_probability", &d.occluder_probability);
-    m.Number("max_occlusion", &d.max_occlusion);
-    m.RangeOf("around_distance", &d.around_distance);
-    m.Int("attempts", &d.attempts);
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("ground");
-    m.Bool("enabled", &s->ground.enabled);
-    m.Number("half_size", &s->ground.half_size);
-    YamlMap mat = m.Child("material");
-    ParseMaterial(mat, &s->ground.material);
-    mat.Finish();
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("backdrop");
-    m.Bool("enabled", &s->backdrop.enabled);
-    m.RangeOf("distance", &s->backdrop.distance);
-    m.Number("half_width", &s->backdrop.half_width);
-    m.Number("height", &s->backdrop.height);
-    YamlMap mat = m.Child("material");
-    ParseMaterial(mat, &s->backdrop.material);
-    mat.Finish();
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("materials");
-    ParseMaterial(m, &s->materials.base);
-    m.StringList("label_images", &s->materials.label_images);
-    m.StringList("fabric_images", &s->materials.fabric_images);
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("lights");
-    LightOptions& l = s->lights;
-    m.IntRangeOf("count", &l.count.lo, &l.count.hi);
-    m.WeightMap("types", kLightTypes, &l.types);
-    m.RangeOf("irradiance", &l.irradiance);
-    m.RangeOf("elevation_deg", &l.elevation_deg);
-    m.RangeOf("azimuth_deg", &l.azimuth_deg);
-    m.RangeOf("distance", &l.distance);
-    m.Number("color_jitter", &l.color_jitter);
-    m.RangeOf("angular_radius_deg", &l.angular_radius_deg);
-    m.RangeOf("point_radius", &l.point_radius);
-    m.RangeOf("area_size", &l.area_size);
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("environment");
-    EnvironmentOptions& e = s->environment;
-    m.Number("map_probability", &e.map_probability);
-    m.StringList("maps", &e.maps);
-    m.RangeOf("color_value", &e.color_value);
-    m.Number("color_jitter", &e.color_jitter);
-    m.RangeOf("map_intensity", &e.map_intensity);
-    m.Bool("visible", &e.visible);
-    m.Finish();
-  }
-  {
-    YamlMap m = root.Child("render");
-    SceneRenderOptions& r = s->render;
-    m.Int("samples_per_pixel", &r.samples_per_pixel);
-    m.Bool("shadows", &r.shadows);
-    m.Int("light_samples", &r.light_samples);
-    m.Bool("ambient_occlusion", &r.ambient_occlusion);
-    m.Number("exposure", &r.exposure);
-    m.RangeOf("noise_sigma", &r.noise_sigma);
-    m.RangeOf("blur_sigma", &r.blur_sigma);
-    m.Bool("normals", &r.normals);
-    m.Finish();
-  }
+  ParseImage(root, s);
+  ParseShape(root, info, s);
+  ParseCamera(root, s);
+  ParseTargets(root, s);
+  ParseDistractors(root, s);
+  ParseGround(root, s);
+  ParseBackdrop(root, s);
+  ParseObjectMaterials(root, s);
+  ParseLights(root, s);
+  ParseEnvironment(root, s);
+  ParseRender(root, s);
   root.Finish();
 }
 
@@ -313,11 +334,13 @@ class YamlWriter {
   void Raw(const std::string& key, const std::string& value) {
     os_ << Indent() << key << ": " << value << "\n";
   }
-  void Number(const std::string& key, double v) { Raw(key, Num(v)); }
+  void Number(const std::string& key, double v) { Raw(key, FormatShortest(v)); }
   void Int(const std::string& key, long long v) { Raw(key, std::to_string(v)); }
   void Bool(const std::string& key, bool v) { Raw(key, v ? "true" : "false"); }
   void String(const std::string& key, const std::string& v) { Raw(key, Quote(v)); }
-  void RangeOf(const std::string& key, const Range& r) { Raw(key, "[" + Num(r.lo) + ", " + Num(r.hi) + "]"); }
+  void RangeOf(const std::string& key, const Range& r) {
+    Raw(key, "[" + FormatShortest(r.lo) + ", " + FormatShortest(r.hi) + "]");
+  }
   void IntRangeOf(const std::string& key, const IntRange& r) {
     Raw(key, "[" + std::to_string(r.lo) + ", " + std::to_string(r.hi) + "]");
   }
@@ -330,7 +353,7 @@ class YamlWriter {
     std::string s = "{";
     bool first = true;
     for (const auto& [name, weight] : w) {
-      s += (first ? "" : ", ") + name + ": " + Num(weight);
+      s += (first ? "" : ", ") + name + ": " + FormatShortest(weight);
       first = false;
     }
     Raw(key, s + "}");
@@ -464,7 +487,7 @@ void DistractorOptions::Check(const std::string& source, const std::string& targ
   for (std::size_t i = 0; i < categories.size(); ++i) {
     const std::string p = "distractors.categories[" + std::to_string(i) + "]";
     const std::string& d = categories[i];
-    if (FindCategory(d) == nullptr) c.Fail(p, "one of " + Join(CategoryNames()) + ", got '" + d + "'");
+    if (FindCategory(d) == nullptr) c.Fail(p, "one of " + Join(CategoryNames(), ", ") + ", got '" + d + "'");
     if (d == target_category) {
       c.Fail(p, "a category other than the target '" + target_category + "' (use targets.count)");
     }
@@ -477,7 +500,7 @@ void DistractorOptions::Check(const std::string& source, const std::string& targ
     for (const std::string& n : kPrimitiveNames) ok = ok || n == primitives[i];
     if (!ok) {
       c.Fail("distractors.primitives[" + std::to_string(i) + "]",
-             "one of " + Join(kPrimitiveNames) + ", got '" + primitives[i] + "'");
+             "one of " + Join(kPrimitiveNames, ", ") + ", got '" + primitives[i] + "'");
     }
   }
   if (count.hi > 0 && category_probability < 1.0 && primitives.empty()) {
@@ -551,7 +574,8 @@ void SceneSpec::Check() const {
                name.substr(0, 60) + "'");
   }
   const CategoryInfo* info = FindCategory(category);
-  if (info == nullptr) c.Fail("category", "one of " + Join(CategoryNames()) + ", got '" + category + "'");
+  if (info == nullptr)
+    c.Fail("category", "one of " + Join(CategoryNames(), ", ") + ", got '" + category + "'");
   image.Check(source);
 
   // Shape.
@@ -574,8 +598,8 @@ void SceneSpec::Check() const {
     if (shape_mesh.empty()) c.Fail("shape.mesh", "a mesh asset for '" + category + "'");
     if (!assets.mesh) c.Fail("shape.mesh", "a mesh loaded by LoadSceneAssets");
     const BuildResult built = BuildCategoryObject(category, DefaultShape(*info), assets.mesh);
-    if (!built.ok)
-      c.Fail("shape.mesh", "a mesh the '" + category + "' model can use (" + built.why_not + ")");
+    if (!built.ok())
+      c.Fail("shape.mesh", "a mesh the '" + category + "' model can use (" + built.message + ")");
   }
 
   camera.Check(source);
@@ -619,7 +643,7 @@ SceneSpec DefaultScene(const std::string& category) {
   const CategoryInfo* info = FindCategory(category);
   if (info == nullptr) {
     throw InputError("<default scene>", "key 'category'",
-                     "expected one of " + Join(CategoryNames()) + ", got '" + category + "'");
+                     "expected one of " + Join(CategoryNames(), ", ") + ", got '" + category + "'");
   }
   SceneSpec s = DefaultsFor(*info);
   s.source = "<default scene " + category + ">";
@@ -765,7 +789,7 @@ SceneSpec ParseScene(const std::string& yaml_text, const std::string& source,
                              " (the scene format this cpsim reads), got " + std::to_string(version));
   }
   if (!root.Has("category"))
-    root.Fail("category", "a 'category' entry (one of " + Join(CategoryNames()) + ")");
+    root.Fail("category", "a 'category' entry (one of " + Join(CategoryNames(), ", ") + ")");
   std::string category;
   root.Enum("category", CategoryNames(), &category);
   const CategoryInfo& info = GetCategory(category);
@@ -806,7 +830,7 @@ SceneSpec BuiltinScene(const std::string& name) {
       }
     }
     throw InputError(DisplayPath(name), "",
-                     "expected a builtin scene name (" + Join(names) + ") or a scene file path");
+                     "expected a builtin scene name (" + Join(names, ", ") + ") or a scene file path");
   }
   return ParseScene(text, "builtin:scenes/" + name + ".yaml", {}, name);
 }
@@ -821,14 +845,10 @@ SceneSpec LoadScene(const std::string& name_or_path) {
   return BuiltinScene(name_or_path);
 }
 
-std::string ResolvedSceneYaml(const SceneSpec& s) {
-  YamlWriter w;
-  w.Comment("Resolved cpsim scene: every option with its value, assets resolved (docs/scene-format.md).");
-  w.Comment("Parsing this file gives the same scene and, with the same seed, the same frames.");
-  w.Int("version", s.version);
-  w.String("name", s.name);
-  w.String("category", s.category);
-  w.Raw("seed", std::to_string(s.seed));
+namespace {
+
+// Writes the "image" section of s.
+void WriteImage(YamlWriter& w, const SceneSpec& s) {
   w.Open("image");
   w.Int("width", s.image.width);
   w.Int("height", s.image.height);
@@ -837,6 +857,10 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   w.Number("cx", s.image.cx);
   w.Number("cy", s.image.cy);
   w.Close();
+}
+
+// Writes the "shape" section of s.
+void WriteShape(YamlWriter& w, const SceneSpec& s) {
   w.Open("shape");
   const CategoryInfo& info = GetCategory(s.category);
   for (const ShapeParamInfo& p : info.params) {
@@ -849,6 +873,10 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   }
   if (!info.default_mesh.empty()) w.String("mesh", s.shape_mesh);
   w.Close();
+}
+
+// Writes the "camera" section of s.
+void WriteCamera(YamlWriter& w, const SceneSpec& s) {
   w.Open("camera");
   w.String("mode", CameraModeName(s.camera.mode));
   w.RangeOf("azimuth_deg", s.camera.azimuth_deg);
@@ -863,6 +891,10 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   w.RangeOf("height_fraction_amplitude", s.camera.sequence.height_fraction_amplitude);
   w.Close();
   w.Close();
+}
+
+// Writes the "targets" section of s.
+void WriteTargets(YamlWriter& w, const SceneSpec& s) {
   w.Open("targets");
   w.IntRangeOf("count", s.targets.count);
   w.RangeOf("yaw_deg", s.targets.yaw_deg);
@@ -870,6 +902,10 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   w.RangeOf("depth_offset", s.targets.depth_offset);
   w.Bool("in_view", s.targets.in_view);
   w.Close();
+}
+
+// Writes the "distractors" section of s.
+void WriteDistractors(YamlWriter& w, const SceneSpec& s) {
   w.Open("distractors");
   const DistractorOptions& d = s.distractors;
   w.IntRangeOf("count", d.count);
@@ -882,6 +918,10 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   w.RangeOf("around_distance", d.around_distance);
   w.Int("attempts", d.attempts);
   w.Close();
+}
+
+// Writes the "ground" section of s.
+void WriteGround(YamlWriter& w, const SceneSpec& s) {
   w.Open("ground");
   w.Bool("enabled", s.ground.enabled);
   w.Number("half_size", s.ground.half_size);
@@ -889,6 +929,10 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   WriteMaterial(w, s.ground.material);
   w.Close();
   w.Close();
+}
+
+// Writes the "backdrop" section of s.
+void WriteBackdrop(YamlWriter& w, const SceneSpec& s) {
   w.Open("backdrop");
   w.Bool("enabled", s.backdrop.enabled);
   w.RangeOf("distance", s.backdrop.distance);
@@ -898,11 +942,19 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   WriteMaterial(w, s.backdrop.material);
   w.Close();
   w.Close();
+}
+
+// Writes the "materials" section of s.
+void WriteObjectMaterials(YamlWriter& w, const SceneSpec& s) {
   w.Open("materials");
   WriteMaterial(w, s.materials.base);
   w.List("label_images", s.materials.label_images);
   w.List("fabric_images", s.materials.fabric_images);
   w.Close();
+}
+
+// Writes the "lights" section of s.
+void WriteLights(YamlWriter& w, const SceneSpec& s) {
   w.Open("lights");
   const LightOptions& l = s.lights;
   w.IntRangeOf("count", l.count);
@@ -916,6 +968,10 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   w.RangeOf("point_radius", l.point_radius);
   w.RangeOf("area_size", l.area_size);
   w.Close();
+}
+
+// Writes the "environment" section of s.
+void WriteEnvironment(YamlWriter& w, const SceneSpec& s) {
   w.Open("environment");
   const EnvironmentOptions& e = s.environment;
   w.Number("map_probability", e.map_probability);
@@ -925,6 +981,10 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   w.RangeOf("map_intensity", e.map_intensity);
   w.Bool("visible", e.visible);
   w.Close();
+}
+
+// Writes the "render" section of s.
+void WriteRender(YamlWriter& w, const SceneSpec& s) {
   w.Open("render");
   const SceneRenderOptions& r = s.render;
   w.Int("samples_per_pixel", r.samples_per_pixel);
@@ -936,6 +996,29 @@ std::string ResolvedSceneYaml(const SceneSpec& s) {
   w.RangeOf("blur_sigma", r.blur_sigma);
   w.Bool("normals", r.normals);
   w.Close();
+}
+
+}  // namespace
+
+std::string ResolvedSceneYaml(const SceneSpec& s) {
+  YamlWriter w;
+  w.Comment("Resolved cpsim scene: every option with its value, assets resolved (docs/scene-format.md).");
+  w.Comment("Parsing this file gives the same scene and, with the same seed, the same frames.");
+  w.Int("version", s.version);
+  w.String("name", s.name);
+  w.String("category", s.category);
+  w.Raw("seed", std::to_string(s.seed));
+  WriteImage(w, s);
+  WriteShape(w, s);
+  WriteCamera(w, s);
+  WriteTargets(w, s);
+  WriteDistractors(w, s);
+  WriteGround(w, s);
+  WriteBackdrop(w, s);
+  WriteObjectMaterials(w, s);
+  WriteLights(w, s);
+  WriteEnvironment(w, s);
+  WriteRender(w, s);
   return w.str();
 }
 

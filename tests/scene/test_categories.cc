@@ -22,7 +22,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 ObjectInstance Build(const std::string& category, const ShapeValues& values) {
   static const std::shared_ptr<const MeshAsset> shoe = DefaultScene("shoe").assets.mesh;
   BuildResult r = BuildCategoryObject(category, values, category == "shoe" ? shoe : nullptr);
-  EXPECT_TRUE(r.ok) << r.why_not;
+  EXPECT_TRUE(r.ok()) << r.ToString();
   return r.object;
 }
 
@@ -245,12 +245,62 @@ TEST(Categories, BuildFailuresAreResults) {
   ShapeValues v = DefaultShape(GetCategory("laptop"));
   v.erase("hinge_angle_deg");
   BuildResult r = BuildCategoryObject("laptop", v);
-  EXPECT_FALSE(r.ok);
-  EXPECT_NE(r.why_not.find("hinge_angle_deg"), std::string::npos);
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(r.status, BuildStatus::kMissingParameter);
+  EXPECT_EQ(r.message, "shape parameter 'hinge_angle_deg' of 'laptop' is missing or not finite");
+  EXPECT_EQ(r.ToString(),
+            "BuildResult(status=missing_parameter, message='shape parameter 'hinge_angle_deg' of 'laptop' is "
+            "missing or not finite')");
+  v["hinge_angle_deg"] = std::nan("");
+  EXPECT_EQ(BuildCategoryObject("laptop", v).status, BuildStatus::kMissingParameter);
+
   r = BuildCategoryObject("shoe", DefaultShape(GetCategory("shoe")), nullptr);
-  EXPECT_FALSE(r.ok);
-  EXPECT_NE(r.why_not.find("mesh"), std::string::npos);
-  EXPECT_FALSE(BuildCategoryObject("sofa", {}).ok);
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(r.status, BuildStatus::kMissingMesh);
+  EXPECT_EQ(r.message, "the shoe model needs a mesh asset with at least one part");
+
+  // A mesh flat along z.
+  auto triangle = std::make_shared<TriangleMesh>();
+  triangle->positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  triangle->triangles = {{0, 1, 2}};
+  auto flat = std::make_shared<MeshAsset>();
+  flat->name = "flat.obj";
+  flat->parts.push_back({"upper", triangle});
+  r = BuildCategoryObject("shoe", DefaultShape(GetCategory("shoe")), flat);
+  EXPECT_EQ(r.status, BuildStatus::kDegenerateMesh);
+  EXPECT_EQ(r.ToString(),
+            "BuildResult(status=degenerate_mesh, message='the shoe mesh 'flat.obj' has zero extent along an "
+            "axis')");
+
+  ShapeValues box = DefaultShape(GetCategory("cereal_box"));
+  box["width"] = 0.0;
+  r = BuildCategoryObject("cereal_box", box);
+  EXPECT_EQ(r.status, BuildStatus::kDegenerateCuboid);
+  EXPECT_EQ(r.message, "the 'cereal_box' model produced a degenerate cuboid");
+
+  r = BuildCategoryObject("sofa", {});
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(r.status, BuildStatus::kUnknownCategory);
+  EXPECT_EQ(r.ToString(), "BuildResult(status=unknown_category, message='unknown category 'sofa'')");
+
+  const BuildResult none;
+  EXPECT_FALSE(none.ok());
+  EXPECT_EQ(none.ToString(), "BuildResult(status=not_run, message='not run')");
+}
+
+TEST(Categories, BuildResultToStringNamesTheModel) {
+  ShapeValues box = DefaultShape(GetCategory("cereal_box"));
+  box["width"] = 0.2;
+  box["height"] = 0.3;
+  box["depth"] = 0.05;
+  const BuildResult r = BuildCategoryObject("cereal_box", box);
+  ASSERT_TRUE(r.ok()) << r.ToString();
+  EXPECT_EQ(r.status, BuildStatus::kOk);
+  EXPECT_EQ(r.message, "ok");
+  EXPECT_EQ(r.ToString(),
+            "BuildResult(status=ok, category=cereal_box, parts=1, dims=[0.2, 0.3, 0.05], message='ok')");
+  EXPECT_EQ(BuildStatusName(BuildStatus::kDegenerateCuboid), "degenerate_cuboid");
+  EXPECT_EQ(BuildStatusName(BuildStatus::kMissingMesh), "missing_mesh");
 }
 
 TEST(Categories, SampleShapeStaysInRangesAndIsDeterministic) {
