@@ -40,15 +40,8 @@ std::shared_ptr<const ImageRgb> LabelImage() {
   return img;
 }
 
-}  // namespace
-
-SceneInstance DemoScene(int width, int height) {
-  using T = Primitive::Type;
-  SceneInstance s;
-  s.scene_name = "render_demo";
-  s.category = "mug";
-  s.seed = 20220523;
-  s.frame_index = 0;
+// The camera: 35 degrees above the table, looking at the objects from 1.1 m.
+void SetCamera(int width, int height, SceneInstance& s) {
   s.intrinsics.width = width;
   s.intrinsics.height = height;
   s.intrinsics.fx = s.intrinsics.fy = 0.9375 * width;
@@ -59,8 +52,15 @@ SceneInstance DemoScene(int width, int height) {
   const Vec3 eye = target + 1.1 * Vec3(0.25, std::sin(elev), std::cos(elev)).normalized();
   const Mat3 world_from_cam_r = LookRotation(target - eye, Vec3::UnitY());
   s.cam_from_world = Rigid3(world_from_cam_r, eye).Inverse();
+}
 
-  // Materials.
+// Indices of the demo materials in SceneInstance::materials.
+struct DemoMaterials {
+  int table, wall, ceramic, glass_green, cardboard, rubber, metal, yellow;
+};
+
+// One material of every texture type (and plain ones).
+DemoMaterials AddMaterials(SceneInstance& s) {
   auto mat = [&](const Vec3& albedo, double specular = 0.0, double shininess = 32.0) {
     Material m;
     m.albedo = albedo;
@@ -69,54 +69,63 @@ SceneInstance DemoScene(int width, int height) {
     s.materials.push_back(m);
     return static_cast<int>(s.materials.size() - 1);
   };
-  const int table = mat(Vec3(0.6, 0.5, 0.4));
-  s.materials[table].texture.type = Texture::Type::kChecker;
-  s.materials[table].texture.scale = 0.1;
-  s.materials[table].texture.color_a = Vec3(0.65, 0.55, 0.45);
-  s.materials[table].texture.color_b = Vec3(0.35, 0.28, 0.22);
-  const int wall = mat(Vec3(0.5, 0.55, 0.6));
-  s.materials[wall].texture.type = Texture::Type::kStripes;
-  s.materials[wall].texture.axis = Vec3::UnitX();
-  s.materials[wall].texture.scale = 0.08;
-  s.materials[wall].texture.color_a = Vec3(0.55, 0.6, 0.65);
-  s.materials[wall].texture.color_b = Vec3(0.45, 0.5, 0.55);
-  const int ceramic = mat(Vec3(0.8, 0.15, 0.1), 0.3, 64.0);
-  const int glass_green = mat(Vec3(0.1, 0.45, 0.15), 0.4, 128.0);
-  s.materials[glass_green].texture.type = Texture::Type::kLabelBands;
-  s.materials[glass_green].texture.axis = Vec3::UnitY();
-  s.materials[glass_green].texture.band_low = 0.25;
-  s.materials[glass_green].texture.band_high = 0.55;
-  s.materials[glass_green].texture.color_a = Vec3(0.9, 0.85, 0.7);
-  const int cardboard = mat(Vec3(0.7, 0.6, 0.3));
-  s.materials[cardboard].texture.type = Texture::Type::kImage;
-  s.materials[cardboard].texture.image = LabelImage();
-  const int rubber = mat(Vec3(0.2, 0.3, 0.8), 0.1, 16.0);
-  s.materials[rubber].texture.type = Texture::Type::kNoise;
-  s.materials[rubber].texture.scale = 0.02;
-  s.materials[rubber].texture.noise_seed = 7;
-  s.materials[rubber].texture.color_a = Vec3(0.1, 0.2, 0.7);
-  s.materials[rubber].texture.color_b = Vec3(0.6, 0.8, 0.95);
-  const int metal = mat(Vec3(0.6, 0.6, 0.62), 0.6, 200.0);
-  const int yellow = mat(Vec3(0.85, 0.7, 0.1));
+  DemoMaterials d{};
+  d.table = mat(Vec3(0.6, 0.5, 0.4));
+  s.materials[d.table].texture.type = Texture::Type::kChecker;
+  s.materials[d.table].texture.scale = 0.1;
+  s.materials[d.table].texture.color_a = Vec3(0.65, 0.55, 0.45);
+  s.materials[d.table].texture.color_b = Vec3(0.35, 0.28, 0.22);
+  d.wall = mat(Vec3(0.5, 0.55, 0.6));
+  s.materials[d.wall].texture.type = Texture::Type::kStripes;
+  s.materials[d.wall].texture.axis = Vec3::UnitX();
+  s.materials[d.wall].texture.scale = 0.08;
+  s.materials[d.wall].texture.color_a = Vec3(0.55, 0.6, 0.65);
+  s.materials[d.wall].texture.color_b = Vec3(0.45, 0.5, 0.55);
+  d.ceramic = mat(Vec3(0.8, 0.15, 0.1), 0.3, 64.0);
+  d.glass_green = mat(Vec3(0.1, 0.45, 0.15), 0.4, 128.0);
+  s.materials[d.glass_green].texture.type = Texture::Type::kLabelBands;
+  s.materials[d.glass_green].texture.axis = Vec3::UnitY();
+  s.materials[d.glass_green].texture.band_low = 0.25;
+  s.materials[d.glass_green].texture.band_high = 0.55;
+  s.materials[d.glass_green].texture.color_a = Vec3(0.9, 0.85, 0.7);
+  d.cardboard = mat(Vec3(0.7, 0.6, 0.3));
+  s.materials[d.cardboard].texture.type = Texture::Type::kImage;
+  s.materials[d.cardboard].texture.image = LabelImage();
+  d.rubber = mat(Vec3(0.2, 0.3, 0.8), 0.1, 16.0);
+  s.materials[d.rubber].texture.type = Texture::Type::kNoise;
+  s.materials[d.rubber].texture.scale = 0.02;
+  s.materials[d.rubber].texture.noise_seed = 7;
+  s.materials[d.rubber].texture.color_a = Vec3(0.1, 0.2, 0.7);
+  s.materials[d.rubber].texture.color_b = Vec3(0.6, 0.8, 0.95);
+  d.metal = mat(Vec3(0.6, 0.6, 0.62), 0.6, 200.0);
+  d.yellow = mat(Vec3(0.85, 0.7, 0.1));
+  return d;
+}
 
-  // Background: table top and a backdrop.
-  Primitive ground = Prim(T::kQuad, Vec3::Zero(), table);
+// Background: table top and a backdrop.
+void AddBackground(const DemoMaterials& m, SceneInstance& s) {
+  using T = Primitive::Type;
+  Primitive ground = Prim(T::kQuad, Vec3::Zero(), m.table);
   ground.half_extents = Vec3(1.5, 0, 1.5);
   s.background.push_back(ground);
-  Primitive backdrop = Prim(T::kQuad, Vec3(0, 0.6, -0.6), wall);
+  Primitive backdrop = Prim(T::kQuad, Vec3(0, 0.6, -0.6), m.wall);
   backdrop.object_from_primitive.rotation = AxisAngle(Vec3::UnitX(), std::numbers::pi / 2);
   backdrop.half_extents = Vec3(1.5, 0, 0.6);
   s.background.push_back(backdrop);
   s.ground_plane = Plane{Vec3::Zero(), Vec3::UnitY()};
+}
 
-  int id = 1;
+// The targets: a mug (body and handle), a bottle (body, shoulder, neck with a
+// rounded cap) and a cereal box with the image label; ids from `id`.
+void AddTargets(const DemoMaterials& m, int& id, SceneInstance& s) {
+  using T = Primitive::Type;
   {  // Mug: body and handle.
     ObjectInstance o = Object("cup", id++, Vec3(0.0, 0.05, 0.05), 0.4);
-    Primitive body = Prim(T::kCylinder, Vec3::Zero(), ceramic);
+    Primitive body = Prim(T::kCylinder, Vec3::Zero(), m.ceramic);
     body.radius = 0.04;
     body.half_height = 0.05;
     o.parts.push_back(body);
-    Primitive handle = Prim(T::kTorus, Vec3(0.05, 0, 0), ceramic);
+    Primitive handle = Prim(T::kTorus, Vec3(0.05, 0, 0), m.ceramic);
     handle.object_from_primitive.rotation = AxisAngle(Vec3::UnitX(), std::numbers::pi / 2);
     handle.radius = 0.025;
     handle.minor_radius = 0.007;
@@ -126,16 +135,16 @@ SceneInstance DemoScene(int width, int height) {
   }
   {  // Bottle: body, shoulder, neck with a rounded cap.
     ObjectInstance o = Object("bottle", id++, Vec3(-0.18, 0.12, -0.05), 0.0);
-    Primitive body = Prim(T::kCylinder, Vec3(0, -0.03, 0), glass_green);
+    Primitive body = Prim(T::kCylinder, Vec3(0, -0.03, 0), m.glass_green);
     body.radius = 0.035;
     body.half_height = 0.09;
     o.parts.push_back(body);
-    Primitive shoulder = Prim(T::kFrustum, Vec3(0, 0.08, 0), glass_green);
+    Primitive shoulder = Prim(T::kFrustum, Vec3(0, 0.08, 0), m.glass_green);
     shoulder.radius = 0.035;
     shoulder.radius_top = 0.012;
     shoulder.half_height = 0.02;
     o.parts.push_back(shoulder);
-    Primitive neck = Prim(T::kCapsule, Vec3(0, 0.11, 0), metal);
+    Primitive neck = Prim(T::kCapsule, Vec3(0, 0.11, 0), m.metal);
     neck.radius = 0.012;
     neck.half_height = 0.0;
     o.parts.push_back(neck);
@@ -144,16 +153,22 @@ SceneInstance DemoScene(int width, int height) {
   }
   {  // Cereal box with the image label.
     ObjectInstance o = Object("cereal_box", id++, Vec3(0.2, 0.1, -0.12), -0.5);
-    Primitive box = Prim(T::kBox, Vec3::Zero(), cardboard);
+    Primitive box = Prim(T::kBox, Vec3::Zero(), m.cardboard);
     box.half_extents = Vec3(0.075, 0.1, 0.025);
     o.parts.push_back(box);
     o.dims = Vec3(0.15, 0.2, 0.05);
     s.objects.push_back(o);
   }
+}
+
+// The distractors (not targets): a ball, a cone, a lying capsule and a
+// tetrahedron mesh; ids from `id`.
+void AddDistractors(const DemoMaterials& m, int& id, SceneInstance& s) {
+  using T = Primitive::Type;
   {  // Ball.
     ObjectInstance o = Object("ball", id++, Vec3(0.16, 0.035, 0.14), 0.0);
     o.is_target = false;
-    Primitive ball = Prim(T::kSphere, Vec3::Zero(), rubber);
+    Primitive ball = Prim(T::kSphere, Vec3::Zero(), m.rubber);
     ball.radius = 0.035;
     o.parts.push_back(ball);
     o.dims = Vec3(0.07, 0.07, 0.07);
@@ -162,7 +177,7 @@ SceneInstance DemoScene(int width, int height) {
   {  // Cone and a lying capsule.
     ObjectInstance o = Object("toy", id++, Vec3(-0.12, 0.03, 0.16), 0.3);
     o.is_target = false;
-    Primitive cone = Prim(T::kFrustum, Vec3(0, 0, 0), yellow);
+    Primitive cone = Prim(T::kFrustum, Vec3(0, 0, 0), m.yellow);
     cone.radius = 0.03;
     cone.radius_top = 0.0;
     cone.half_height = 0.03;
@@ -174,7 +189,7 @@ SceneInstance DemoScene(int width, int height) {
     s.objects.push_back(o);
     ObjectInstance c = Object("toy", id++, Vec3(-0.02, 0.015, 0.22), 1.2);
     c.is_target = false;
-    Primitive cap = Prim(T::kCapsule, Vec3::Zero(), metal);
+    Primitive cap = Prim(T::kCapsule, Vec3::Zero(), m.metal);
     cap.object_from_primitive.rotation = AxisAngle(Vec3::UnitZ(), std::numbers::pi / 2);
     cap.radius = 0.015;
     cap.half_height = 0.03;
@@ -188,7 +203,7 @@ SceneInstance DemoScene(int width, int height) {
     mesh->triangles = {{0, 1, 2}, {0, 2, 3}, {0, 3, 1}, {1, 3, 2}};
     ObjectInstance o = Object("toy", id++, Vec3(0.05, 0.025, -0.2), 0.7);
     o.is_target = false;
-    Primitive p = Prim(T::kMesh, Vec3::Zero(), yellow);
+    Primitive p = Prim(T::kMesh, Vec3::Zero(), m.yellow);
     p.mesh = mesh;
     p.mesh_scale = Vec3(0.05, 0.05, 0.05);
     o.parts.push_back(p);
@@ -196,8 +211,11 @@ SceneInstance DemoScene(int width, int height) {
     o.dims = Vec3(0.09, 0.1, 0.1);
     s.objects.push_back(o);
   }
+}
 
-  // Lights (units: scene_instance.h).
+// Lights (units: scene_instance.h): a directional key, a point and an area
+// light; a uniform environment.
+void AddLights(SceneInstance& s) {
   Light key;
   key.type = Light::Type::kDirectional;
   key.direction = Vec3(0.4, -1.0, -0.3).normalized();
@@ -219,6 +237,23 @@ SceneInstance DemoScene(int width, int height) {
   s.lights.push_back(area);
   s.environment.type = Environment::Type::kUniform;
   s.environment.color = Vec3(0.25, 0.27, 0.3);
+}
+
+}  // namespace
+
+SceneInstance DemoScene(int width, int height) {
+  SceneInstance s;
+  s.scene_name = "render_demo";
+  s.category = "mug";
+  s.seed = 20220523;
+  s.frame_index = 0;
+  SetCamera(width, height, s);
+  const DemoMaterials materials = AddMaterials(s);
+  AddBackground(materials, s);
+  int id = 1;
+  AddTargets(materials, id, s);
+  AddDistractors(materials, id, s);
+  AddLights(s);
   s.settings.samples_per_pixel = 4;
   return s;
 }

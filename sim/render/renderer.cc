@@ -149,6 +149,215 @@ LaneRngs UnseededLaneRngs(std::index_sequence<I...>) {
   return {{((void)I, Rng(0))...}};  // placeholders: every lane is seeded before use
 }
 
+// The shading data of one light.
+LightData MakeLightData(const Light& l) {
+  LightData d;
+  d.type = l.type;
+  d.radiance = l.radiance.cast<float>();
+  switch (l.type) {
+    case Light::Type::kDirectional:
+      d.to_light = (-l.direction.normalized()).cast<float>();
+      OrthonormalBasis(d.to_light, &d.t, &d.b);
+      d.soft = l.angular_radius > 0.0;
+      d.cos_max = static_cast<float>(std::cos(l.angular_radius));
+      d.cone_scale = static_cast<float>(2.0 / (1.0 + std::cos(l.angular_radius)));
+      break;
+    case Light::Type::kPoint:
+      d.position = l.position.cast<float>();
+      d.radius = static_cast<float>(l.radius);
+      d.soft = l.radius > 0.0;
+      break;
+    case Light::Type::kArea: {
+      d.position = l.position.cast<float>();
+      d.edge_u = l.edge_u.cast<float>();
+      d.edge_v = l.edge_v.cast<float>();
+      const Vec3 c = l.edge_u.cross(l.edge_v);
+      d.normal = c.normalized().cast<float>();
+      d.area = static_cast<float>(c.norm());
+      d.soft = true;
+      break;
+    }
+  }
+  return d;
+}
+
+// The geometry of one tessellated primitive: vertices and normals in the
+// instance frame (object_from_primitive applied), the per-triangle data, and
+// the uvs and primitive-local positions (textures), moved out of `mesh`.
+void FillGeomData(const Primitive& prim, TessellatedMesh& mesh, GeomData& g) {
+  g.material = prim.material_index;
+  g.bounds = mesh.local_bounds.cast<float>();
+  g.uvs = std::move(mesh.uvs);
+  const Eigen::Matrix3d r = prim.object_from_primitive.RotationMatrix();
+  const Vec3& t = prim.object_from_primitive.translation;
+  const size_t nv = mesh.positions.size();
+  g.vertices.resize(3 * nv + 1, 0.0f);  // +1: Embree reads vertices with 16-byte loads
+  for (size_t v = 0; v < nv; ++v) {
+    const Vec3 p = r * mesh.positions[v].cast<double>() + t;
+    g.vertices[3 * v] = static_cast<float>(p.x());
+    g.vertices[3 * v + 1] = static_cast<float>(p.y());
+    g.vertices[3 * v + 2] = static_cast<float>(p.z());
+  }
+  g.normals.reserve(mesh.normals.size());
+  for (const V3f& n : mesh.normals) g.normals.push_back((r * n.cast<double>()).normalized().cast<float>());
+  g.local = std::move(mesh.positions);
+  g.indices.resize(3 * mesh.triangles.size());
+  g.tris.resize(mesh.triangles.size());
+  for (size_t f = 0; f < mesh.triangles.size(); ++f) {
+    for (int c = 0; c < 3; ++c) g.indices[3 * f + c] = g.tris[f].v[c] = mesh.triangles[f][c];
+    g.tris[f].part = mesh.parts[f];
+    // Face normal from the instance-frame float vertices Embree intersects.
+    auto vtx = [&](int c) {
+      const std::uint32_t i = mesh.triangles[f][c];
+      return Vec3(g.vertices[3 * i], g.vertices[3 * i + 1], g.vertices[3 * i + 2]);
+    };
+    const Vec3 n = (vtx(1) - vtx(0)).cross(vtx(2) - vtx(0));
+    const double len = n.norm();
+    g.tris[f].normal = len > 0.0 ? V3f((n / len).cast<float>()) : V3f(V3f::UnitY());
+  }
+}
+
+// Directional light (SampleLight): uniform in the cone of a soft light's sun
+// disc, else its one direction; no shadow-ray limit.
+void SampleDirectional(const LightData& light, LightSample& ls, float* scale, int* ok) {
+  if (light.soft) {
+    // Uniform in the cone of the sun disc.
+    for (int l = 0; l < kLanes; ++l) {
+      const float ct = 1.0f - ls.u1[l] * (1.0f - light.cos_max);
+      const float stheta = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
+      float sp, cp;
+      SinCos2Pi(ls.u2[l], &sp, &cp);
+      ls.wx[l] = light.t.x() * (stheta * cp) + light.b.x() * (stheta * sp) + light.to_light.x() * ct;
+      ls.wy[l] = light.t.y() * (stheta * cp) + light.b.y() * (stheta * sp) + light.to_light.y() * ct;
+      ls.wz[l] = light.t.z() * (stheta * cp) + light.b.z() * (stheta * sp) + light.to_light.z() * ct;
+      ls.tfar[l] = kInf;
+      scale[l] = light.cone_scale;
+      ok[l] = 1;
+    }
+  } else {
+    for (int l = 0; l < kLanes; ++l) {
+      ls.wx[l] = light.to_light.x();
+      ls.wy[l] = light.to_light.y();
+      ls.wz[l] = light.to_light.z();
+      ls.tfar[l] = kInf;
+      scale[l] = 1.0f;
+      ok[l] = 1;
+    }
+  }
+}
+
+// Point light (SampleLight): towards its centre, and for a soft (spherical)
+// light uniform in the cone the sphere subtends.
+void SamplePoint(const LightData& light, const ShadeState& st, float bias, LightSample& ls, float* scale,
+                 int* ok) {
+  const float r = light.radius;
+  for (int l = 0; l < kLanes; ++l) {
+    const float tx = light.position.x() - st.px[l];
+    const float ty = light.position.y() - st.py[l];
+    const float tz = light.position.z() - st.pz[l];
+    const float d2 = tx * tx + ty * ty + tz * tz;
+    const float d = std::sqrt(d2);
+    const float inv_d = d > 0.0f ? 1.0f / d : 0.0f;
+    const float ax = tx * inv_d, ay = ty * inv_d, az = d > 0.0f ? tz * inv_d : 1.0f;
+    ok[l] = d > 0.0f ? 1 : 0;
+    // Point light (or inside a spherical one): E = I cos / d^2.
+    ls.wx[l] = ax;
+    ls.wy[l] = ay;
+    ls.wz[l] = az;
+    ls.tfar[l] = d - r - bias;
+    scale[l] = 1.0f / std::max(d2, std::max(r * r, 1e-30f));
+  }
+  if (light.soft) {
+    for (int l = 0; l < kLanes; ++l) {
+      // Uniform sampling of the cone subtended by the sphere. Emitted
+      // radiance L = I / (pi r^2); estimator L * solid angle * cos(theta_i).
+      const float ax = ls.wx[l], ay = ls.wy[l], az = ls.wz[l];
+      const float d2 = 1.0f / scale[l] > r * r ? 1.0f / scale[l] : r * r;
+      const float d = std::sqrt(d2);
+      const bool outside = d > r * 1.0001f;
+      const float sin2 = std::min(1.0f, r * r / d2);
+      const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2));
+      const float one_minus_cos = sin2 / (1.0f + cos_max);
+      // Orthonormal basis about the axis (Duff et al. 2017).
+      const float sign = std::copysign(1.0f, az);
+      const float a = -1.0f / (sign + az);
+      const float c = ax * ay * a;
+      const float t0x = 1.0f + sign * ax * ax * a, t0y = sign * c, t0z = -sign * ax;
+      const float b0x = c, b0y = sign + ay * ay * a, b0z = -ay;
+      const float ct = 1.0f - ls.u1[l] * one_minus_cos;
+      const float stheta = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
+      float sp, cp;
+      SinCos2Pi(ls.u2[l], &sp, &cp);
+      const float proj = d * ct;
+      const float disc = r * r - (d2 - proj * proj);
+      ls.wx[l] = outside ? t0x * (stheta * cp) + b0x * (stheta * sp) + ax * ct : ax;
+      ls.wy[l] = outside ? t0y * (stheta * cp) + b0y * (stheta * sp) + ay * ct : ay;
+      ls.wz[l] = outside ? t0z * (stheta * cp) + b0z * (stheta * sp) + az * ct : az;
+      ls.tfar[l] = outside ? proj - std::sqrt(std::max(0.0f, disc)) - bias : ls.tfar[l];
+      scale[l] = outside ? 2.0f * one_minus_cos / (r * r) : scale[l];  // solid angle / (pi r^2)
+    }
+  }
+}
+
+// Area light (SampleLight): the point (u1, u2) of the parallelogram; lanes
+// behind its emitting side get ok = 0.
+void SampleArea(const LightData& light, const ShadeState& st, float bias, LightSample& ls, float* scale,
+                int* ok) {
+  for (int l = 0; l < kLanes; ++l) {
+    const float tx =
+        light.position.x() + ls.u1[l] * light.edge_u.x() + ls.u2[l] * light.edge_v.x() - st.px[l];
+    const float ty =
+        light.position.y() + ls.u1[l] * light.edge_u.y() + ls.u2[l] * light.edge_v.y() - st.py[l];
+    const float tz =
+        light.position.z() + ls.u1[l] * light.edge_u.z() + ls.u2[l] * light.edge_v.z() - st.pz[l];
+    const float d2 = tx * tx + ty * ty + tz * tz;
+    const float d = std::sqrt(d2);
+    const float inv_d = d > 0.0f ? 1.0f / d : 0.0f;
+    const float wx = tx * inv_d, wy = ty * inv_d, wz = d > 0.0f ? tz * inv_d : 1.0f;
+    const float cos_l = -(light.normal.x() * wx + light.normal.y() * wy + light.normal.z() * wz);
+    ok[l] = static_cast<int>(d > 0.0f) & static_cast<int>(cos_l > 0.0f);
+    ls.wx[l] = wx;
+    ls.wy[l] = wy;
+    ls.wz[l] = wz;
+    ls.tfar[l] = d - bias;
+    scale[l] = d > 0.0f ? std::max(0.0f, cos_l) * light.area / std::max(d2, 1e-30f) : 0.0f;
+  }
+}
+
+// Harmless shading values for lane l, which hit nothing: they keep the vector
+// loops free of NaN.
+void ClearLane(int l, ShadeState& st) {
+  st.px[l] = st.py[l] = st.pz[l] = 0.0f;
+  st.ngx[l] = st.ngy[l] = st.nsx[l] = st.nsy[l] = 0.0f;
+  st.ngz[l] = st.nsz[l] = 1.0f;
+  st.ar[l] = st.ag[l] = st.ab[l] = 0.0f;
+  st.ks[l] = 0.0f;
+  st.shin[l] = 1.0f;
+  st.cut[l] = 2.0f;
+}
+
+// Normalise, orient (two-sided: the side the ray arrives from), view vector.
+void OrientLanes(const RTCRayHit16& rh, ShadeState& st) {
+  for (int l = 0; l < kLanes; ++l) {
+    const float dx = rh.ray.dir_x[l], dy = rh.ray.dir_y[l], dz = rh.ray.dir_z[l];
+    const float inv_d = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
+    st.wox[l] = -dx * inv_d;
+    st.woy[l] = -dy * inv_d;
+    st.woz[l] = -dz * inv_d;
+    const float flip = (st.ngx[l] * dx + st.ngy[l] * dy + st.ngz[l] * dz) > 0.0f ? -1.0f : 1.0f;
+    float n2 = st.nsx[l] * st.nsx[l] + st.nsy[l] * st.nsy[l] + st.nsz[l] * st.nsz[l];
+    n2 = n2 > 1e-30f ? n2 : 1.0f;  // a degenerate interpolated normal stays finite
+    const float inv_n = flip / std::sqrt(n2);
+    st.nsx[l] *= inv_n;
+    st.nsy[l] *= inv_n;
+    st.nsz[l] *= inv_n;
+    st.ngx[l] *= flip;
+    st.ngy[l] *= flip;
+    st.ngz[l] *= flip;
+    st.kd[l] = 1.0f - st.ks[l];
+  }
+}
+
 }  // namespace
 
 struct RenderScene::Impl {
@@ -176,6 +385,9 @@ struct RenderScene::Impl {
   }
 
   void Build();
+  void InitCamera();
+  void BuildInstance(RTCDevice device, int i);
+  void AddGeometry(RTCDevice device, const Primitive& prim, size_t j, InstanceData& inst);
   RTCScene NewScene(RTCDevice device) const;
 
   // Initialises every field of a packet of camera rays through image
@@ -215,6 +427,7 @@ struct RenderScene::Impl {
   V3f ShadingNormal(unsigned inst_id, unsigned geom_id, unsigned prim_id, float u, float v,
                     const V3f& dir) const;
   void Gather(const int* valid, const RTCRayHit16& rh, ShadeState& st, Accum& acc) const;
+  void GatherHit(int l, const RTCRayHit16& rh, ShadeState& st) const;
   void SampleLight(const LightData& light, const ShadeState& st, LightSample& ls) const;
   void SampleEnvironment(const ShadeState& st, LightSample& ls) const;
   void AddContribution(const ShadeState& st, float weight, LightSample& ls, Accum& acc,
@@ -284,8 +497,8 @@ RTCScene RenderScene::Impl::NewScene(RTCDevice device) const {
   return s;
 }
 
-void RenderScene::Impl::Build() {
-  RTCDevice device = EmbreeDevice();
+// Float copies of the intrinsics and the camera pose (ray generation).
+void RenderScene::Impl::InitCamera() {
   const Intrinsics& k = scene.intrinsics;
   width = k.width;
   height = k.height;
@@ -297,127 +510,81 @@ void RenderScene::Impl::Build() {
   world_from_cam_r = world_from_cam.RotationMatrix().cast<float>();
   cam_from_world_r = scene.cam_from_world.RotationMatrix().cast<float>();
   cam_origin = world_from_cam.translation.cast<float>();
+}
 
+void RenderScene::Impl::Build() {
+  RTCDevice device = EmbreeDevice();
+  InitCamera();
   for (const Material& m : scene.materials) materials.emplace_back(m);
   environment = std::make_unique<EnvironmentSampler>(scene.environment);
-  for (const Light& l : scene.lights) {
-    LightData d;
-    d.type = l.type;
-    d.radiance = l.radiance.cast<float>();
-    switch (l.type) {
-      case Light::Type::kDirectional:
-        d.to_light = (-l.direction.normalized()).cast<float>();
-        OrthonormalBasis(d.to_light, &d.t, &d.b);
-        d.soft = l.angular_radius > 0.0;
-        d.cos_max = static_cast<float>(std::cos(l.angular_radius));
-        d.cone_scale = static_cast<float>(2.0 / (1.0 + std::cos(l.angular_radius)));
-        break;
-      case Light::Type::kPoint:
-        d.position = l.position.cast<float>();
-        d.radius = static_cast<float>(l.radius);
-        d.soft = l.radius > 0.0;
-        break;
-      case Light::Type::kArea: {
-        d.position = l.position.cast<float>();
-        d.edge_u = l.edge_u.cast<float>();
-        d.edge_v = l.edge_v.cast<float>();
-        const Vec3 c = l.edge_u.cross(l.edge_v);
-        d.normal = c.normalized().cast<float>();
-        d.area = static_cast<float>(c.norm());
-        d.soft = true;
-        break;
-      }
-    }
-    lights.push_back(d);
-  }
+  for (const Light& l : scene.lights) lights.push_back(MakeLightData(l));
 
   top = NewScene(device);
   const int num_objects = static_cast<int>(scene.objects.size());
   instances.resize(num_objects + 1);
-  for (int i = 0; i <= num_objects; ++i) {
-    InstanceData& inst = instances[i];
-    const bool background = i == num_objects;
-    const std::vector<Primitive>& parts = background ? scene.background : scene.objects[i].parts;
-    const Rigid3 world_from_instance = background ? Rigid3() : scene.objects[i].world_from_object;
-    inst.rotation = world_from_instance.RotationMatrix().cast<float>();
-    inst.cam_rotation =
-        (scene.cam_from_world.RotationMatrix() * world_from_instance.RotationMatrix()).cast<float>();
-    inst.instance_id = background ? 0u : static_cast<std::uint32_t>(scene.objects[i].instance_id);
-    inst.object_index = background ? -1 : i;
-    inst.scene = NewScene(device);
-    inst.geoms.resize(parts.size());
-    for (size_t j = 0; j < parts.size(); ++j) {
-      const Primitive& prim = parts[j];
-      TessellatedMesh mesh = Tessellate(prim, options.tessellation);
-      geometry_stats.triangles += static_cast<long long>(mesh.triangles.size());
-      geometry_stats.max_deviation = std::max(geometry_stats.max_deviation, mesh.max_deviation);
-      GeomData& g = inst.geoms[j];
-      g.material = prim.material_index;
-      g.bounds = mesh.local_bounds.cast<float>();
-      g.uvs = std::move(mesh.uvs);
-      const Eigen::Matrix3d r = prim.object_from_primitive.RotationMatrix();
-      const Vec3& t = prim.object_from_primitive.translation;
-      const size_t nv = mesh.positions.size();
-      g.vertices.resize(3 * nv + 1, 0.0f);  // +1: Embree reads vertices with 16-byte loads
-      for (size_t v = 0; v < nv; ++v) {
-        const Vec3 p = r * mesh.positions[v].cast<double>() + t;
-        g.vertices[3 * v] = static_cast<float>(p.x());
-        g.vertices[3 * v + 1] = static_cast<float>(p.y());
-        g.vertices[3 * v + 2] = static_cast<float>(p.z());
-      }
-      g.normals.reserve(mesh.normals.size());
-      for (const V3f& n : mesh.normals)
-        g.normals.push_back((r * n.cast<double>()).normalized().cast<float>());
-      g.local = std::move(mesh.positions);
-      g.indices.resize(3 * mesh.triangles.size());
-      g.tris.resize(mesh.triangles.size());
-      for (size_t f = 0; f < mesh.triangles.size(); ++f) {
-        for (int c = 0; c < 3; ++c) g.indices[3 * f + c] = g.tris[f].v[c] = mesh.triangles[f][c];
-        g.tris[f].part = mesh.parts[f];
-        // Face normal from the instance-frame float vertices Embree intersects.
-        auto vtx = [&](int c) {
-          const std::uint32_t i = mesh.triangles[f][c];
-          return Vec3(g.vertices[3 * i], g.vertices[3 * i + 1], g.vertices[3 * i + 2]);
-        };
-        const Vec3 n = (vtx(1) - vtx(0)).cross(vtx(2) - vtx(0));
-        const double len = n.norm();
-        g.tris[f].normal = len > 0.0 ? V3f((n / len).cast<float>()) : V3f(V3f::UnitY());
-      }
-      RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-      rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, g.vertices.data(), 0,
-                                 3 * sizeof(float), nv);
-      rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, g.indices.data(), 0,
-                                 3 * sizeof(std::uint32_t), mesh.triangles.size());
-      rtcCommitGeometry(geom);
-      rtcAttachGeometryByID(inst.scene, geom, static_cast<unsigned>(j));
-      rtcReleaseGeometry(geom);
-    }
-    rtcCommitScene(inst.scene);
-
-    float xfm[12];
-    const Eigen::Matrix3d r = world_from_instance.RotationMatrix();
-    for (int c = 0; c < 3; ++c) {
-      for (int row = 0; row < 3; ++row) xfm[3 * c + row] = static_cast<float>(r(row, c));
-    }
-    for (int row = 0; row < 3; ++row) xfm[9 + row] = static_cast<float>(world_from_instance.translation[row]);
-    auto attach = [&](RTCScene target) {
-      RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
-      rtcSetGeometryInstancedScene(g, inst.scene);
-      rtcSetGeometryTimeStepCount(g, 1);
-      rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
-      rtcCommitGeometry(g);
-      // The instance's geometry id is its index in `instances`, in both scenes.
-      rtcAttachGeometryByID(target, g, static_cast<unsigned>(i));
-      rtcReleaseGeometry(g);
-    };
-    attach(top);
-    if (!background) {
-      inst.solo = NewScene(device);
-      attach(inst.solo);
-      rtcCommitScene(inst.solo);
-    }
-  }
+  for (int i = 0; i <= num_objects; ++i) BuildInstance(device, i);
   rtcCommitScene(top);
+}
+
+// Instance i (object i, or the background for i == the number of objects):
+// its parts in its own scene, instanced into `top` and, for an object, into
+// its solo scene.
+void RenderScene::Impl::BuildInstance(RTCDevice device, int i) {
+  const int num_objects = static_cast<int>(scene.objects.size());
+  InstanceData& inst = instances[i];
+  const bool background = i == num_objects;
+  const std::vector<Primitive>& parts = background ? scene.background : scene.objects[i].parts;
+  const Rigid3 world_from_instance = background ? Rigid3() : scene.objects[i].world_from_object;
+  inst.rotation = world_from_instance.RotationMatrix().cast<float>();
+  inst.cam_rotation =
+      (scene.cam_from_world.RotationMatrix() * world_from_instance.RotationMatrix()).cast<float>();
+  inst.instance_id = background ? 0u : static_cast<std::uint32_t>(scene.objects[i].instance_id);
+  inst.object_index = background ? -1 : i;
+  inst.scene = NewScene(device);
+  inst.geoms.resize(parts.size());
+  for (size_t j = 0; j < parts.size(); ++j) AddGeometry(device, parts[j], j, inst);
+  rtcCommitScene(inst.scene);
+
+  float xfm[12];
+  const Eigen::Matrix3d r = world_from_instance.RotationMatrix();
+  for (int c = 0; c < 3; ++c) {
+    for (int row = 0; row < 3; ++row) xfm[3 * c + row] = static_cast<float>(r(row, c));
+  }
+  for (int row = 0; row < 3; ++row) xfm[9 + row] = static_cast<float>(world_from_instance.translation[row]);
+  auto attach = [&](RTCScene target) {
+    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(g, inst.scene);
+    rtcSetGeometryTimeStepCount(g, 1);
+    rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+    rtcCommitGeometry(g);
+    // The instance's geometry id is its index in `instances`, in both scenes.
+    rtcAttachGeometryByID(target, g, static_cast<unsigned>(i));
+    rtcReleaseGeometry(g);
+  };
+  attach(top);
+  if (!background) {
+    inst.solo = NewScene(device);
+    attach(inst.solo);
+    rtcCommitScene(inst.solo);
+  }
+}
+
+// Part j of an instance: tessellated, attached to inst.scene with geometry id j.
+void RenderScene::Impl::AddGeometry(RTCDevice device, const Primitive& prim, size_t j, InstanceData& inst) {
+  TessellatedMesh mesh = Tessellate(prim, options.tessellation);
+  geometry_stats.triangles += static_cast<long long>(mesh.triangles.size());
+  geometry_stats.max_deviation = std::max(geometry_stats.max_deviation, mesh.max_deviation);
+  GeomData& g = inst.geoms[j];
+  const size_t nv = mesh.positions.size();
+  FillGeomData(prim, mesh, g);
+  RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, g.vertices.data(), 0,
+                             3 * sizeof(float), nv);
+  rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, g.indices.data(), 0,
+                             3 * sizeof(std::uint32_t), mesh.triangles.size());
+  rtcCommitGeometry(geom);
+  rtcAttachGeometryByID(inst.scene, geom, static_cast<unsigned>(j));
+  rtcReleaseGeometry(geom);
 }
 
 RenderScene::RenderScene(const SceneInstance& scene, const RenderOptions& options) : impl_(new Impl) {
@@ -530,14 +697,7 @@ void RenderScene::Impl::Gather(const int* valid, const RTCRayHit16& rh, ShadeSta
     const bool hit = valid[l] && rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
     st.hit[l] = hit ? 1.0f : 0.0f;
     if (!hit) {
-      // Harmless values keep the vector loops free of NaN.
-      st.px[l] = st.py[l] = st.pz[l] = 0.0f;
-      st.ngx[l] = st.ngy[l] = st.nsx[l] = st.nsy[l] = 0.0f;
-      st.ngz[l] = st.nsz[l] = 1.0f;
-      st.ar[l] = st.ag[l] = st.ab[l] = 0.0f;
-      st.ks[l] = 0.0f;
-      st.shin[l] = 1.0f;
-      st.cut[l] = 2.0f;
+      ClearLane(l, st);
       if (valid[l] && scene.environment.visible) {
         const V3f e =
             environment->Radiance(Normalized(V3f(rh.ray.dir_x[l], rh.ray.dir_y[l], rh.ray.dir_z[l])));
@@ -548,66 +708,54 @@ void RenderScene::Impl::Gather(const int* valid, const RTCRayHit16& rh, ShadeSta
       continue;
     }
     ++st.hits;
-    const InstanceData& inst = instances[rh.hit.instID[0][l]];
-    const GeomData& g = inst.geoms[rh.hit.geomID[l]];
-    const unsigned prim = rh.hit.primID[l];
-    const GeomData::Tri& tri = g.tris[prim];
-    const std::uint32_t* idx = tri.v;
-    const float u = rh.hit.u[l], v = rh.hit.v[l], w = 1.0f - u - v;
-    const float t = rh.ray.tfar[l];
-    st.px[l] = rh.ray.org_x[l] + t * rh.ray.dir_x[l];
-    st.py[l] = rh.ray.org_y[l] + t * rh.ray.dir_y[l];
-    st.pz[l] = rh.ray.org_z[l] + t * rh.ray.dir_z[l];
-    const V3f ng = Rotate(inst.rotation, tri.normal);
-    st.ngx[l] = ng.x();
-    st.ngy[l] = ng.y();
-    st.ngz[l] = ng.z();
-    // Interpolated, not yet normalised (the vector loop does that).
-    const V3f ns =
-        g.normals.empty()
-            ? ng
-            : Rotate(inst.rotation, w * g.normals[idx[0]] + u * g.normals[idx[1]] + v * g.normals[idx[2]]);
-    st.nsx[l] = ns.x();
-    st.nsy[l] = ns.y();
-    st.nsz[l] = ns.z();
-    const MaterialSampler& m = materials[g.material];
-    V3f albedo = m.albedo();
-    if (m.textured()) {
-      const V3f local = w * g.local[idx[0]] + u * g.local[idx[1]] + v * g.local[idx[2]];
-      if (!g.uvs.empty()) {
-        const Eigen::Vector2f uv = w * g.uvs[idx[0]] + u * g.uvs[idx[1]] + v * g.uvs[idx[2]];
-        albedo = m.Albedo(local, tri.part, g.bounds, &uv);
-      } else {
-        albedo = m.Albedo(local, tri.part, g.bounds, nullptr);
-      }
+    GatherHit(l, rh, st);
+  }
+  OrientLanes(rh, st);
+}
+
+// Lane l's hit: point, geometric and interpolated shading normal, albedo
+// (textured or not) and material.
+void RenderScene::Impl::GatherHit(int l, const RTCRayHit16& rh, ShadeState& st) const {
+  const InstanceData& inst = instances[rh.hit.instID[0][l]];
+  const GeomData& g = inst.geoms[rh.hit.geomID[l]];
+  const unsigned prim = rh.hit.primID[l];
+  const GeomData::Tri& tri = g.tris[prim];
+  const std::uint32_t* idx = tri.v;
+  const float u = rh.hit.u[l], v = rh.hit.v[l], w = 1.0f - u - v;
+  const float t = rh.ray.tfar[l];
+  st.px[l] = rh.ray.org_x[l] + t * rh.ray.dir_x[l];
+  st.py[l] = rh.ray.org_y[l] + t * rh.ray.dir_y[l];
+  st.pz[l] = rh.ray.org_z[l] + t * rh.ray.dir_z[l];
+  const V3f ng = Rotate(inst.rotation, tri.normal);
+  st.ngx[l] = ng.x();
+  st.ngy[l] = ng.y();
+  st.ngz[l] = ng.z();
+  // Interpolated, not yet normalised (the vector loop does that).
+  const V3f ns =
+      g.normals.empty()
+          ? ng
+          : Rotate(inst.rotation, w * g.normals[idx[0]] + u * g.normals[idx[1]] + v * g.normals[idx[2]]);
+  st.nsx[l] = ns.x();
+  st.nsy[l] = ns.y();
+  st.nsz[l] = ns.z();
+  const MaterialSampler& m = materials[g.material];
+  V3f albedo = m.albedo();
+  if (m.textured()) {
+    const V3f local = w * g.local[idx[0]] + u * g.local[idx[1]] + v * g.local[idx[2]];
+    if (!g.uvs.empty()) {
+      const Eigen::Vector2f uv = w * g.uvs[idx[0]] + u * g.uvs[idx[1]] + v * g.uvs[idx[2]];
+      albedo = m.Albedo(local, tri.part, g.bounds, &uv);
+    } else {
+      albedo = m.Albedo(local, tri.part, g.bounds, nullptr);
     }
-    st.ar[l] = albedo.x();
-    st.ag[l] = albedo.y();
-    st.ab[l] = albedo.z();
-    st.ks[l] = m.specular();
-    st.shin[l] = m.shininess();
-    st.cut[l] = m.specular_cutoff();
-    st.any_specular = st.any_specular || m.specular() > 0.0f;
   }
-  // Normalise, orient (two-sided: the side the ray arrives from), view vector.
-  for (int l = 0; l < kLanes; ++l) {
-    const float dx = rh.ray.dir_x[l], dy = rh.ray.dir_y[l], dz = rh.ray.dir_z[l];
-    const float inv_d = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
-    st.wox[l] = -dx * inv_d;
-    st.woy[l] = -dy * inv_d;
-    st.woz[l] = -dz * inv_d;
-    const float flip = (st.ngx[l] * dx + st.ngy[l] * dy + st.ngz[l] * dz) > 0.0f ? -1.0f : 1.0f;
-    float n2 = st.nsx[l] * st.nsx[l] + st.nsy[l] * st.nsy[l] + st.nsz[l] * st.nsz[l];
-    n2 = n2 > 1e-30f ? n2 : 1.0f;  // a degenerate interpolated normal stays finite
-    const float inv_n = flip / std::sqrt(n2);
-    st.nsx[l] *= inv_n;
-    st.nsy[l] *= inv_n;
-    st.nsz[l] *= inv_n;
-    st.ngx[l] *= flip;
-    st.ngy[l] *= flip;
-    st.ngz[l] *= flip;
-    st.kd[l] = 1.0f - st.ks[l];
-  }
+  st.ar[l] = albedo.x();
+  st.ag[l] = albedo.y();
+  st.ab[l] = albedo.z();
+  st.ks[l] = m.specular();
+  st.shin[l] = m.shininess();
+  st.cut[l] = m.specular_cutoff();
+  st.any_specular = st.any_specular || m.specular() > 0.0f;
 }
 
 // One sample of `light` for every shaded lane (u1, u2 filled by the caller for
@@ -619,101 +767,13 @@ void RenderScene::Impl::SampleLight(const LightData& light, const ShadeState& st
   alignas(64) int ok[kLanes];
   switch (light.type) {
     case Light::Type::kDirectional:
-      if (light.soft) {
-        // Uniform in the cone of the sun disc.
-        for (int l = 0; l < kLanes; ++l) {
-          const float ct = 1.0f - ls.u1[l] * (1.0f - light.cos_max);
-          const float stheta = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
-          float sp, cp;
-          SinCos2Pi(ls.u2[l], &sp, &cp);
-          ls.wx[l] = light.t.x() * (stheta * cp) + light.b.x() * (stheta * sp) + light.to_light.x() * ct;
-          ls.wy[l] = light.t.y() * (stheta * cp) + light.b.y() * (stheta * sp) + light.to_light.y() * ct;
-          ls.wz[l] = light.t.z() * (stheta * cp) + light.b.z() * (stheta * sp) + light.to_light.z() * ct;
-          ls.tfar[l] = kInf;
-          scale[l] = light.cone_scale;
-          ok[l] = 1;
-        }
-      } else {
-        for (int l = 0; l < kLanes; ++l) {
-          ls.wx[l] = light.to_light.x();
-          ls.wy[l] = light.to_light.y();
-          ls.wz[l] = light.to_light.z();
-          ls.tfar[l] = kInf;
-          scale[l] = 1.0f;
-          ok[l] = 1;
-        }
-      }
+      SampleDirectional(light, ls, scale, ok);
       break;
-    case Light::Type::kPoint: {
-      const float r = light.radius;
-      for (int l = 0; l < kLanes; ++l) {
-        const float tx = light.position.x() - st.px[l];
-        const float ty = light.position.y() - st.py[l];
-        const float tz = light.position.z() - st.pz[l];
-        const float d2 = tx * tx + ty * ty + tz * tz;
-        const float d = std::sqrt(d2);
-        const float inv_d = d > 0.0f ? 1.0f / d : 0.0f;
-        const float ax = tx * inv_d, ay = ty * inv_d, az = d > 0.0f ? tz * inv_d : 1.0f;
-        ok[l] = d > 0.0f ? 1 : 0;
-        // Point light (or inside a spherical one): E = I cos / d^2.
-        ls.wx[l] = ax;
-        ls.wy[l] = ay;
-        ls.wz[l] = az;
-        ls.tfar[l] = d - r - bias;
-        scale[l] = 1.0f / std::max(d2, std::max(r * r, 1e-30f));
-      }
-      if (light.soft) {
-        for (int l = 0; l < kLanes; ++l) {
-          // Uniform sampling of the cone subtended by the sphere. Emitted
-          // radiance L = I / (pi r^2); estimator L * solid angle * cos(theta_i).
-          const float ax = ls.wx[l], ay = ls.wy[l], az = ls.wz[l];
-          const float d2 = 1.0f / scale[l] > r * r ? 1.0f / scale[l] : r * r;
-          const float d = std::sqrt(d2);
-          const bool outside = d > r * 1.0001f;
-          const float sin2 = std::min(1.0f, r * r / d2);
-          const float cos_max = std::sqrt(std::max(0.0f, 1.0f - sin2));
-          const float one_minus_cos = sin2 / (1.0f + cos_max);
-          // Orthonormal basis about the axis (Duff et al. 2017).
-          const float sign = std::copysign(1.0f, az);
-          const float a = -1.0f / (sign + az);
-          const float c = ax * ay * a;
-          const float t0x = 1.0f + sign * ax * ax * a, t0y = sign * c, t0z = -sign * ax;
-          const float b0x = c, b0y = sign + ay * ay * a, b0z = -ay;
-          const float ct = 1.0f - ls.u1[l] * one_minus_cos;
-          const float stheta = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
-          float sp, cp;
-          SinCos2Pi(ls.u2[l], &sp, &cp);
-          const float proj = d * ct;
-          const float disc = r * r - (d2 - proj * proj);
-          ls.wx[l] = outside ? t0x * (stheta * cp) + b0x * (stheta * sp) + ax * ct : ax;
-          ls.wy[l] = outside ? t0y * (stheta * cp) + b0y * (stheta * sp) + ay * ct : ay;
-          ls.wz[l] = outside ? t0z * (stheta * cp) + b0z * (stheta * sp) + az * ct : az;
-          ls.tfar[l] = outside ? proj - std::sqrt(std::max(0.0f, disc)) - bias : ls.tfar[l];
-          scale[l] = outside ? 2.0f * one_minus_cos / (r * r) : scale[l];  // solid angle / (pi r^2)
-        }
-      }
+    case Light::Type::kPoint:
+      SamplePoint(light, st, bias, ls, scale, ok);
       break;
-    }
     case Light::Type::kArea:
-      for (int l = 0; l < kLanes; ++l) {
-        const float tx =
-            light.position.x() + ls.u1[l] * light.edge_u.x() + ls.u2[l] * light.edge_v.x() - st.px[l];
-        const float ty =
-            light.position.y() + ls.u1[l] * light.edge_u.y() + ls.u2[l] * light.edge_v.y() - st.py[l];
-        const float tz =
-            light.position.z() + ls.u1[l] * light.edge_u.z() + ls.u2[l] * light.edge_v.z() - st.pz[l];
-        const float d2 = tx * tx + ty * ty + tz * tz;
-        const float d = std::sqrt(d2);
-        const float inv_d = d > 0.0f ? 1.0f / d : 0.0f;
-        const float wx = tx * inv_d, wy = ty * inv_d, wz = d > 0.0f ? tz * inv_d : 1.0f;
-        const float cos_l = -(light.normal.x() * wx + light.normal.y() * wy + light.normal.z() * wz);
-        ok[l] = static_cast<int>(d > 0.0f) & static_cast<int>(cos_l > 0.0f);
-        ls.wx[l] = wx;
-        ls.wy[l] = wy;
-        ls.wz[l] = wz;
-        ls.tfar[l] = d - bias;
-        scale[l] = d > 0.0f ? std::max(0.0f, cos_l) * light.area / std::max(d2, 1e-30f) : 0.0f;
-      }
+      SampleArea(light, st, bias, ls, scale, ok);
       break;
   }
   for (int l = 0; l < kLanes; ++l) {

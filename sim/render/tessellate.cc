@@ -204,127 +204,155 @@ Eigen::AlignedBox3d PrimitiveLocalBounds(const Primitive& p) {
   return {};
 }
 
+namespace {
+
+using V = Eigen::Vector3d;
+
+// A box: six rectangles, one per face.
+void TessellateBox(const Primitive& p, MeshBuilder& b) {
+  const V h = p.half_extents;
+  b.Rect(V(h.x(), 0, 0), V(0, h.y(), 0), V(0, 0, h.z()), V::UnitX(), SurfacePart::kBoxPosX);
+  b.Rect(V(-h.x(), 0, 0), V(0, h.y(), 0), V(0, 0, h.z()), -V::UnitX(), SurfacePart::kBoxNegX);
+  b.Rect(V(0, h.y(), 0), V(h.x(), 0, 0), V(0, 0, h.z()), V::UnitY(), SurfacePart::kBoxPosY);
+  b.Rect(V(0, -h.y(), 0), V(h.x(), 0, 0), V(0, 0, h.z()), -V::UnitY(), SurfacePart::kBoxNegY);
+  b.Rect(V(0, 0, h.z()), V(h.x(), 0, 0), V(0, h.y(), 0), V::UnitZ(), SurfacePart::kBoxPosZ);
+  b.Rect(V(0, 0, -h.z()), V(h.x(), 0, 0), V(0, h.y(), 0), -V::UnitZ(), SurfacePart::kBoxNegZ);
+}
+
+// A cylinder or frustum: the side as two rings of n segments, and the end discs.
+void TessellateFrustum(const Primitive& p, const TessellationOptions& options, TessellatedMesh& mesh,
+                       MeshBuilder& b) {
+  const bool cyl = p.type == Primitive::Type::kCylinder;
+  const double r0 = p.radius;
+  const double r1 = cyl ? p.radius : p.radius_top;
+  const double h = p.half_height;
+  const int n = CircleSegments(std::max(r0, r1), options.max_deviation, options);
+  mesh.segments = n;
+  mesh.max_deviation = std::max(r0, r1) * (1.0 - std::cos(kPi / n));
+  // Outward side normal in the (radial, y) plane: perpendicular to the slant.
+  const double len = std::hypot(2.0 * h, r0 - r1);
+  const double nr = 2.0 * h / len;
+  const double ny = (r0 - r1) / len;
+  std::vector<std::vector<std::uint32_t>> rings(2, std::vector<std::uint32_t>(n));
+  for (int ring = 0; ring < 2; ++ring) {
+    const double r = ring == 0 ? r0 : r1;
+    const double y = ring == 0 ? -h : h;
+    for (int j = 0; j < n; ++j) {
+      double c, s;
+      CosSin(j, n, &c, &s);
+      // At an apex (r = 0) each vertex serves one triangle: give it the
+      // normal at the middle of that triangle's angular span.
+      double nc = c, ns = s;
+      if (r == 0.0) {
+        const double a = 2.0 * kPi * (j + (ring == 0 ? 0.5 : -0.5)) / n;
+        nc = std::cos(a);
+        ns = std::sin(a);
+      }
+      rings[ring][j] = b.Vertex(V(r * s, y, r * c), V(nr * ns, ny, nr * nc));
+    }
+  }
+  b.Grid(rings, /*periodic=*/true, SurfacePart::kCurved);
+  if (r0 > 0.0) b.Disc(r0, -h, /*up=*/false, n);
+  if (r1 > 0.0) b.Disc(r1, h, /*up=*/true, n);
+}
+
+// A sphere, or a capsule (two hemispheres joined at their equators).
+void TessellateSphere(const Primitive& p, const TessellationOptions& options, TessellatedMesh& mesh,
+                      MeshBuilder& b) {
+  const double r = p.radius;
+  const int n = SphereSegments(r, options.max_deviation, options);
+  const int m = n / 2;  // latitude bands (even, so the equator is a ring)
+  mesh.segments = n;
+  const double s = std::sin(kPi / n);
+  mesh.max_deviation = r * s * s;
+  std::vector<std::vector<std::uint32_t>> rings;
+  if (p.type == Primitive::Type::kSphere) {
+    SphereRings(r, 0.0, 0, m, m, n, &b, &rings);
+  } else {
+    SphereRings(r, p.half_height, 0, m / 2, m, n, &b, &rings);
+    SphereRings(r, -p.half_height, m / 2, m, m, n, &b, &rings);
+  }
+  b.Grid(rings, /*periodic=*/true, SurfacePart::kCurved);
+}
+
+// A torus: nu rings of nv segments about the y axis.
+void TessellateTorus(const Primitive& p, const TessellationOptions& options, TessellatedMesh& mesh,
+                     MeshBuilder& b) {
+  const double eps = options.max_deviation;
+  const double big = p.radius;
+  const double small = p.minor_radius;
+  const int nu = CircleSegments(big + small, 0.5 * eps, options);
+  const int nv = CircleSegments(small, 0.5 * eps, options);
+  mesh.segments = nu;
+  mesh.max_deviation = (big + small) * (1.0 - std::cos(kPi / nu)) + small * (1.0 - std::cos(kPi / nv));
+  std::vector<std::vector<std::uint32_t>> rings;
+  for (int i = 0; i <= nu; ++i) {
+    if (i == nu) {
+      rings.push_back(rings.front());
+      break;
+    }
+    double cu, su;
+    CosSin(i, nu, &cu, &su);
+    std::vector<std::uint32_t> ring(nv);
+    for (int j = 0; j < nv; ++j) {
+      double cv, sv;
+      CosSin(j, nv, &cv, &sv);
+      const double rho = big + small * cv;
+      ring[j] = b.Vertex(V(rho * su, small * sv, rho * cu), V(cv * su, sv, cv * cu));
+    }
+    rings.push_back(std::move(ring));
+  }
+  b.Grid(rings, /*periodic=*/true, SurfacePart::kCurved);
+}
+
+// A triangle mesh asset, scaled per axis (its own triangles, normals and uvs).
+void CopyScaledMesh(const Primitive& p, TessellatedMesh& mesh) {
+  const TriangleMesh& src = *p.mesh;
+  const Eigen::Vector3f scale = p.mesh_scale.cast<float>();
+  mesh.positions.reserve(src.positions.size());
+  for (const auto& v : src.positions) mesh.positions.push_back(v.cwiseProduct(scale));
+  if (!src.normals.empty()) {
+    // Normals transform with the inverse transpose of the scale.
+    mesh.normals.reserve(src.normals.size());
+    for (const auto& nrm : src.normals) {
+      const Eigen::Vector3d nd = nrm.cast<double>().cwiseQuotient(p.mesh_scale);
+      const double len = nd.norm();
+      mesh.normals.push_back(len > 0 ? (nd / len).cast<float>() : Eigen::Vector3f(0, 1, 0));
+    }
+  }
+  mesh.uvs = src.uvs;
+  mesh.triangles = src.triangles;
+  mesh.parts.assign(src.triangles.size(), SurfacePart::kMesh);
+}
+
+}  // namespace
+
 TessellatedMesh Tessellate(const Primitive& p, const TessellationOptions& options) {
-  using V = Eigen::Vector3d;
   TessellatedMesh mesh;
   mesh.local_bounds = PrimitiveLocalBounds(p);
   MeshBuilder b(&mesh);
-  const double eps = options.max_deviation;
   switch (p.type) {
-    case Primitive::Type::kBox: {
-      const V h = p.half_extents;
-      b.Rect(V(h.x(), 0, 0), V(0, h.y(), 0), V(0, 0, h.z()), V::UnitX(), SurfacePart::kBoxPosX);
-      b.Rect(V(-h.x(), 0, 0), V(0, h.y(), 0), V(0, 0, h.z()), -V::UnitX(), SurfacePart::kBoxNegX);
-      b.Rect(V(0, h.y(), 0), V(h.x(), 0, 0), V(0, 0, h.z()), V::UnitY(), SurfacePart::kBoxPosY);
-      b.Rect(V(0, -h.y(), 0), V(h.x(), 0, 0), V(0, 0, h.z()), -V::UnitY(), SurfacePart::kBoxNegY);
-      b.Rect(V(0, 0, h.z()), V(h.x(), 0, 0), V(0, h.y(), 0), V::UnitZ(), SurfacePart::kBoxPosZ);
-      b.Rect(V(0, 0, -h.z()), V(h.x(), 0, 0), V(0, h.y(), 0), -V::UnitZ(), SurfacePart::kBoxNegZ);
+    case Primitive::Type::kBox:
+      TessellateBox(p, b);
       break;
-    }
     case Primitive::Type::kQuad:
       b.Rect(V::Zero(), V(p.half_extents.x(), 0, 0), V(0, 0, p.half_extents.z()), V::UnitY(),
              SurfacePart::kCapTop);
       break;
     case Primitive::Type::kCylinder:
-    case Primitive::Type::kFrustum: {
-      const bool cyl = p.type == Primitive::Type::kCylinder;
-      const double r0 = p.radius;
-      const double r1 = cyl ? p.radius : p.radius_top;
-      const double h = p.half_height;
-      const int n = CircleSegments(std::max(r0, r1), eps, options);
-      mesh.segments = n;
-      mesh.max_deviation = std::max(r0, r1) * (1.0 - std::cos(kPi / n));
-      // Outward side normal in the (radial, y) plane: perpendicular to the slant.
-      const double len = std::hypot(2.0 * h, r0 - r1);
-      const double nr = 2.0 * h / len;
-      const double ny = (r0 - r1) / len;
-      std::vector<std::vector<std::uint32_t>> rings(2, std::vector<std::uint32_t>(n));
-      for (int ring = 0; ring < 2; ++ring) {
-        const double r = ring == 0 ? r0 : r1;
-        const double y = ring == 0 ? -h : h;
-        for (int j = 0; j < n; ++j) {
-          double c, s;
-          CosSin(j, n, &c, &s);
-          // At an apex (r = 0) each vertex serves one triangle: give it the
-          // normal at the middle of that triangle's angular span.
-          double nc = c, ns = s;
-          if (r == 0.0) {
-            const double a = 2.0 * kPi * (j + (ring == 0 ? 0.5 : -0.5)) / n;
-            nc = std::cos(a);
-            ns = std::sin(a);
-          }
-          rings[ring][j] = b.Vertex(V(r * s, y, r * c), V(nr * ns, ny, nr * nc));
-        }
-      }
-      b.Grid(rings, /*periodic=*/true, SurfacePart::kCurved);
-      if (r0 > 0.0) b.Disc(r0, -h, /*up=*/false, n);
-      if (r1 > 0.0) b.Disc(r1, h, /*up=*/true, n);
+    case Primitive::Type::kFrustum:
+      TessellateFrustum(p, options, mesh, b);
       break;
-    }
     case Primitive::Type::kSphere:
-    case Primitive::Type::kCapsule: {
-      const double r = p.radius;
-      const int n = SphereSegments(r, eps, options);
-      const int m = n / 2;  // latitude bands (even, so the equator is a ring)
-      mesh.segments = n;
-      const double s = std::sin(kPi / n);
-      mesh.max_deviation = r * s * s;
-      std::vector<std::vector<std::uint32_t>> rings;
-      if (p.type == Primitive::Type::kSphere) {
-        SphereRings(r, 0.0, 0, m, m, n, &b, &rings);
-      } else {
-        SphereRings(r, p.half_height, 0, m / 2, m, n, &b, &rings);
-        SphereRings(r, -p.half_height, m / 2, m, m, n, &b, &rings);
-      }
-      b.Grid(rings, /*periodic=*/true, SurfacePart::kCurved);
+    case Primitive::Type::kCapsule:
+      TessellateSphere(p, options, mesh, b);
       break;
-    }
-    case Primitive::Type::kTorus: {
-      const double big = p.radius;
-      const double small = p.minor_radius;
-      const int nu = CircleSegments(big + small, 0.5 * eps, options);
-      const int nv = CircleSegments(small, 0.5 * eps, options);
-      mesh.segments = nu;
-      mesh.max_deviation = (big + small) * (1.0 - std::cos(kPi / nu)) + small * (1.0 - std::cos(kPi / nv));
-      std::vector<std::vector<std::uint32_t>> rings;
-      for (int i = 0; i <= nu; ++i) {
-        if (i == nu) {
-          rings.push_back(rings.front());
-          break;
-        }
-        double cu, su;
-        CosSin(i, nu, &cu, &su);
-        std::vector<std::uint32_t> ring(nv);
-        for (int j = 0; j < nv; ++j) {
-          double cv, sv;
-          CosSin(j, nv, &cv, &sv);
-          const double rho = big + small * cv;
-          ring[j] = b.Vertex(V(rho * su, small * sv, rho * cu), V(cv * su, sv, cv * cu));
-        }
-        rings.push_back(std::move(ring));
-      }
-      b.Grid(rings, /*periodic=*/true, SurfacePart::kCurved);
+    case Primitive::Type::kTorus:
+      TessellateTorus(p, options, mesh, b);
       break;
-    }
-    case Primitive::Type::kMesh: {
-      const TriangleMesh& src = *p.mesh;
-      const Eigen::Vector3f scale = p.mesh_scale.cast<float>();
-      mesh.positions.reserve(src.positions.size());
-      for (const auto& v : src.positions) mesh.positions.push_back(v.cwiseProduct(scale));
-      if (!src.normals.empty()) {
-        // Normals transform with the inverse transpose of the scale.
-        mesh.normals.reserve(src.normals.size());
-        for (const auto& nrm : src.normals) {
-          const Eigen::Vector3d nd = nrm.cast<double>().cwiseQuotient(p.mesh_scale);
-          const double len = nd.norm();
-          mesh.normals.push_back(len > 0 ? (nd / len).cast<float>() : Eigen::Vector3f(0, 1, 0));
-        }
-      }
-      mesh.uvs = src.uvs;
-      mesh.triangles = src.triangles;
-      mesh.parts.assign(src.triangles.size(), SurfacePart::kMesh);
+    case Primitive::Type::kMesh:
+      CopyScaledMesh(p, mesh);
       break;
-    }
   }
   return mesh;
 }
