@@ -186,37 +186,36 @@ bool PrepareDatasetDir(const RenderJobOptions& o, const std::string& manifest_te
   return false;
 }
 
-}  // namespace
-
-RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& options) {
-  options.Check();
-  if (!options.only_frames.empty()) {
-    if (!options.resume)
-      throw InputError("render options", "only_frames", "resume (frames of an existing dataset)");
-    for (long long i : options.only_frames) {
-      if (i < 0 || i >= options.frames) {
-        throw InputError(
-            "render options", "only_frames",
-            "frame indices in [0, " + std::to_string(options.frames) + "), got " + std::to_string(i));
-      }
+// Throws unless options.only_frames (when given) names frames of an existing
+// dataset (resume) in [0, frames).
+void CheckOnlyFrames(const RenderJobOptions& options) {
+  if (options.only_frames.empty()) return;
+  if (!options.resume)
+    throw InputError("render options", "only_frames", "resume (frames of an existing dataset)");
+  for (long long i : options.only_frames) {
+    if (i < 0 || i >= options.frames) {
+      throw InputError(
+          "render options", "only_frames",
+          "frame indices in [0, " + std::to_string(options.frames) + "), got " + std::to_string(i));
     }
   }
-  SceneSpec spec = spec_in;
-  const std::uint64_t seed = options.seed.value_or(spec.seed);
-  spec.seed = seed;
-  spec.Check();
-  const std::string manifest_text = DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write)));
-  const std::string partial_text =
-      DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write, true)));
-  const std::string scene_text = ResolvedSceneYaml(spec);
-  const bool was_partial = PrepareDatasetDir(options, manifest_text, partial_text, scene_text);
+}
 
-  std::ostream& log = options.log ? *options.log : std::cerr;
-  std::vector<long long> frames_to_render;
+// The frames a call renders and the ones it keeps (already complete).
+struct FramePlan {
+  std::vector<long long> to_render;  // sorted
   std::vector<long long> kept;
-  RenderJobResult result;
-  const bool fill_only = !options.only_frames.empty();
-  if (fill_only) {
+  bool kept_lacking = false;  // a kept frame has no picture and this call renders none
+};
+
+// This shard's frames: options.only_frames, or every frame but the complete
+// ones (resume, shards). Kept frames are verified, and those without a picture
+// are rendered again when this call renders pictures.
+FramePlan PlanFrames(const RenderJobOptions& options) {
+  FramePlan plan;
+  std::vector<long long>& frames_to_render = plan.to_render;
+  std::vector<long long>& kept = plan.kept;
+  if (!options.only_frames.empty()) {
     const std::set<long long> wanted(options.only_frames.begin(), options.only_frames.end());
     for (long long i : wanted) {
       if (options.shard.Owns(i)) frames_to_render.push_back(i);
@@ -240,38 +239,28 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
     const FrameAnnotation a = VerifyDatasetFrame(options.out, kept[static_cast<size_t>(k)]);
     kept_without_rgb[static_cast<size_t>(k)] = a.rgb_file.empty() ? 1 : 0;
   });
-  bool kept_lacking = false;
-  {
-    // A kept frame without its picture is rendered again with one (same
-    // depth, ids and annotation; the PNG added).
-    std::vector<long long> still_kept;
-    for (size_t k = 0; k < kept.size(); ++k) {
-      if (!kept_without_rgb[k]) {
-        still_kept.push_back(kept[k]);
-      } else if (options.images) {
-        frames_to_render.push_back(kept[k]);
-      } else {
-        still_kept.push_back(kept[k]);
-        kept_lacking = true;
-      }
+  // A kept frame without its picture is rendered again with one (same
+  // depth, ids and annotation; the PNG added).
+  std::vector<long long> still_kept;
+  for (size_t k = 0; k < kept.size(); ++k) {
+    if (!kept_without_rgb[k]) {
+      still_kept.push_back(kept[k]);
+    } else if (options.images) {
+      frames_to_render.push_back(kept[k]);
+    } else {
+      still_kept.push_back(kept[k]);
+      plan.kept_lacking = true;
     }
-    kept.swap(still_kept);
-    std::sort(frames_to_render.begin(), frames_to_render.end());
   }
-  result.skipped = static_cast<long long>(kept.size());
-  // The manifest says "partial" while any frame may lack its picture; it
-  // becomes the full one when this call leaves every frame of the dataset
-  // with one (one shard, every frame considered, images rendered).
-  const bool makes_partial = (!options.images && !frames_to_render.empty()) || kept_lacking;
-  const bool ends_complete =
-      !makes_partial && !fill_only && options.shard.count == 1 && (options.images || !was_partial);
-  const bool starts_partial = makes_partial || was_partial;
-  WriteFileAtomic(options.out / "manifest.json", starts_partial ? partial_text : manifest_text);
-  WriteFileAtomic(options.out / "scene.yaml", scene_text);
-  Progress progress(options.progress, log, options.label.empty() ? spec.name : options.label,
-                    static_cast<long long>(frames_to_render.size()));
-  const auto start = std::chrono::steady_clock::now();
+  kept.swap(still_kept);
+  std::sort(frames_to_render.begin(), frames_to_render.end());
+  return plan;
+}
 
+// Renders and writes `frames_to_render`, counting them in result->rendered.
+void RenderFrames(const SceneSpec& spec, std::uint64_t seed, const RenderJobOptions& options,
+                  const std::vector<long long>& frames_to_render, Progress& progress,
+                  RenderJobResult* result) {
   // Frames in flight: `workers` frames side by side, each traced, encoded and
   // written (its image files, through temporary names) by one worker on
   // `per_frame` threads. The annotations, which mark frames complete, are
@@ -311,8 +300,8 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
         WriteFrameAnnotation(options.out / "frames" / (FrameStem(a.frame_index) + ".json"), a);
         ready.erase(ready.begin());
         ++next_complete;
-        ++result.rendered;
-        progress.Update(result.rendered);
+        ++result->rendered;
+        progress.Update(result->rendered);
       }
       turn.notify_all();
     } catch (...) {
@@ -324,6 +313,41 @@ RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& 
       throw;
     }
   });
+}
+
+}  // namespace
+
+RenderJobResult RenderDataset(const SceneSpec& spec_in, const RenderJobOptions& options) {
+  options.Check();
+  CheckOnlyFrames(options);
+  SceneSpec spec = spec_in;
+  const std::uint64_t seed = options.seed.value_or(spec.seed);
+  spec.seed = seed;
+  spec.Check();
+  const std::string manifest_text = DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write)));
+  const std::string partial_text =
+      DumpJson(ToJson(MakeManifest(spec, seed, options.frames, options.write, true)));
+  const std::string scene_text = ResolvedSceneYaml(spec);
+  const bool was_partial = PrepareDatasetDir(options, manifest_text, partial_text, scene_text);
+
+  std::ostream& log = options.log ? *options.log : std::cerr;
+  RenderJobResult result;
+  const bool fill_only = !options.only_frames.empty();
+  const FramePlan plan = PlanFrames(options);
+  result.skipped = static_cast<long long>(plan.kept.size());
+  // The manifest says "partial" while any frame may lack its picture; it
+  // becomes the full one when this call leaves every frame of the dataset
+  // with one (one shard, every frame considered, images rendered).
+  const bool makes_partial = (!options.images && !plan.to_render.empty()) || plan.kept_lacking;
+  const bool ends_complete =
+      !makes_partial && !fill_only && options.shard.count == 1 && (options.images || !was_partial);
+  const bool starts_partial = makes_partial || was_partial;
+  WriteFileAtomic(options.out / "manifest.json", starts_partial ? partial_text : manifest_text);
+  WriteFileAtomic(options.out / "scene.yaml", scene_text);
+  Progress progress(options.progress, log, options.label.empty() ? spec.name : options.label,
+                    static_cast<long long>(plan.to_render.size()));
+  const auto start = std::chrono::steady_clock::now();
+  RenderFrames(spec, seed, options, plan.to_render, progress, &result);
   if (starts_partial && ends_complete) WriteFileAtomic(options.out / "manifest.json", manifest_text);
   progress.Update(result.rendered, true);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
