@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/text.h"
 
 namespace cpsim {
 
@@ -32,10 +33,10 @@ std::string Iou3dStatusName(Iou3dStatus s) {
   return "ok";
 }
 
-std::string Iou3dResult::why() const {
-  switch (status) {
+std::string Iou3dStatusMessage(Iou3dStatus s) {
+  switch (s) {
     case Iou3dStatus::kOk:
-      return "";
+      return "ok";
     case Iou3dStatus::kNonFinite:
       return "a box has a non-finite coordinate, dim or rotation: IoU set to 0";
     case Iou3dStatus::kDegenerateBox:
@@ -43,7 +44,13 @@ std::string Iou3dResult::why() const {
     case Iou3dStatus::kHullFailed:
       return "Qhull rejected the intersection points (flat or too few): IoU set to 0";
   }
-  return "";
+  return "ok";
+}
+
+std::string Iou3dResult::ToString() const {
+  return "Iou3dResult(status=" + Iou3dStatusName(status) + ", iou=" + FormatNumber(iou, 9) +
+         ", intersection=" + FormatNumber(intersection, 9) + ", volume_a=" + FormatNumber(volume_a, 9) +
+         ", volume_b=" + FormatNumber(volume_b, 9) + ", message='" + message + "')";
 }
 
 void Iou3dOptions::Check() const {
@@ -330,6 +337,7 @@ Iou3dResult QhullIou(const Box3& a, const Box3& b, const Iou3dOptions& options, 
   double volume = 0.0;
   if (!QhullVolume(points, &volume)) {
     r.status = Iou3dStatus::kHullFailed;
+    r.message = Iou3dStatusMessage(r.status);
     return Finalise(r, 0.0);
   }
   return Finalise(r, volume);
@@ -351,6 +359,7 @@ Iou3dResult Iou3d(const Box3& a, const Box3& b, const Iou3dOptions& options) {
   const double eps = options.plane_thickness;
   r.status = Validate(a, b, eps);
   if (r.status != Iou3dStatus::kOk) {
+    r.message = Iou3dStatusMessage(r.status);
     if (r.status == Iou3dStatus::kDegenerateBox) {
       r.volume_a = std::max(0.0, a.dims.prod());
       r.volume_b = std::max(0.0, b.dims.prod());
@@ -393,6 +402,7 @@ Iou3dResult Iou3dKeypoints(const Keypoints3& a, const Keypoints3& b, const Iou3d
     if (!a[i].allFinite() || !b[i].allFinite()) {
       Iou3dResult r;
       r.status = Iou3dStatus::kNonFinite;
+      r.message = Iou3dStatusMessage(r.status);
       return r;
     }
   }

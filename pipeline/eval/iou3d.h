@@ -71,9 +71,13 @@ enum class Iou3dStatus {
   kHullFailed,     // kQhull only: Qhull rejected the kept points (counted as I = 0)
 };
 std::string Iou3dStatusName(Iou3dStatus s);  // "ok", "non_finite", "degenerate_box", "hull_failed"
+// "ok", or one line saying why a result of that status has IoU 0.
+std::string Iou3dStatusMessage(Iou3dStatus s);
 
 struct Iou3dResult {
   Iou3dStatus status = Iou3dStatus::kOk;
+  // "ok", or one line saying why the IoU was set to 0 (Iou3dStatusMessage).
+  std::string message = "ok";
   double iou = 0.0;           // in [0, 1]
   double intersection = 0.0;  // intersection volume, box units cubed
   double volume_a = 0.0;      // product of the dims (0 when non-finite)
@@ -81,8 +85,8 @@ struct Iou3dResult {
 
   // True iff both boxes were valid (a touching or disjoint pair is ok with IoU 0).
   bool ok() const { return status == Iou3dStatus::kOk; }
-  // "" when ok, else one line saying why the IoU was set to 0.
-  std::string why() const;
+  // One line: status, IoU, intersection, volumes, message.
+  std::string ToString() const;
 };
 
 // IoU of two oriented boxes (each: target_from_box pose and dims, same target frame).

@@ -93,7 +93,8 @@ PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame,
         if (nearest != nullptr) {
           scale = ScaleFromGroundTruth(pose, *nearest, options.gt_scale);
         } else {
-          scale.status = "no ground-truth target";
+          scale.status = ScaleStatus::kNoTarget;
+          scale.message = "no ground-truth target";
         }
         break;
       case ScaleMethod::kNone:
@@ -101,12 +102,12 @@ PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame,
     }
     scale_ptr = &scale;
     const PoseResult scaled = ApplyScale(pose, scale);
-    if (scale.ok && !PoseWithinBounds(scaled)) {
+    if (scale.ok() && !PoseWithinBounds(scaled)) {
       // A factor that puts the box beyond what a prediction can hold (a 1e4 m
       // known height on a tiny box, say) is a failed recovery, not an output.
-      scale.ok = false;
+      scale.status = ScaleStatus::kOutOfRange;
       scale.factor = 1.0;
-      scale.status = "the scaled pose is out of range (beyond +-1e6 m)";
+      scale.message = "the scaled pose is out of range (beyond +-1e6 m)";
     } else {
       pose = scaled;
     }
@@ -117,7 +118,7 @@ PredictedObject PredictObject(const Detection& d, const FrameAnnotation& frame,
     ++summary->detections;
     ++summary->pose_status[PoseStatusName(pose.status)];
     if (scale_ptr != nullptr)
-      ++summary->scale_status[scale.ok ? std::string("ok") : scale.method + ": failed"];
+      ++summary->scale_status[scale.ok() ? std::string("ok") : scale.method + ": failed"];
   }
   return p;
 }

@@ -71,8 +71,8 @@ void FillPrediction(const PoseResult& pose, const ScaleResult* scale, PredictedO
     object->scale_status = "not_run";
   } else {
     object->scale_method = scale->method;
-    object->scale_ok = scale->ok && pose.ok();
-    object->scale_status = scale->status;
+    object->scale_ok = scale->ok() && pose.ok();
+    object->scale_status = scale->message;
   }
 }
 

@@ -4,43 +4,42 @@
 #include <array>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/text.h"
 
 namespace cpsim {
 
 namespace {
 
-ScaleResult Failure(const std::string& method, const std::string& why) {
+ScaleResult Failure(const std::string& method, ScaleStatus status, const std::string& why) {
   ScaleResult r;
-  r.ok = false;
+  r.status = status;
   r.factor = 1.0;
   r.method = method;
-  r.status = why;
+  r.message = why;
   return r;
 }
 
 ScaleResult Success(ScaleResult r, double factor) {
   if (!(std::isfinite(factor) && factor > 0.0 && factor <= kMaxScaleFactor)) {
-    std::ostringstream os;
-    os << "the factor " << factor << " is not positive, finite and at most " << kMaxScaleFactor;
-    r.ok = false;
+    r.status = ScaleStatus::kOutOfRange;
     r.factor = 1.0;
-    r.status = os.str();
+    r.message = "the factor " + FormatNumber(factor) + " is not positive, finite and at most " +
+                FormatNumber(kMaxScaleFactor);
     return r;
   }
-  r.ok = true;
+  r.status = ScaleStatus::kOk;
   r.factor = factor;
-  r.status = "ok";
+  r.message = "ok";
   return r;
 }
 
-std::string Num(double v) {
-  std::ostringstream os;
-  os.precision(9);
-  os << v;
-  return os.str();
+// Messages print their numbers with 9 significant digits (every float).
+std::string Num(double v) { return FormatNumber(v, 9); }
+
+ScaleResult PoseNotOk(const std::string& method, const PoseResult& pose) {
+  return Failure(method, ScaleStatus::kPoseNotOk, "pose not ok (" + PoseStatusName(pose.status) + ")");
 }
 
 bool PoseUsable(const PoseResult& pose) {
@@ -51,9 +50,10 @@ bool PoseUsable(const PoseResult& pose) {
 
 ScaleResult ScaleFromHeight(const PoseResult& pose, double height_m) {
   const std::string method = "height";
-  if (!PoseUsable(pose)) return Failure(method, "pose not ok (" + PoseStatusName(pose.status) + ")");
+  if (!PoseUsable(pose)) return PoseNotOk(method, pose);
   if (!(std::isfinite(height_m) && height_m > 0.0)) {
-    return Failure(method, "object height " + Num(height_m) + " m is not positive and finite");
+    return Failure(method, ScaleStatus::kInvalidInput,
+                   "object height " + Num(height_m) + " m is not positive and finite");
   }
   ScaleResult r;
   r.method = method;
@@ -70,16 +70,17 @@ ScaleResult ScaleFromGroundPlane(const PoseResult& pose, const Plane& plane_cam,
                                  const PlaneScaleOptions& options) {
   options.Check();
   const std::string method = "plane";
-  if (!PoseUsable(pose)) return Failure(method, "pose not ok (" + PoseStatusName(pose.status) + ")");
+  if (!PoseUsable(pose)) return PoseNotOk(method, pose);
   if (!plane_cam.point.allFinite() || !plane_cam.normal.allFinite() || !(plane_cam.normal.norm() > 0.0)) {
-    return Failure(method, "plane point or normal not finite, or zero normal");
+    return Failure(method, ScaleStatus::kInvalidInput, "plane point or normal not finite, or zero normal");
   }
   Vec3 n = plane_cam.normal.normalized();
   const Vec3& p = plane_cam.point;
   // Orient n from the plane towards the camera (origin): n . (0 - p) > 0.
   double pn = p.dot(n);
   if (!(std::abs(pn) >= 1e-12)) {
-    return Failure(method, "the camera lies in the plane (distance " + Num(std::abs(pn)) + " m)");
+    return Failure(method, ScaleStatus::kDegenerate,
+                   "the camera lies in the plane (distance " + Num(std::abs(pn)) + " m)");
   }
   if (pn > 0.0) {
     n = -n;
@@ -95,14 +96,15 @@ ScaleResult ScaleFromGroundPlane(const PoseResult& pose, const Plane& plane_cam,
     const double vn = dots[k].first;
     const Vec3& v = pose.keypoints_cam[dots[k].second + 1];
     if (!(std::abs(vn) >= options.min_ray_plane_cosine * v.norm()) || vn == 0.0) {
-      return Failure(method, "the ray to corner keypoint " + std::to_string(dots[k].second + 1) +
-                                 " is parallel to the plane (cosine " + Num(vn / v.norm()) + ")");
+      return Failure(method, ScaleStatus::kDegenerate,
+                     "the ray to corner keypoint " + std::to_string(dots[k].second + 1) +
+                         " is parallel to the plane (cosine " + Num(vn / v.norm()) + ")");
     }
     const double s = pn / vn;
     if (!(s > 0.0)) {
-      return Failure(method, "the plane is behind the camera: the ray to corner keypoint " +
-                                 std::to_string(dots[k].second + 1) + " never reaches it (factor " + Num(s) +
-                                 ")");
+      return Failure(method, ScaleStatus::kDegenerate,
+                     "the plane is behind the camera: the ray to corner keypoint " +
+                         std::to_string(dots[k].second + 1) + " never reaches it (factor " + Num(s) + ")");
     }
     r.corner_factors.push_back(s);
     sum += s;
@@ -133,13 +135,14 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
   options.Check();
   intrinsics.Check("ScaleFromDepth", "intrinsics");
   const std::string method = "depth";
-  if (!PoseUsable(pose)) return Failure(method, "pose not ok (" + PoseStatusName(pose.status) + ")");
+  if (!PoseUsable(pose)) return PoseNotOk(method, pose);
   if (depth.data == nullptr || depth.width <= 0 || depth.height <= 0)
-    return Failure(method, "no depth image");
+    return Failure(method, ScaleStatus::kNoDepth, "no depth image");
   if (depth.width != intrinsics.width || depth.height != intrinsics.height) {
-    return Failure(method, "depth image " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
-                               " does not match the camera's " + std::to_string(intrinsics.width) + "x" +
-                               std::to_string(intrinsics.height));
+    return Failure(method, ScaleStatus::kNoDepth,
+                   "depth image " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
+                       " does not match the camera's " + std::to_string(intrinsics.width) + "x" +
+                       std::to_string(intrinsics.height));
   }
   // Region: pixel centres inside the bounds of the 8 projected corners (the
   // silhouette of a box in front of the camera is their convex hull).
@@ -172,7 +175,7 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
   ScaleResult r;
   r.method = method;
   if (!(c_lo <= c_hi && r_lo <= r_hi))
-    return Failure(method, "the object's box covers no pixel of the image");
+    return Failure(method, ScaleStatus::kNoSupport, "the object's box covers no pixel of the image");
 
   // Ray/box slab test in the object frame. The ray through pixel (c, r) is
   // x(t) = t (K^-1 [c, r, 1]) (camera frame, z component 1), so t is the depth
@@ -212,10 +215,12 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
     }
   }
   r.valid_pixels = static_cast<long long>(ratios.size());
-  if (r.support_pixels == 0) return Failure(method, "the object's box covers no pixel of the image");
+  if (r.support_pixels == 0)
+    return Failure(method, ScaleStatus::kNoSupport, "the object's box covers no pixel of the image");
   if (r.valid_pixels < options.min_valid_pixels) {
-    ScaleResult f = Failure(
-        method, std::to_string(r.valid_pixels) + " valid depth pixels on the object (of " +
+    ScaleResult f =
+        Failure(method, ScaleStatus::kNoSupport,
+                std::to_string(r.valid_pixels) + " valid depth pixels on the object (of " +
                     std::to_string(r.support_pixels) + "), need " + std::to_string(options.min_valid_pixels));
     f.support_pixels = r.support_pixels;
     f.valid_pixels = r.valid_pixels;
@@ -230,14 +235,46 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
   const double inlier_fraction = static_cast<double>(r.inlier_pixels) / static_cast<double>(r.valid_pixels);
   if (inlier_fraction < options.min_inlier_fraction) {
     ScaleResult f =
-        Failure(method, "only " + Num(inlier_fraction) + " of the depth pixels agree with the model (need " +
-                            Num(options.min_inlier_fraction) + ")");
+        Failure(method, ScaleStatus::kDepthDisagrees,
+                "only " + Num(inlier_fraction) + " of the depth pixels agree with the model (need " +
+                    Num(options.min_inlier_fraction) + ")");
     f.support_pixels = r.support_pixels;
     f.valid_pixels = r.valid_pixels;
     f.inlier_pixels = r.inlier_pixels;
     return f;
   }
   return Success(r, factor);
+}
+
+std::string ScaleStatusName(ScaleStatus s) {
+  switch (s) {
+    case ScaleStatus::kOk:
+      return "ok";
+    case ScaleStatus::kNotRun:
+      return "not_run";
+    case ScaleStatus::kPoseNotOk:
+      return "pose_not_ok";
+    case ScaleStatus::kInvalidInput:
+      return "invalid_input";
+    case ScaleStatus::kDegenerate:
+      return "degenerate";
+    case ScaleStatus::kNoDepth:
+      return "no_depth";
+    case ScaleStatus::kNoSupport:
+      return "no_support";
+    case ScaleStatus::kDepthDisagrees:
+      return "depth_disagrees";
+    case ScaleStatus::kNoTarget:
+      return "no_target";
+    case ScaleStatus::kOutOfRange:
+      return "out_of_range";
+  }
+  return "not_run";
+}
+
+std::string ScaleResult::ToString() const {
+  return "ScaleResult(status=" + ScaleStatusName(status) + ", method=" + (method.empty() ? "none" : method) +
+         ", factor=" + FormatNumber(factor, 9) + ", message='" + message + "')";
 }
 
 std::string ScaleMethodName(ScaleMethod m) {
@@ -270,23 +307,26 @@ std::string GtScaleModeName(GtScaleMode mode) {
 
 ScaleResult ScaleFromGroundTruth(const PoseResult& pose, const ObjectAnnotation& gt, GtScaleMode mode) {
   const std::string method = GtScaleModeName(mode);
-  if (!PoseUsable(pose)) return Failure(method, "pose not ok (" + PoseStatusName(pose.status) + ")");
+  if (!PoseUsable(pose)) return PoseNotOk(method, pose);
   ScaleResult r;
   r.method = method;
   if (mode == GtScaleMode::kHeight) {
     const double hgt = gt.dims.y();
     if (!(std::isfinite(hgt) && hgt > 0.0)) {
-      return Failure(method, "ground-truth height " + Num(hgt) + " m is not positive and finite");
+      return Failure(method, ScaleStatus::kInvalidInput,
+                     "ground-truth height " + Num(hgt) + " m is not positive and finite");
     }
     return Success(r, hgt / pose.dims.y());
   }
   const double z_gt = gt.cam_from_object.translation.z();
   const double z = pose.cam_from_object.translation.z();
   if (!(std::isfinite(z_gt) && z_gt > 0.0)) {
-    return Failure(method, "ground-truth centre depth " + Num(z_gt) + " m is not positive and finite");
+    return Failure(method, ScaleStatus::kInvalidInput,
+                   "ground-truth centre depth " + Num(z_gt) + " m is not positive and finite");
   }
   if (!(std::isfinite(z) && z > 0.0)) {
-    return Failure(method, "predicted centre depth " + Num(z) + " is not positive and finite");
+    return Failure(method, ScaleStatus::kPoseNotOk,
+                   "predicted centre depth " + Num(z) + " is not positive and finite");
   }
   return Success(r, z_gt / z);
 }
@@ -303,7 +343,7 @@ PoseResult ApplyScale(const PoseResult& pose, double factor) {
 }
 
 PoseResult ApplyScale(const PoseResult& pose, const ScaleResult& result) {
-  if (!result.ok) return pose;
+  if (!result.ok()) return pose;
   return ApplyScale(pose, result.factor);
 }
 

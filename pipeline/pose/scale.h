@@ -3,7 +3,7 @@
 // 3D keypoints and dims all times s, rotation unchanged) keeps every 2D projection
 // (s X projects like X), so the images cannot tell s; each method below fixes it
 // from one extra piece of information. Every method returns a ScaleResult and
-// reports failure (ok = false, factor = 1, a status naming the reason) instead of
+// reports failure (a status other than kOk, factor = 1, a message naming the reason) instead of
 // a wrong number; ApplyScale then applies the factor. docs/pose.md, "Scale".
 //
 // Frames and units: OpenCV camera frame; metres for everything measured (heights,
@@ -37,14 +37,32 @@ ScaleMethod ParseScaleMethod(const std::string& name, const std::string& source 
 // prediction format's bound on scale_factor.
 inline constexpr double kMaxScaleFactor = 1e6;
 
+// Why a scale recovery failed (or that it succeeded); `message` says it in one line.
+enum class ScaleStatus {
+  kOk,
+  kNotRun,        // no recovery ran (the default)
+  kPoseNotOk,     // the pose given is not ok (or not finite, or with a non-positive height)
+  kInvalidInput,  // the known height, the ground-truth value or the plane is not finite and positive
+  kDegenerate,    // the camera lies in the plane, a ray is parallel to it, or the plane is behind the camera
+  kNoDepth,       // no depth image, or one of another size than the camera's
+  kNoSupport,     // the box covers no pixel, or too few valid depth pixels lie on it
+  kDepthDisagrees,  // too few of the depth pixels agree with the model
+  kNoTarget,        // no ground-truth target to take the oracle scale from (pipeline/infer)
+  kOutOfRange,      // the factor, or the scaled pose, is beyond what a prediction can hold
+};
+// "ok", "not_run", "pose_not_ok", "invalid_input", "degenerate", "no_depth",
+// "no_support", "depth_disagrees", "no_target", "out_of_range".
+std::string ScaleStatusName(ScaleStatus s);
+
 struct ScaleResult {
-  bool ok = false;
+  ScaleStatus status = ScaleStatus::kNotRun;
+  // "ok" or why not (one line): the text the predictions file keeps as
+  // scale_status (docs/formats.md).
+  std::string message = "not_run";
   // Multiply the pose by this (metres per current unit); 1 on failure.
   double factor = 1.0;
   // "height", "plane", "depth", "gt_height", "gt_centre_depth".
   std::string method;
-  // "ok" or why not (one line).
-  std::string status = "not_run";
   // Depth method: pixels whose ray meets the model box / of those, pixels with a
   // valid depth / of those, pixels whose ratio lies within inlier_band of the factor.
   long long support_pixels = 0;
@@ -54,6 +72,10 @@ struct ScaleResult {
   // max/min of them (1 for a box resting exactly on the plane).
   std::vector<double> corner_factors;
   double corner_factor_spread = 1.0;
+
+  bool ok() const { return status == ScaleStatus::kOk; }
+  // One line: status, method, factor, message.
+  std::string ToString() const;
 };
 
 // Scale from a known metric object height (the paper's robot experiment; NVIDIA's
@@ -151,9 +173,9 @@ ScaleResult ScaleFromGroundTruth(const PoseResult& pose, const ObjectAnnotation&
 // The pose scaled about the camera centre by `factor`: translation, keypoints_cam
 // and dims times factor, scale_factor times factor; rotation, pixel keypoints and
 // reprojection errors unchanged. A pose that is not ok is returned unchanged.
-// CPSIM_CHECK: factor positive and finite (ScaleResult.ok guarantees it).
+// CPSIM_CHECK: factor positive and finite (ScaleResult::ok() guarantees it).
 PoseResult ApplyScale(const PoseResult& pose, double factor);
-// Applies result.factor if result.ok, else returns the pose unchanged.
+// Applies result.factor if result.ok(), else returns the pose unchanged.
 PoseResult ApplyScale(const PoseResult& pose, const ScaleResult& result);
 
 }  // namespace cpsim

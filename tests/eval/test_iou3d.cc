@@ -60,7 +60,7 @@ TEST(Iou3d, PublishedReferenceValues) {
     const Iou3dResult touch = Iou3d(UnitCube(), UnitCube(Vec3(1.0, 0, 0)), o);
     EXPECT_EQ(touch.iou, 0.0);
     if (m == IouVolumeMethod::kClosedForm) {
-      EXPECT_TRUE(touch.ok()) << touch.why();
+      EXPECT_TRUE(touch.ok()) << touch.message;
     }
     // Disjoint: 0.
     EXPECT_EQ(Iou3d(UnitCube(), UnitCube(Vec3(3.0, 0.2, 0)), o).iou, 0.0);
@@ -151,7 +151,7 @@ TEST(Iou3d, AgreesWithMonteCarloOnRandomBoxes) {
                            Vec3(rng.Uniform(-0.3, 0.3), rng.Uniform(-0.3, 0.3), rng.Uniform(-0.3, 0.3)),
                            RandomRotation(rng));
     const Iou3dResult r = Iou3d(a, b);
-    ASSERT_TRUE(r.ok()) << r.why();
+    ASSERT_TRUE(r.ok()) << r.message;
     const McEstimate mc = MonteCarloIntersection(a, b, 20000, rng);
     EXPECT_NEAR(r.intersection, mc.volume, 5.0 * mc.standard_error) << "trial " << trial;
     if (r.intersection > 0) ++checked;
@@ -267,7 +267,8 @@ TEST(Iou3d, DegenerateInputsGiveDefinedResults) {
   const Iou3dResult zero = Iou3dKeypoints(point, UnitCube().Keypoints());
   EXPECT_EQ(zero.iou, 0.0);
   EXPECT_EQ(zero.status, Iou3dStatus::kDegenerateBox);
-  EXPECT_FALSE(zero.why().empty());
+  EXPECT_EQ(zero.message, "a box is flat or has zero volume: IoU set to 0");
+  EXPECT_EQ(zero.ToString().rfind("Iou3dResult(status=degenerate_box, iou=0, ", 0), 0u) << zero.ToString();
   // Flat box (zero height) identical to itself: defined as 0.
   const Box3 flat = MakeBox(Vec3(1, 0, 1));
   EXPECT_EQ(Iou3d(flat, flat).iou, 0.0);

@@ -89,7 +89,7 @@ TEST(ScaleHeight, RecoversTheTrueFactor) {
     const testing::SyntheticBox s = testing::RandomBox(rng, k, RandomRelativeDims(rng), h);
     const PoseResult pose = UnitPose(s.box, k);
     const ScaleResult r = ScaleFromHeight(pose, h);
-    ASSERT_TRUE(r.ok) << r.status;
+    ASSERT_TRUE(r.ok()) << r.message;
     EXPECT_EQ(r.method, "height");
     EXPECT_NEAR(r.factor / h, 1.0, 1e-9);
     // The scaled pose is the metric ground truth.
@@ -106,11 +106,12 @@ TEST(ScaleHeight, Failures) {
   const PoseResult pose = UnitPose(testing::RandomBox(rng, k, Vec3::Ones(), 1.0).box, k);
   for (double h : {0.0, -1.0, kNaN, kInf}) {
     const ScaleResult r = ScaleFromHeight(pose, h);
-    EXPECT_FALSE(r.ok) << h;
+    EXPECT_FALSE(r.ok()) << h;
     EXPECT_EQ(r.factor, 1.0);
-    EXPECT_NE(r.status, "ok");
+    EXPECT_NE(r.message, "ok");
+    EXPECT_EQ(r.status, ScaleStatus::kInvalidInput);
   }
-  EXPECT_FALSE(ScaleFromHeight(PoseFailure(PoseStatus::kTooFewPoints, "x"), 1.0).ok);
+  EXPECT_FALSE(ScaleFromHeight(PoseFailure(PoseStatus::kTooFewPoints, "x"), 1.0).ok());
 }
 
 // ---- Ground plane ----
@@ -131,14 +132,14 @@ TEST(ScalePlane, RecoversTheTrueFactorForBoxesOnThePlane) {
         k);
     ASSERT_TRUE(pose.ok()) << pose.ToString();
     const ScaleResult r = ScaleFromGroundPlane(pose, g.ground_cam);
-    ASSERT_TRUE(r.ok) << r.status;
+    ASSERT_TRUE(r.ok()) << r.message;
     max_err = std::max(max_err, std::abs(r.factor / dims.y() - 1.0));
     ASSERT_EQ(r.corner_factors.size(), 4u);
     EXPECT_NEAR(r.corner_factor_spread, 1.0, 1e-9);
     Plane flipped = g.ground_cam;
     flipped.normal = -flipped.normal * 3.0;  // any length, either orientation
     const ScaleResult rf = ScaleFromGroundPlane(pose, flipped);
-    ASSERT_TRUE(rf.ok) << rf.status;
+    ASSERT_TRUE(rf.ok()) << rf.message;
     EXPECT_NEAR(rf.factor / r.factor, 1.0, 1e-12);
   }
   EXPECT_LT(max_err, 1e-9);
@@ -154,7 +155,7 @@ TEST(ScalePlane, EndToEndFromExactKeypoints) {
     const GroundScene g = MakeGroundScene(rng, dims, 0);
     const PoseResult pose = UnitPose(g.box_cam, k);
     const ScaleResult r = ScaleFromGroundPlane(pose, g.ground_cam);
-    ASSERT_TRUE(r.ok) << r.status;
+    ASSERT_TRUE(r.ok()) << r.message;
     const PoseResult m = ApplyScale(pose, r);
     EXPECT_TRUE(testing::PosesNear(m.cam_from_object, g.box_cam.target_from_box, 1e-6,
                                    1e-6 * g.box_cam.target_from_box.translation.norm()));
@@ -173,45 +174,46 @@ TEST(ScalePlane, FailureCases) {
   floor.point = Vec3(0, 1, 0);
   floor.normal = Vec3(0, -1, 0);
   const ScaleResult parallel = ScaleFromGroundPlane(pose, floor);
-  EXPECT_FALSE(parallel.ok);
-  EXPECT_NE(parallel.status.find("parallel"), std::string::npos) << parallel.status;
+  EXPECT_FALSE(parallel.ok());
+  EXPECT_NE(parallel.message.find("parallel"), std::string::npos) << parallel.message;
+  EXPECT_EQ(parallel.status, ScaleStatus::kDegenerate);
   // Nearly parallel (bottom 1e-9 below the camera's height) also fails.
   const Box3 almost{Rigid3(level.target_from_box.rotation, Vec3(0.1, -0.5 + 1e-9, 3.0)), level.dims};
-  EXPECT_FALSE(ScaleFromGroundPlane(DirectPose(almost, k), floor).ok);
+  EXPECT_FALSE(ScaleFromGroundPlane(DirectPose(almost, k), floor).ok());
 
   // A box standing 1 m below the camera: fine with the floor...
   const Box3 below{Rigid3(AxisAngle(Vec3::UnitY(), 0.3), Vec3(0.1, 0.5, 3.0)), Vec3(0.8, 1.0, 0.6)};
   const PoseResult pb = DirectPose(below, k);
   const ScaleResult ok = ScaleFromGroundPlane(pb, floor);
-  ASSERT_TRUE(ok.ok) << ok.status;
+  ASSERT_TRUE(ok.ok()) << ok.message;
   EXPECT_NEAR(ok.factor, 1.0, 1e-12);
   // ... but a plane behind the camera (z = -1) is never reached by the rays.
   Plane behind;
   behind.point = Vec3(0, 0, -1);
   behind.normal = Vec3(0, 0, 1);
   const ScaleResult rb = ScaleFromGroundPlane(pb, behind);
-  EXPECT_FALSE(rb.ok);
-  EXPECT_NE(rb.status.find("behind"), std::string::npos) << rb.status;
+  EXPECT_FALSE(rb.ok());
+  EXPECT_NE(rb.message.find("behind"), std::string::npos) << rb.message;
   // A ceiling above the camera: the object cannot rest on it.
   Plane ceiling;
   ceiling.point = Vec3(0, -2, 0);
   ceiling.normal = Vec3(0, 1, 0);
-  EXPECT_FALSE(ScaleFromGroundPlane(pb, ceiling).ok);
+  EXPECT_FALSE(ScaleFromGroundPlane(pb, ceiling).ok());
   // The camera in the plane.
   Plane through;
   through.point = Vec3(1, 0, 0);
   through.normal = Vec3(0, 1, 0);
   const ScaleResult rt = ScaleFromGroundPlane(pb, through);
-  EXPECT_FALSE(rt.ok);
-  EXPECT_NE(rt.status.find("in the plane"), std::string::npos) << rt.status;
+  EXPECT_FALSE(rt.ok());
+  EXPECT_NE(rt.message.find("in the plane"), std::string::npos) << rt.message;
   // Bad plane values, failed pose.
   Plane zero = floor;
   zero.normal = Vec3::Zero();
-  EXPECT_FALSE(ScaleFromGroundPlane(pb, zero).ok);
+  EXPECT_FALSE(ScaleFromGroundPlane(pb, zero).ok());
   Plane nan = floor;
   nan.point.x() = kNaN;
-  EXPECT_FALSE(ScaleFromGroundPlane(pb, nan).ok);
-  EXPECT_FALSE(ScaleFromGroundPlane(PoseFailure(PoseStatus::kSolverFailed, "x"), floor).ok);
+  EXPECT_FALSE(ScaleFromGroundPlane(pb, nan).ok());
+  EXPECT_FALSE(ScaleFromGroundPlane(PoseFailure(PoseStatus::kSolverFailed, "x"), floor).ok());
   for (const ScaleResult& r : {parallel, rb, rt}) EXPECT_EQ(r.factor, 1.0);
 }
 
@@ -283,7 +285,7 @@ TEST(ScaleDepth, ExactBoxWithBackgroundAroundIt) {
     const std::vector<float> depth = RenderBox(s.box, k, 50.0 * h, &obj);
     const PoseResult pose = UnitPose(s.box, k);
     const ScaleResult r = ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()});
-    ASSERT_TRUE(r.ok) << r.status;
+    ASSERT_TRUE(r.ok()) << r.message;
     // float32 depth: relative precision 6e-8; tolerance 1e-6.
     EXPECT_NEAR(r.factor / h, 1.0, 1e-6);
     EXPECT_EQ(r.method, "depth");
@@ -320,7 +322,7 @@ TEST(ScaleDepth, RobustToBackgroundOccludersAndHoles) {
     }
     const PoseResult pose = UnitPose(s.box, k);
     const ScaleResult r = ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()});
-    ASSERT_TRUE(r.ok) << r.status;
+    ASSERT_TRUE(r.ok()) << r.message;
     EXPECT_NEAR(r.factor / h, 1.0, 1e-6);
     EXPECT_LT(r.valid_pixels, r.support_pixels);
   }
@@ -372,7 +374,7 @@ TEST(ScaleDepth, ObjectSmallerThanItsBoxBiasesUpwardWithinBound) {
     }
     const PoseResult pose = UnitPose(s.box, k);
     const ScaleResult r = ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()});
-    ASSERT_TRUE(r.ok) << r.status;
+    ASSERT_TRUE(r.ok()) << r.message;
     EXPECT_GE(r.factor / h, 1.0 - 1e-6);
     EXPECT_LE(r.factor / h, 1.06);
     std::printf("cylinder in its box: depth factor / true = %.4f (inliers %lld of %lld)\n", r.factor / h,
@@ -386,41 +388,43 @@ TEST(ScaleDepth, FailureCases) {
   const testing::SyntheticBox s = testing::RandomBox(rng, k, Vec3::Ones(), 0.5, 2.0, 3.0);
   const std::vector<float> depth = RenderBox(s.box, k, 25.0, nullptr);
   const PoseResult pose = UnitPose(s.box, k);
-  ASSERT_TRUE(ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()}).ok);
+  ASSERT_TRUE(ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()}).ok());
   // Missing depth.
   const ScaleResult missing = ScaleFromDepth(pose, k, DepthImageView{});
-  EXPECT_FALSE(missing.ok);
-  EXPECT_NE(missing.status.find("no depth"), std::string::npos) << missing.status;
+  EXPECT_FALSE(missing.ok());
+  EXPECT_NE(missing.message.find("no depth"), std::string::npos) << missing.message;
+  EXPECT_EQ(missing.status, ScaleStatus::kNoDepth);
   // Wrong size.
-  EXPECT_FALSE(ScaleFromDepth(pose, k, DepthImageView{k.width / 2, k.height, depth.data()}).ok);
+  EXPECT_FALSE(ScaleFromDepth(pose, k, DepthImageView{k.width / 2, k.height, depth.data()}).ok());
   // An object that covers no pixel: entirely outside the image.
   const Box3 off{Rigid3(Eigen::Quaterniond::Identity(), Vec3(20.0, 0.0, 3.0)), Vec3::Ones()};
   const PoseResult off_pose = DirectPose(off, k);
   ASSERT_TRUE(off_pose.ok());
   const ScaleResult none = ScaleFromDepth(off_pose, k, DepthImageView{k.width, k.height, depth.data()});
-  EXPECT_FALSE(none.ok);
-  EXPECT_NE(none.status.find("covers no pixel"), std::string::npos) << none.status;
+  EXPECT_FALSE(none.ok());
+  EXPECT_NE(none.message.find("covers no pixel"), std::string::npos) << none.message;
+  EXPECT_EQ(none.status, ScaleStatus::kNoSupport);
   // ... partly inside the bounds but the silhouette misses every pixel centre: a
   // tiny box between pixel centres.
   const Vec3 between = k.Unproject(Vec2(40.5, 30.5)) * 3.0;
   const Box3 tiny{Rigid3(Eigen::Quaterniond::Identity(), between), Vec3::Constant(1e-4)};
   const ScaleResult t =
       ScaleFromDepth(DirectPose(tiny, k), k, DepthImageView{k.width, k.height, depth.data()});
-  EXPECT_FALSE(t.ok);
+  EXPECT_FALSE(t.ok());
   // On the image, but every depth value is missing.
   const std::vector<float> holes(depth.size(), std::numeric_limits<float>::quiet_NaN());
   const ScaleResult h = ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, holes.data()});
-  EXPECT_FALSE(h.ok);
+  EXPECT_FALSE(h.ok());
   EXPECT_EQ(h.valid_pixels, 0);
   EXPECT_GT(h.support_pixels, 0);
   // Depth disagreeing with the model almost everywhere (random values).
   std::vector<float> noise(depth.size());
   for (float& v : noise) v = static_cast<float>(rng.Uniform(0.1, 100.0));
-  EXPECT_FALSE(ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, noise.data()}).ok);
+  EXPECT_FALSE(ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, noise.data()}).ok());
   // Failed pose; invalid options.
   EXPECT_FALSE(ScaleFromDepth(PoseFailure(PoseStatus::kBehindCamera, "x"), k,
                               DepthImageView{k.width, k.height, depth.data()})
-                   .ok);
+                   .ok());
   DepthScaleOptions bad;
   bad.quantile = 1.5;
   EXPECT_THROW(ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()}, bad), InputError);
@@ -437,7 +441,7 @@ TEST(ScaleDepth, StrideSubsamplesConsistently) {
   o.stride = 3;
   const ScaleResult full = ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()});
   const ScaleResult sub = ScaleFromDepth(pose, k, DepthImageView{k.width, k.height, depth.data()}, o);
-  ASSERT_TRUE(full.ok && sub.ok);
+  ASSERT_TRUE(full.ok() && sub.ok());
   EXPECT_NEAR(sub.factor / full.factor, 1.0, 1e-6);
   EXPECT_NEAR(static_cast<double>(sub.support_pixels) * 9.0, static_cast<double>(full.support_pixels),
               0.2 * full.support_pixels);
@@ -457,7 +461,7 @@ TEST(ScaleGroundTruth, BothModesRecoverTheTrueFactor) {
     const PoseResult pose = UnitPose(s.box, k);
     const ScaleResult rh = ScaleFromGroundTruth(pose, gt, GtScaleMode::kHeight);
     const ScaleResult rz = ScaleFromGroundTruth(pose, gt, GtScaleMode::kCentreDepth);
-    ASSERT_TRUE(rh.ok && rz.ok);
+    ASSERT_TRUE(rh.ok() && rz.ok());
     EXPECT_EQ(rh.method, "gt_height");
     EXPECT_EQ(rz.method, "gt_centre_depth");
     EXPECT_NEAR(rh.factor / h, 1.0, 1e-9);
@@ -484,14 +488,14 @@ TEST(ScaleGroundTruth, Failures) {
   const PoseResult pose = UnitPose(testing::RandomBox(rng, k, Vec3::Ones(), 1.0).box, k);
   ObjectAnnotation gt;
   gt.dims = Vec3(1, 0, 1);
-  EXPECT_FALSE(ScaleFromGroundTruth(pose, gt, GtScaleMode::kHeight).ok);
+  EXPECT_FALSE(ScaleFromGroundTruth(pose, gt, GtScaleMode::kHeight).ok());
   gt.cam_from_object.translation = Vec3(0, 0, -2);
-  EXPECT_FALSE(ScaleFromGroundTruth(pose, gt, GtScaleMode::kCentreDepth).ok);
+  EXPECT_FALSE(ScaleFromGroundTruth(pose, gt, GtScaleMode::kCentreDepth).ok());
   gt.cam_from_object.translation = Vec3(0, 0, kNaN);
-  EXPECT_FALSE(ScaleFromGroundTruth(pose, gt, GtScaleMode::kCentreDepth).ok);
+  EXPECT_FALSE(ScaleFromGroundTruth(pose, gt, GtScaleMode::kCentreDepth).ok());
   gt = ObjectAnnotation();
   gt.cam_from_object.translation = Vec3(0, 0, 2);
-  EXPECT_FALSE(ScaleFromGroundTruth(PoseFailure(PoseStatus::kPostCheck, "x"), gt).ok);
+  EXPECT_FALSE(ScaleFromGroundTruth(PoseFailure(PoseStatus::kPostCheck, "x"), gt).ok());
 }
 
 // ---- ApplyScale ----
@@ -529,7 +533,37 @@ TEST(ApplyScale, KeepsEveryProjectionAndScalesEverythingMetric) {
   const PoseResult failed = PoseFailure(PoseStatus::kTooFewPoints, "x");
   EXPECT_EQ(ApplyScale(failed, 3.0).scale_factor, 1.0);
   ScaleResult no;
+  EXPECT_FALSE(no.ok());
+  EXPECT_EQ(no.status, ScaleStatus::kNotRun);
   EXPECT_EQ(ApplyScale(pose, no).scale_factor, 1.0);
+}
+
+// ---- The result type ----
+
+TEST(ScaleResult, StatusMessageAndToString) {
+  const Intrinsics k = Intrinsics::ObjectronPortrait();
+  Rng rng(SeedFor(32, "test_scale_result"));
+  const PoseResult pose = UnitPose(testing::RandomBox(rng, k, Vec3::Ones(), 1.0).box, k);
+  const ScaleResult ok = ScaleFromHeight(pose, 0.5);
+  ASSERT_TRUE(ok.ok());
+  EXPECT_EQ(ok.status, ScaleStatus::kOk);
+  EXPECT_EQ(ok.message, "ok");
+  EXPECT_EQ(ok.ToString().rfind("ScaleResult(status=ok, method=height, factor=", 0), 0u) << ok.ToString();
+  // A factor beyond kMaxScaleFactor: out of range, with the message the predictions keep.
+  const ScaleResult huge = ScaleFromHeight(pose, 1e300);
+  EXPECT_EQ(huge.status, ScaleStatus::kOutOfRange);
+  EXPECT_EQ(huge.factor, 1.0);
+  EXPECT_EQ(huge.message.rfind("the factor ", 0), 0u) << huge.message;
+  EXPECT_NE(huge.message.find(" is not positive, finite and at most 1e+06"), std::string::npos)
+      << huge.message;
+  EXPECT_NE(huge.ToString().find("status=out_of_range"), std::string::npos) << huge.ToString();
+  const ScaleResult failed = ScaleFromHeight(PoseFailure(PoseStatus::kTooFewPoints, "x"), 1.0);
+  EXPECT_EQ(failed.status, ScaleStatus::kPoseNotOk);
+  EXPECT_EQ(failed.message, "pose not ok (too_few_points)");
+  EXPECT_EQ(ScaleStatusName(ScaleStatus::kNotRun), "not_run");
+  EXPECT_EQ(ScaleStatusName(ScaleStatus::kDepthDisagrees), "depth_disagrees");
+  EXPECT_EQ(ScaleResult().ToString(),
+            "ScaleResult(status=not_run, method=none, factor=1, message='not_run')");
 }
 
 }  // namespace
