@@ -13,6 +13,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/parallel.h"
 #include "pipeline/core/random.h"
+#include "pipeline/core/text.h"
 #include "pipeline/decode/peaks.h"
 
 namespace cpsim {
@@ -375,77 +376,69 @@ struct ProductFit {
   std::vector<long long> n;  // samples with x_k > 0
 };
 
-ProductFit FitProductModel(const std::vector<std::vector<double>>& x, const std::vector<bool>& miss, int K) {
-  ProductFit f;
-  f.theta.assign(static_cast<size_t>(K), 0.0);
-  f.se.assign(static_cast<size_t>(K), 0.0);
-  f.n.assign(static_cast<size_t>(K), 0);
-  for (const auto& xi : x) {
-    for (int k = 0; k < K; ++k) f.n[static_cast<size_t>(k)] += xi[static_cast<size_t>(k)] > 0.0 ? 1 : 0;
+// The log-likelihood of theta under the product model.
+double ProductLogLik(const std::vector<std::vector<double>>& x, const std::vector<bool>& miss, int K,
+                     const std::vector<double>& th) {
+  double ll = 0.0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    double keep = 1.0;
+    for (int k = 0; k < K; ++k) keep *= 1.0 - th[static_cast<size_t>(k)] * x[i][static_cast<size_t>(k)];
+    keep = std::clamp(keep, 1e-12, 1.0 - 1e-12);
+    ll += miss[i] ? std::log(1.0 - keep) : std::log(keep);
   }
-  const double hi = 1.0 - 1e-6;
-  auto loglik = [&](const std::vector<double>& th) {
-    double ll = 0.0;
-    for (size_t i = 0; i < x.size(); ++i) {
-      double keep = 1.0;
-      for (int k = 0; k < K; ++k) keep *= 1.0 - th[static_cast<size_t>(k)] * x[i][static_cast<size_t>(k)];
-      keep = std::clamp(keep, 1e-12, 1.0 - 1e-12);
-      ll += miss[i] ? std::log(1.0 - keep) : std::log(keep);
+  return ll;
+}
+
+constexpr double kProductThetaMax = 1.0 - 1e-6;
+
+// The maximiser of f over [0, kProductThetaMax] by 50 golden-section steps, or
+// the boundary 0 where f is at least as high there.
+template <typename F>
+double GoldenSectionMax(const F& f) {
+  double a = 0.0, b = kProductThetaMax;
+  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+  double c = b - g * (b - a), d = a + g * (b - a);
+  double fc = f(c), fd = f(d);
+  for (int it = 0; it < 50; ++it) {
+    if (fc > fd) {
+      b = d;
+      d = c;
+      fd = fc;
+      c = b - g * (b - a);
+      fc = f(c);
+    } else {
+      a = c;
+      c = d;
+      fc = fd;
+      d = a + g * (b - a);
+      fd = f(d);
     }
-    return ll;
-  };
-  if (x.empty()) return f;
-  for (int sweep = 0; sweep < 30; ++sweep) {
-    double moved = 0.0;
-    for (int k = 0; k < K; ++k) {
-      if (f.n[static_cast<size_t>(k)] == 0) continue;
-      std::vector<double> th = f.theta;
-      auto at = [&](double v) {
-        th[static_cast<size_t>(k)] = v;
-        return loglik(th);
-      };
-      double a = 0.0, b = hi;
-      const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-      double c = b - g * (b - a), d = a + g * (b - a);
-      double fc = at(c), fd = at(d);
-      for (int it = 0; it < 50; ++it) {
-        if (fc > fd) {
-          b = d;
-          d = c;
-          fd = fc;
-          c = b - g * (b - a);
-          fc = at(c);
-        } else {
-          a = c;
-          c = d;
-          fc = fd;
-          d = a + g * (b - a);
-          fd = at(d);
-        }
-      }
-      double best = 0.5 * (a + b);
-      if (at(0.0) >= at(best)) best = 0.0;  // the boundary
-      moved = std::max(moved, std::abs(best - f.theta[static_cast<size_t>(k)]));
-      f.theta[static_cast<size_t>(k)] = best;
-    }
-    if (moved < 1e-7) break;
   }
-  // Observed information over the free parameters.
+  double best = 0.5 * (a + b);
+  if (f(0.0) >= f(best)) best = 0.0;  // the boundary
+  return best;
+}
+
+// Standard errors of f.theta from the observed information over the parameters
+// with evidence (pseudo-inverse of the numerical Hessian).
+void ProductStandardErrors(const std::vector<std::vector<double>>& x, const std::vector<bool>& miss, int K,
+                           ProductFit* f) {
+  const double hi = kProductThetaMax;
   std::vector<int> free;
   for (int k = 0; k < K; ++k) {
-    if (f.n[static_cast<size_t>(k)] > 0) free.push_back(k);
+    if (f->n[static_cast<size_t>(k)] > 0) free.push_back(k);
   }
   const int m = static_cast<int>(free.size());
-  if (m == 0) return f;
+  if (m == 0) return;
   Eigen::MatrixXd H(m, m);
   for (int a = 0; a < m; ++a) {
     for (int b = 0; b < m; ++b) {
       const int ka = free[static_cast<size_t>(a)], kb = free[static_cast<size_t>(b)];
       auto eval = [&](double da, double db) {
-        std::vector<double> th = f.theta;
+        std::vector<double> th = f->theta;
         th[static_cast<size_t>(ka)] = std::clamp(th[static_cast<size_t>(ka)] + da, 0.0, hi);
         th[static_cast<size_t>(kb)] = std::clamp(th[static_cast<size_t>(kb)] + db, 0.0, hi);
-        return loglik(th);
+        return ProductLogLik(x, miss, K, th);
       };
       const double e = 1e-4;
       H(a, b) = -(eval(e, e) - eval(e, -e) - eval(-e, e) + eval(-e, -e)) / (4.0 * e * e);
@@ -461,8 +454,36 @@ ProductFit FitProductModel(const std::vector<std::vector<double>>& x, const std:
       inv += es.eigenvectors().col(i) * es.eigenvectors().col(i).transpose() / ev;
   }
   for (int a = 0; a < m; ++a) {
-    f.se[static_cast<size_t>(free[static_cast<size_t>(a)])] = std::sqrt(std::max(0.0, inv(a, a)));
+    f->se[static_cast<size_t>(free[static_cast<size_t>(a)])] = std::sqrt(std::max(0.0, inv(a, a)));
   }
+}
+
+ProductFit FitProductModel(const std::vector<std::vector<double>>& x, const std::vector<bool>& miss, int K) {
+  ProductFit f;
+  f.theta.assign(static_cast<size_t>(K), 0.0);
+  f.se.assign(static_cast<size_t>(K), 0.0);
+  f.n.assign(static_cast<size_t>(K), 0);
+  for (const auto& xi : x) {
+    for (int k = 0; k < K; ++k) f.n[static_cast<size_t>(k)] += xi[static_cast<size_t>(k)] > 0.0 ? 1 : 0;
+  }
+  if (x.empty()) return f;
+  // Cyclic coordinate ascent.
+  for (int sweep = 0; sweep < 30; ++sweep) {
+    double moved = 0.0;
+    for (int k = 0; k < K; ++k) {
+      if (f.n[static_cast<size_t>(k)] == 0) continue;
+      std::vector<double> th = f.theta;
+      auto at = [&](double v) {
+        th[static_cast<size_t>(k)] = v;
+        return ProductLogLik(x, miss, K, th);
+      };
+      const double best = GoldenSectionMax(at);
+      moved = std::max(moved, std::abs(best - f.theta[static_cast<size_t>(k)]));
+      f.theta[static_cast<size_t>(k)] = best;
+    }
+    if (moved < 1e-7) break;
+  }
+  ProductStandardErrors(x, miss, K, &f);
   return f;
 }
 
@@ -793,176 +814,226 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
   return fit;
 }
 
-std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s, const CalibrationFit& fit) {
-  std::vector<DiagnosticStatistic> out;
-  auto add = [&](const std::string& name, const std::string& what, const MeanSe& m, long long min_n = 10) {
-    DiagnosticStatistic d;
-    d.name = name;
-    d.what = what;
-    d.real = m.mean;
-    d.real_se = m.se;
-    d.n = m.n;
-    d.defined = m.n >= min_n;
-    out.push_back(d);
-  };
-  auto proportion = [](long long k, long long n) {
-    MeanSe m;
-    m.n = n;
-    if (n == 0) return m;
-    m.mean = static_cast<double>(k) / static_cast<double>(n);
-    m.se = std::sqrt(std::max(m.mean * (1 - m.mean), 1.0 / n) / static_cast<double>(n));
-    return m;
-  };
+namespace {
+
+// Appends one diagnostic (defined with at least min_n samples).
+void AddDiagnostic(std::vector<DiagnosticStatistic>* out, const std::string& name, const std::string& what,
+                   const MeanSe& m, long long min_n = 10) {
+  DiagnosticStatistic d;
+  d.name = name;
+  d.what = what;
+  d.real = m.mean;
+  d.real_se = m.se;
+  d.n = m.n;
+  d.defined = m.n >= min_n;
+  out->push_back(d);
+}
+
+// k of n as a proportion with its binomial standard error (floored at 1/n).
+MeanSe Proportion(long long k, long long n) {
+  MeanSe m;
+  m.n = n;
+  if (n == 0) return m;
+  m.mean = static_cast<double>(k) / static_cast<double>(n);
+  m.se = std::sqrt(std::max(m.mean * (1 - m.mean), 1.0 / n) / static_cast<double>(n));
+  return m;
+}
+
+// The errors of the found centres the diagnostics read.
+struct CentreErrors {
   std::vector<double> bx, by, bw, bh, dx, dz;
-  std::array<std::vector<double>, 3> disp_by_size;
+  std::array<std::vector<double>, 3> disp_by_size;  // size < 12, 12 to 24, 24 up
   std::vector<double> disp_unflagged, disp_flagged;
-  long long tail = 0, tail_n = 0, nq = 0, nq_flipped = 0;
-  const double ds = std::max(1e-9, GetSyntheticParameter(fit.options, "disp_sigma"));
+  long long tail = 0, tail_n = 0;    // displacement errors beyond 3 disp_sigma, of all
+  long long nq = 0, nq_flipped = 0;  // objects that are not near-square, of them flipped
+};
+
+CentreErrors CollectCentreErrors(const CalibrationSamples& s, double disp_sigma) {
+  CentreErrors e;
   for (const auto& c : s.centres) {
     if (!c.found) continue;
-    bx.push_back(c.centre_error.x());
-    by.push_back(c.centre_error.y());
+    e.bx.push_back(c.centre_error.x());
+    e.by.push_back(c.centre_error.y());
     if (c.wh_valid) {
-      bw.push_back(c.log_wh_error.x());
-      bh.push_back(c.log_wh_error.y());
+      e.bw.push_back(c.log_wh_error.x());
+      e.bh.push_back(c.log_wh_error.y());
     }
     if (c.dims_valid) {
-      dx.push_back(c.dims_log_error.x());
-      dz.push_back(c.dims_log_error.y());
+      e.dx.push_back(c.dims_log_error.x());
+      e.dz.push_back(c.dims_log_error.y());
     }
     const int bin = c.size < 12 ? 0 : c.size < 24 ? 1 : 2;
     for (int j = 0; j < kNumVertices; ++j) {
-      const Vec2& e = c.disp_error[static_cast<size_t>(j)];
-      disp_by_size[static_cast<size_t>(bin)].push_back(e.x());
-      disp_by_size[static_cast<size_t>(bin)].push_back(e.y());
-      auto& v = c.corner_flagged[static_cast<size_t>(j)] ? disp_flagged : disp_unflagged;
-      v.push_back(e.x());
-      v.push_back(e.y());
-      tail += e.norm() > 3.0 * ds ? 1 : 0;
-      ++tail_n;
+      const Vec2& d = c.disp_error[static_cast<size_t>(j)];
+      e.disp_by_size[static_cast<size_t>(bin)].push_back(d.x());
+      e.disp_by_size[static_cast<size_t>(bin)].push_back(d.y());
+      auto& v = c.corner_flagged[static_cast<size_t>(j)] ? e.disp_flagged : e.disp_unflagged;
+      v.push_back(d.x());
+      v.push_back(d.y());
+      e.tail += d.norm() > 3.0 * disp_sigma ? 1 : 0;
+      ++e.tail_n;
     }
     if (!c.yaw_qualifies) {
-      ++nq;
-      nq_flipped += c.yaw_flipped ? 1 : 0;
+      ++e.nq;
+      e.nq_flipped += c.yaw_flipped ? 1 : 0;
     }
   }
-  add("centre_bias_x", "mean decoded centre error along x (grid cells); the model has none", Moments(bx));
-  add("centre_bias_y", "mean decoded centre error along y (grid cells); the model has none", Moments(by));
-  add("wh_log_bias_w", "mean log(predicted / true box width); the model has none", Moments(bw));
-  add("wh_log_bias_h", "mean log(predicted / true box height); the model has none", Moments(bh));
+  return e;
+}
+
+// RMS of x in groups of `group` values, counted in groups.
+MeanSe GroupRms(const std::vector<double>& x, size_t group) {
+  MeanSe m = Rms(x, group);
+  m.n /= static_cast<long long>(group);
+  return m;
+}
+
+// The displacement RMS by object size and corner flags, overall, and the centre RMS.
+void AddDisplacementDiagnostics(const CentreErrors& e, std::vector<DiagnosticStatistic>* out) {
   const char* size_names[3] = {"disp_sigma_size_below_12", "disp_sigma_size_12_to_24",
                                "disp_sigma_size_24_up"};
   for (int b = 0; b < 3; ++b) {
-    MeanSe m = Rms(disp_by_size[static_cast<size_t>(b)], 16);
-    m.n /= 16;
-    add(size_names[b],
-        "displacement RMS / size for objects of that size (grid cells): the model scales with size alone", m);
+    AddDiagnostic(
+        out, size_names[b],
+        "displacement RMS / size for objects of that size (grid cells): the model scales with size alone",
+        GroupRms(e.disp_by_size[static_cast<size_t>(b)], 16));
   }
-  {
-    MeanSe m = Rms(disp_unflagged, 2);
-    m.n /= 2;
-    add("disp_sigma_unflagged_corners", "displacement RMS / size at visible, supported corners", m);
-    m = Rms(disp_flagged, 2);
-    m.n /= 2;
-    add("disp_sigma_flagged_corners",
-        "displacement RMS / size at occluded, self-occluded or unsupported corners "
-        "(the model does not depend on the flags)",
-        m);
+  AddDiagnostic(out, "disp_sigma_unflagged_corners", "displacement RMS / size at visible, supported corners",
+                GroupRms(e.disp_unflagged, 2));
+  AddDiagnostic(out, "disp_sigma_flagged_corners",
+                "displacement RMS / size at occluded, self-occluded or unsupported corners "
+                "(the model does not depend on the flags)",
+                GroupRms(e.disp_flagged, 2));
+  std::vector<double> all;
+  for (const auto& v : e.disp_by_size) all.insert(all.end(), v.begin(), v.end());
+  AddDiagnostic(out, "disp_rms",
+                "displacement RMS / size (normal errors: equal to disp_sigma; larger: a heavy tail)",
+                GroupRms(all, 16));
+  std::vector<double> ce;
+  for (size_t i = 0; i < e.bx.size(); ++i) {
+    ce.push_back(e.bx[i]);
+    ce.push_back(e.by[i]);
   }
-  {
-    std::vector<double> all;
-    for (const auto& v : disp_by_size) all.insert(all.end(), v.begin(), v.end());
-    MeanSe m = Rms(all, 16);
-    m.n /= 16;
-    add("disp_rms", "displacement RMS / size (normal errors: equal to disp_sigma; larger: a heavy tail)", m);
-    std::vector<double> ce;
-    for (size_t i = 0; i < bx.size(); ++i) {
-      ce.push_back(bx[i]);
-      ce.push_back(by[i]);
+  AddDiagnostic(out, "centre_rms", "decoded centre error RMS per axis (normal errors: equal to center_sigma)",
+                GroupRms(ce, 2));
+}
+
+// Common-mode share of the displacement error: |mean over the 8 keypoints|^2
+// relative to the mean |error|^2; independent errors give 1/8.
+MeanSe DispCommonFraction(const CalibrationSamples& s) {
+  std::vector<double> common, total;
+  for (const auto& c : s.centres) {
+    if (!c.found) continue;
+    Vec2 mean = Vec2::Zero();
+    double sq = 0.0;
+    for (const Vec2& e : c.disp_error) {
+      mean += e / kNumVertices;
+      sq += e.squaredNorm() / kNumVertices;
     }
-    m = Rms(ce, 2);
-    m.n /= 2;
-    add("centre_rms", "decoded centre error RMS per axis (normal errors: equal to center_sigma)", m);
+    common.push_back(mean.squaredNorm());
+    total.push_back(sq);
   }
-  {
-    // Common-mode share of the displacement error: |mean over the 8 keypoints|^2
-    // relative to the mean |error|^2; independent errors give 1/8.
-    std::vector<double> common, total;
-    for (const auto& c : s.centres) {
-      if (!c.found) continue;
-      Vec2 mean = Vec2::Zero();
-      double sq = 0.0;
-      for (const Vec2& e : c.disp_error) {
-        mean += e / kNumVertices;
-        sq += e.squaredNorm() / kNumVertices;
-      }
-      common.push_back(mean.squaredNorm());
-      total.push_back(sq);
-    }
-    MeanSe m;
-    m.n = static_cast<long long>(common.size());
-    if (m.n >= 2) {
-      const MeanSe a = Moments(common), b = Moments(total);
-      m.mean = a.mean / std::max(1e-12, b.mean);
-      m.se = m.mean * std::sqrt(std::pow(a.se / std::max(1e-12, a.mean), 2) +
-                                std::pow(b.se / std::max(1e-12, b.mean), 2));
-    }
-    add("disp_common_fraction",
-        "share of the displacement error common to an object's 8 keypoints (independent: 0.125)", m);
+  MeanSe m;
+  m.n = static_cast<long long>(common.size());
+  if (m.n >= 2) {
+    const MeanSe a = Moments(common), b = Moments(total);
+    m.mean = a.mean / std::max(1e-12, b.mean);
+    m.se = m.mean * std::sqrt(std::pow(a.se / std::max(1e-12, a.mean), 2) +
+                              std::pow(b.se / std::max(1e-12, b.mean), 2));
   }
-  {
-    MeanSe m;
-    m.n = s.frames;
-    if (s.frames > 0) {
-      m.mean = static_cast<double>(s.vertex_peaks_free) / static_cast<double>(s.frames);
-      m.se = std::sqrt(std::max(m.mean, 1.0 / s.frames) / static_cast<double>(s.frames));
-    }
-    add("vertex_false_peaks",
-        "hm_hp peaks above the vertex threshold near no corner, per frame (the model has no such term)", m);
+  return m;
+}
+
+// Vertex peaks above the threshold near no corner, per frame (Poisson).
+MeanSe VertexFalsePeaks(const CalibrationSamples& s) {
+  MeanSe m;
+  m.n = s.frames;
+  if (s.frames > 0) {
+    m.mean = static_cast<double>(s.vertex_peaks_free) / static_cast<double>(s.frames);
+    m.se = std::sqrt(std::max(m.mean, 1.0 / s.frames) / static_cast<double>(s.frames));
   }
-  add("disp_tail_3sigma", "fraction of displacement errors beyond 3 disp_sigma (normal: 0.011)",
-      proportion(tail, tail_n));
+  return m;
+}
+
+// The vertex peak position RMS at unflagged and at flagged corners.
+void AddVertexDiagnostics(const CalibrationSamples& s, std::vector<DiagnosticStatistic>* out) {
+  std::vector<double> unflagged, flagged;
+  for (const auto& v : s.vertices) {
+    if (!v.found) continue;
+    auto& t = (v.occluded || v.self_occluded || v.unsupported) ? flagged : unflagged;
+    t.push_back(v.error.x());
+    t.push_back(v.error.y());
+  }
+  AddDiagnostic(out, "vertex_sigma_unflagged", "vertex peak position RMS at unflagged corners (grid cells)",
+                GroupRms(unflagged, 2));
+  AddDiagnostic(out, "vertex_sigma_flagged",
+                "vertex peak position RMS at flagged corners (the model uses one sigma)",
+                GroupRms(flagged, 2));
+}
+
+// Twice the mean hm_hp value away from objects (uniform background U(0, a)).
+MeanSe HmHpNoise(const CalibrationSamples& s) {
+  MeanSe m;
+  m.n = s.frames;
+  if (s.bg_hm_hp_cells > 0 && s.frames > 0) {
+    m.mean = 2.0 * s.bg_hm_hp_sum / static_cast<double>(s.bg_hm_hp_cells);
+    m.se = m.mean / std::sqrt(3.0 * static_cast<double>(s.frames));
+  }
+  return m;
+}
+
+// Variance / mean of the false-positive count per frame.
+MeanSe FpDispersion(const CalibrationSamples& s) {
+  MeanSe m;
+  m.n = s.frames;
+  if (s.frames > 1) {
+    std::vector<double> c(s.fp_per_frame.begin(), s.fp_per_frame.end());
+    const MeanSe cm = Moments(c);
+    m.mean = cm.mean > 0 ? cm.sd * cm.sd / cm.mean : 1.0;
+    m.se = std::sqrt(2.0 / static_cast<double>(s.frames - 1));
+  }
+  return m;
+}
+
+}  // namespace
+
+std::vector<DiagnosticStatistic> MeasureDiagnostics(const CalibrationSamples& s, const CalibrationFit& fit) {
+  std::vector<DiagnosticStatistic> out;
+  const double ds = std::max(1e-9, GetSyntheticParameter(fit.options, "disp_sigma"));
+  const CentreErrors e = CollectCentreErrors(s, ds);
+  AddDiagnostic(&out, "centre_bias_x", "mean decoded centre error along x (grid cells); the model has none",
+                Moments(e.bx));
+  AddDiagnostic(&out, "centre_bias_y", "mean decoded centre error along y (grid cells); the model has none",
+                Moments(e.by));
+  AddDiagnostic(&out, "wh_log_bias_w", "mean log(predicted / true box width); the model has none",
+                Moments(e.bw));
+  AddDiagnostic(&out, "wh_log_bias_h", "mean log(predicted / true box height); the model has none",
+                Moments(e.bh));
+  AddDisplacementDiagnostics(e, &out);
+  AddDiagnostic(&out, "disp_common_fraction",
+                "share of the displacement error common to an object's 8 keypoints (independent: 0.125)",
+                DispCommonFraction(s));
+  AddDiagnostic(
+      &out, "vertex_false_peaks",
+      "hm_hp peaks above the vertex threshold near no corner, per frame (the model has no such term)",
+      VertexFalsePeaks(s));
+  AddDiagnostic(&out, "disp_tail_3sigma",
+                "fraction of displacement errors beyond 3 disp_sigma (normal: 0.011)",
+                Proportion(e.tail, e.tail_n));
   (void)kNormalTail3;
-  add("yaw_flip_not_square", "flip rate of objects that are not near-square (the model flips none)",
-      proportion(nq_flipped, nq));
-  add("dims_log_bias_x", "mean log error of the relative dim x/y; the model has none", Moments(dx));
-  add("dims_log_bias_z", "mean log error of the relative dim z/y; the model has none", Moments(dz));
-  {
-    std::vector<double> unflagged, flagged;
-    for (const auto& v : s.vertices) {
-      if (!v.found) continue;
-      auto& t = (v.occluded || v.self_occluded || v.unsupported) ? flagged : unflagged;
-      t.push_back(v.error.x());
-      t.push_back(v.error.y());
-    }
-    MeanSe m = Rms(unflagged, 2);
-    m.n /= 2;
-    add("vertex_sigma_unflagged", "vertex peak position RMS at unflagged corners (grid cells)", m);
-    m = Rms(flagged, 2);
-    m.n /= 2;
-    add("vertex_sigma_flagged", "vertex peak position RMS at flagged corners (the model uses one sigma)", m);
-  }
-  {
-    MeanSe m;
-    m.n = s.frames;
-    if (s.bg_hm_hp_cells > 0 && s.frames > 0) {
-      m.mean = 2.0 * s.bg_hm_hp_sum / static_cast<double>(s.bg_hm_hp_cells);
-      m.se = m.mean / std::sqrt(3.0 * static_cast<double>(s.frames));
-    }
-    add("heatmap_noise_hm_hp",
-        "twice the mean hm_hp value away from objects (the model uses heatmap_noise for both)", m);
-  }
-  {
-    MeanSe m;
-    m.n = s.frames;
-    if (s.frames > 1) {
-      std::vector<double> c(s.fp_per_frame.begin(), s.fp_per_frame.end());
-      const MeanSe cm = Moments(c);
-      m.mean = cm.mean > 0 ? cm.sd * cm.sd / cm.mean : 1.0;
-      m.se = std::sqrt(2.0 / static_cast<double>(s.frames - 1));
-    }
-    add("fp_dispersion", "variance / mean of the false-positive count per frame (Poisson: 1)", m);
-  }
+  AddDiagnostic(&out, "yaw_flip_not_square",
+                "flip rate of objects that are not near-square (the model flips none)",
+                Proportion(e.nq_flipped, e.nq));
+  AddDiagnostic(&out, "dims_log_bias_x", "mean log error of the relative dim x/y; the model has none",
+                Moments(e.dx));
+  AddDiagnostic(&out, "dims_log_bias_z", "mean log error of the relative dim z/y; the model has none",
+                Moments(e.dz));
+  AddVertexDiagnostics(s, &out);
+  AddDiagnostic(&out, "heatmap_noise_hm_hp",
+                "twice the mean hm_hp value away from objects (the model uses heatmap_noise for both)",
+                HmHpNoise(s));
+  AddDiagnostic(&out, "fp_dispersion", "variance / mean of the false-positive count per frame (Poisson: 1)",
+                FpDispersion(s));
   return out;
 }
 
@@ -1085,13 +1156,7 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
 
 namespace {
 
-std::string Sig(double v, int digits = 4) {
-  if (v == 0.0) return "0";
-  std::ostringstream s;
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
+std::string Sig(double v, int digits = 4) { return v == 0.0 ? "0" : FormatNumber(v, digits); }
 
 // Rounds to 4 significant digits (what the preset file stores).
 double Round4(double v) {

@@ -1,11 +1,11 @@
 #include "pipeline/core/annotation.h"
 
 #include <cmath>
-#include <sstream>
 
 #include "pipeline/core/cuboid.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/text.h"
 
 namespace cpsim {
 
@@ -47,12 +47,8 @@ constexpr double kMaxPixels = 1e15;     // |coordinate| of a 2D keypoint or box,
 // Relative tolerance of the consistency checks between redundant fields.
 constexpr double kConsistencyTolerance = 1e-4;
 
-std::string Num(double x) {
-  std::ostringstream os;
-  os.precision(9);
-  os << x;
-  return os.str();
-}
+// Messages print numbers with 9 significant digits (every float).
+std::string Num(double x) { return FormatNumber(x, 9); }
 
 void CheckMagnitude(const Vec3& v, double bound, const JsonPath& at, const char* what) {
   if (!(v.cwiseAbs().maxCoeff() <= bound))
@@ -156,6 +152,68 @@ OrderedJson ObjectToJson(const ObjectAnnotation& o) {
   return j;
 }
 
+Symmetry SymmetryFromJson(const Json& s, const JsonPath& sp) {
+  CheckKeys(s, {"type", "order", "training_rotations"}, sp);
+  Symmetry out;
+  out.type = Symmetry::ParseType(GetString(Member(s, "type", sp), sp / "type"), sp / "type");
+  out.order = static_cast<int>(GetInt(Member(s, "order", sp), sp / "order", 1, 100000));
+  out.training_rotations =
+      static_cast<int>(GetInt(Member(s, "training_rotations", sp), sp / "training_rotations", 1, 1000));
+  return out;
+}
+
+// dims (metres, positive, at most kMaxObjectSize) and relative_dims (consistent with them).
+void ReadDims(const Json& v, const JsonPath& at, ObjectAnnotation* o) {
+  o->dims = GetVec3(Member(v, "dims", at), at / "dims");
+  if (!(o->dims.minCoeff() > 0.0)) (at / "dims").Fail("positive dims (x, y, z) in metres");
+  if (!(o->dims.maxCoeff() <= kMaxObjectSize)) {
+    (at / "dims")
+        .Fail("dims (x, y, z) of at most " + Num(kMaxObjectSize) + " m, got [" + Num(o->dims.x()) + ", " +
+              Num(o->dims.y()) + ", " + Num(o->dims.z()) + "]");
+  }
+  o->relative_dims = GetVec3(Member(v, "relative_dims", at), at / "relative_dims");
+  if (!(o->relative_dims.minCoeff() > 0.0)) (at / "relative_dims").Fail("positive relative dims");
+  const Vec3 r = RelativeDims(o->dims);
+  if (!((o->relative_dims - r).cwiseAbs().maxCoeff() <= kConsistencyTolerance * r.cwiseAbs().maxCoeff())) {
+    (at / "relative_dims")
+        .Fail("relative dims (x/y, 1, z/y) of 'dims', i.e. [" + Num(r.x()) + ", 1, " + Num(r.z()) + "]");
+  }
+}
+
+// keypoints_3d (the cuboid of cam_from_object and dims) and keypoints_2d (their
+// projections where in front of the camera).
+void ReadKeypoints(const Json& v, const JsonPath& at, const Intrinsics& intrinsics, ObjectAnnotation* o) {
+  o->keypoints_3d = GetKeypoints3(Member(v, "keypoints_3d", at), at / "keypoints_3d");
+  {
+    // keypoints_3d must be the cuboid of (cam_from_object, dims) in Objectron order.
+    const Keypoints3 expected = TransformKeypoints(o->cam_from_object, CuboidKeypoints(o->dims));
+    const double tol =
+        kConsistencyTolerance * (o->dims.norm() + o->cam_from_object.translation.norm()) + 1e-9;
+    for (int i = 0; i < kNumKeypoints; ++i) {
+      if (!((o->keypoints_3d[i] - expected[i]).norm() <= tol)) {
+        ((at / "keypoints_3d")[static_cast<size_t>(i)])
+            .Fail("keypoint " + std::to_string(i) +
+                  " of the cuboid given by 'cam_from_object' and 'dims' (Objectron order, camera frame), "
+                  "i.e. [" +
+                  Num(expected[i].x()) + ", " + Num(expected[i].y()) + ", " + Num(expected[i].z()) + "]");
+      }
+    }
+  }
+  o->keypoints_2d = GetKeypoints2(Member(v, "keypoints_2d", at), at / "keypoints_2d");
+  CheckMagnitudes(o->keypoints_2d, kMaxPixels, at / "keypoints_2d", "a keypoint (pixels)");
+  for (int i = 0; i < kNumKeypoints; ++i) {
+    // In front of the camera the 2D keypoint is the projection of the 3D one.
+    const Vec3& p = o->keypoints_3d[static_cast<size_t>(i)];
+    if (!(p.z() > 1e-6)) continue;
+    const Vec2 expected = intrinsics.Project(p);
+    if (!((o->keypoints_2d[i] - expected).norm() <= kConsistencyTolerance * (1.0 + expected.norm()))) {
+      ((at / "keypoints_2d")[static_cast<size_t>(i)])
+          .Fail("the projection of keypoints_3d[" + std::to_string(i) +
+                "] with the frame's intrinsics, i.e. [" + Num(expected.x()) + ", " + Num(expected.y()) + "]");
+    }
+  }
+}
+
 ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrinsics& intrinsics) {
   CheckKeys(v,
             {"category", "instance_id", "is_target", "symmetry", "cam_from_object", "dims", "relative_dims",
@@ -168,62 +226,12 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
   if (o.category.empty()) (at / "category").Fail("a non-empty category name");
   o.instance_id = static_cast<int>(GetInt(Member(v, "instance_id", at), at / "instance_id", 1, 1 << 24));
   o.is_target = GetBool(Member(v, "is_target", at), at / "is_target");
-  {
-    const Json& s = Member(v, "symmetry", at);
-    const JsonPath sp = at / "symmetry";
-    CheckKeys(s, {"type", "order", "training_rotations"}, sp);
-    o.symmetry.type = Symmetry::ParseType(GetString(Member(s, "type", sp), sp / "type"), sp / "type");
-    o.symmetry.order = static_cast<int>(GetInt(Member(s, "order", sp), sp / "order", 1, 100000));
-    o.symmetry.training_rotations =
-        static_cast<int>(GetInt(Member(s, "training_rotations", sp), sp / "training_rotations", 1, 1000));
-  }
+  o.symmetry = SymmetryFromJson(Member(v, "symmetry", at), at / "symmetry");
   o.cam_from_object = GetRigid3(Member(v, "cam_from_object", at), at / "cam_from_object");
   CheckMagnitude(o.cam_from_object.translation, kMaxMetres, at / "cam_from_object" / "translation",
                  "a translation (metres)");
-  o.dims = GetVec3(Member(v, "dims", at), at / "dims");
-  if (!(o.dims.minCoeff() > 0.0)) (at / "dims").Fail("positive dims (x, y, z) in metres");
-  if (!(o.dims.maxCoeff() <= kMaxObjectSize)) {
-    (at / "dims")
-        .Fail("dims (x, y, z) of at most " + Num(kMaxObjectSize) + " m, got [" + Num(o.dims.x()) + ", " +
-              Num(o.dims.y()) + ", " + Num(o.dims.z()) + "]");
-  }
-  o.relative_dims = GetVec3(Member(v, "relative_dims", at), at / "relative_dims");
-  if (!(o.relative_dims.minCoeff() > 0.0)) (at / "relative_dims").Fail("positive relative dims");
-  {
-    const Vec3 r = RelativeDims(o.dims);
-    if (!((o.relative_dims - r).cwiseAbs().maxCoeff() <= kConsistencyTolerance * r.cwiseAbs().maxCoeff())) {
-      (at / "relative_dims")
-          .Fail("relative dims (x/y, 1, z/y) of 'dims', i.e. [" + Num(r.x()) + ", 1, " + Num(r.z()) + "]");
-    }
-  }
-  o.keypoints_3d = GetKeypoints3(Member(v, "keypoints_3d", at), at / "keypoints_3d");
-  {
-    // keypoints_3d must be the cuboid of (cam_from_object, dims) in Objectron order.
-    const Keypoints3 expected = TransformKeypoints(o.cam_from_object, CuboidKeypoints(o.dims));
-    const double tol = kConsistencyTolerance * (o.dims.norm() + o.cam_from_object.translation.norm()) + 1e-9;
-    for (int i = 0; i < kNumKeypoints; ++i) {
-      if (!((o.keypoints_3d[i] - expected[i]).norm() <= tol)) {
-        ((at / "keypoints_3d")[static_cast<size_t>(i)])
-            .Fail("keypoint " + std::to_string(i) +
-                  " of the cuboid given by 'cam_from_object' and 'dims' (Objectron order, camera frame), "
-                  "i.e. [" +
-                  Num(expected[i].x()) + ", " + Num(expected[i].y()) + ", " + Num(expected[i].z()) + "]");
-      }
-    }
-  }
-  o.keypoints_2d = GetKeypoints2(Member(v, "keypoints_2d", at), at / "keypoints_2d");
-  CheckMagnitudes(o.keypoints_2d, kMaxPixels, at / "keypoints_2d", "a keypoint (pixels)");
-  for (int i = 0; i < kNumKeypoints; ++i) {
-    // In front of the camera the 2D keypoint is the projection of the 3D one.
-    const Vec3& p = o.keypoints_3d[static_cast<size_t>(i)];
-    if (!(p.z() > 1e-6)) continue;
-    const Vec2 expected = intrinsics.Project(p);
-    if (!((o.keypoints_2d[i] - expected).norm() <= kConsistencyTolerance * (1.0 + expected.norm()))) {
-      ((at / "keypoints_2d")[static_cast<size_t>(i)])
-          .Fail("the projection of keypoints_3d[" + std::to_string(i) +
-                "] with the frame's intrinsics, i.e. [" + Num(expected.x()) + ", " + Num(expected.y()) + "]");
-    }
-  }
+  ReadDims(v, at, &o);
+  ReadKeypoints(v, at, intrinsics, &o);
   o.keypoint_flags = FlagsFromJson(Member(v, "keypoint_flags", at), at / "keypoint_flags");
   o.visible_fraction = GetNumber(Member(v, "visible_fraction", at), at / "visible_fraction", 0.0, 1.0);
   o.truncation_fraction =
@@ -235,11 +243,9 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
   o.bbox_amodal = BoxFromJson(Member(v, "bbox_amodal", at), at / "bbox_amodal");
   o.bbox_centerpose = BoxFromJson(Member(v, "bbox_centerpose", at), at / "bbox_centerpose");
   o.supporting_plane = PlaneFromJson(Member(v, "supporting_plane", at), at / "supporting_plane");
-  {
-    const Json& a = Member(v, "attributes", at);
-    if (!a.is_object()) (at / "attributes").Fail("an object");
-    o.attributes = OrderedJson::parse(a.dump());
-  }
+  const Json& a = Member(v, "attributes", at);
+  if (!a.is_object()) (at / "attributes").Fail("an object");
+  o.attributes = OrderedJson::parse(a.dump());
   return o;
 }
 

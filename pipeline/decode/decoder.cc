@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <utility>
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/random.h"
+#include "pipeline/core/text.h"
 #include "pipeline/decode/tao_rows.h"
 
 namespace cpsim {
@@ -55,22 +55,17 @@ int RepMode(Strategy s) {
 
 namespace {
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 void Range(double v, double lo, double hi, const char* key) {
   if (!(std::isfinite(v) && v >= lo && v <= hi)) {
-    throw InputError("decode options", std::string("key '") + key + "'",
-                     "expected a value in [" + Num(lo) + ", " + Num(hi) + "], got " + Num(v));
+    throw InputError(
+        "decode options", std::string("key '") + key + "'",
+        "expected a value in [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "], got " + FormatNumber(v));
   }
 }
 void Positive(double v, const char* key) {
   if (!(std::isfinite(v) && v > 0.0)) {
     throw InputError("decode options", std::string("key '") + key + "'",
-                     "expected a positive value, got " + Num(v));
+                     "expected a positive value, got " + FormatNumber(v));
   }
 }
 
@@ -169,13 +164,30 @@ constexpr float kSentinel = static_cast<float>(kInvalidKeypoint);
 
 Vec2 V(float x, float y) { return {static_cast<double>(x), static_cast<double>(y)}; }
 
+// Step 8: the detection's grid quantities back to image pixels (sentinels unchanged).
+void GridToImagePixels(const LetterboxTransform& tr, Detection* d) {
+  const GridDetection& g = d->grid;
+  auto map = [&](const Vec2& p) { return IsInvalidKeypoint(p) ? p : tr.GridToImage(p); };
+  d->ct = tr.GridToImage(g.ct);
+  const Vec2 p0 = tr.GridToImage(Vec2(g.bbox.x_min, g.bbox.y_min));
+  const Vec2 p1 = tr.GridToImage(Vec2(g.bbox.x_max, g.bbox.y_max));
+  d->bbox = Box2{p0.x(), p0.y(), p1.x(), p1.y()};
+  for (size_t j = 0; j < kNumVertices; ++j) {
+    d->kps[j] = map(g.kps[j]);
+    d->kps_displacement_mean[j] = map(g.kps_displacement_mean[j]);
+    d->kps_heatmap_mean[j] = map(g.kps_heatmap_mean[j]);
+    d->kps_heatmap[j] = map(g.kps_heatmap[j]);
+  }
+  d->points.resize(g.points.size());
+  for (size_t i = 0; i < g.points.size(); ++i) d->points[i] = tr.GridToImage(g.points[i]);
+}
+
 }  // namespace
 
 void Decoder::DecodeOne(const Heads& h, const Peak& peak, int rank, std::uint64_t frame_key, Detection* d) {
   const DecodeOptions& o = options_;
   const int x = peak.x, y = peak.y;
   const auto xs = static_cast<float>(x), ys = static_cast<float>(y);
-  const float thr = static_cast<float>(o.vertex_threshold);
   d->rank = rank;
   d->class_id = peak.channel;
   d->cell_x = x;
@@ -189,78 +201,98 @@ void Decoder::DecodeOne(const Heads& h, const Peak& peak, int rank, std::uint64_
     kd[static_cast<size_t>(k)] = (k % 2 == 0 ? xs : ys) + Read(h.hps, k, y, x, 2);
   const float cx = xs + Read(h.reg, 0, y, x, 3), cy = ys + Read(h.reg, 1, y, x, 3);
   const float w = Read(h.wh, 0, y, x, 1), hh = Read(h.wh, 1, y, x, 1);
-  const float l = cx - w / 2.0f, t = cy - hh / 2.0f, r = cx + w / 2.0f, b = cy + hh / 2.0f;
+  CellBox box;
+  box.l = cx - w / 2.0f;
+  box.t = cy - hh / 2.0f;
+  box.r = cx + w / 2.0f;
+  box.b = cy + hh / 2.0f;
   for (int k = 0; k < 3; ++k) d->obj_scale[k] = static_cast<double>(Read(h.scale, k, y, x, 6));
-  const float maxside = std::max(b - t, r - l);
-  const float dist6 = maxside * static_cast<float>(o.distance_fraction);
-  const float dist7 = maxside * static_cast<float>(o.mean_distance_fraction);
-  const bool want_mean = o.strategy == Strategy::kDispHeatmap || o.strategy == Strategy::kSampling;
+  const float maxside = std::max(box.b - box.t, box.r - box.l);
+  box.dist6 = maxside * static_cast<float>(o.distance_fraction);
+  box.dist7 = maxside * static_cast<float>(o.mean_distance_fraction);
 
   GridDetection& g = d->grid;
   g.ct = V(cx, cy);
-  g.bbox = Box2{l, t, r, b};
+  g.bbox = Box2{box.l, box.t, box.r, box.b};
   std::array<int, kNumVertices> nearest_idx{};
   for (int j = 0; j < kNumVertices; ++j) {
     const size_t js = static_cast<size_t>(j);
-    const float kx = kd[2 * js], ky = kd[2 * js + 1];
-    // Step 5: nearest valid peak (first in top-K order on ties).
-    float hx = kSentinel, hy = kSentinel, hs = -1.0f;
-    float best = 0.0f;
-    int best_i = -1;
-    const auto& peaks = vertex_peaks_[js];
-    for (size_t i = 0; i < peaks.size(); ++i) {
-      const float dx = kx - peaks[i].x, dy = ky - peaks[i].y;
-      const float dist = std::sqrt(dx * dx + dy * dy);
-      if (best_i < 0 || dist < best) {
-        best = dist;
-        best_i = static_cast<int>(i);
-      }
-    }
-    if (best_i >= 0) {
-      const VertexPeak& p = peaks[static_cast<size_t>(best_i)];
-      hx = p.x;
-      hy = p.y;
-      hs = p.score;
-    } else {
-      const float dx = kx - kSentinel, dy = ky - kSentinel;
-      best = std::sqrt(dx * dx + dy * dy);
-    }
-    nearest_idx[js] = best_i;
-    g.kps_displacement_mean[js] = V(kx, ky);
-    g.kps_heatmap[js] = V(hx, hy);
-    d->kps_heatmap_score[js] = static_cast<double>(hs);
-    // Step 6.
-    const bool reject6 = hx < l || hx > r || hy < t || hy > b || hs < thr || best > dist6;
-    const Vec2 p6 = reject6 ? V(kx, ky) : V(hx, hy);
-    // Step 7.
-    Vec2 p7(kInvalidKeypoint, kInvalidKeypoint);
-    if (want_mean && !o.emulate_torch_bool_mask_bug) {
-      bool in_box;
-      if (o.mean_box_rule == MeanBoxRule::kReferenceAbsolute) {
-        const float lo = static_cast<float>(o.mean_box_low), hi = static_cast<float>(o.mean_box_high);
-        in_box = hx > lo * l && hx < hi * r && hy > lo * t && hy < hi * b;
-      } else {
-        const float m = static_cast<float>(o.relative_box_margin);
-        in_box = hx > l - m * (r - l) && hx < r + m * (r - l) && hy > t - m * (b - t) && hy < b + m * (b - t);
-      }
-      const bool keep7 =
-          in_box && hs > thr && best < dist7 && peak.score > static_cast<float>(o.mean_center_threshold);
-      if (keep7) p7 = V(hx, hy);
-    }
-    g.kps_heatmap_mean[js] = p7;
-    switch (o.strategy) {
-      case Strategy::kDisplacement:
-        g.kps[js] = V(kx, ky);
-        break;
-      case Strategy::kHeatmap:
-        g.kps[js] = V(hx, hy);
-        break;
-      default:
-        g.kps[js] = p6;
-        break;
+    nearest_idx[js] = DecodeVertex(j, kd[2 * js], kd[2 * js + 1], box, peak.score, d);
+  }
+  CollectPoints(h, rank, frame_key, maxside, nearest_idx, d);
+  GridToImagePixels(h.transform, d);
+}
+
+int Decoder::DecodeVertex(int j, float kx, float ky, const CellBox& box, float center_score,
+                          Detection* d) const {
+  const DecodeOptions& o = options_;
+  const size_t js = static_cast<size_t>(j);
+  const float thr = static_cast<float>(o.vertex_threshold);
+  const float l = box.l, t = box.t, r = box.r, b = box.b;
+  const bool want_mean = o.strategy == Strategy::kDispHeatmap || o.strategy == Strategy::kSampling;
+  GridDetection& g = d->grid;
+  // Step 5: nearest valid peak (first in top-K order on ties).
+  float hx = kSentinel, hy = kSentinel, hs = -1.0f;
+  float best = 0.0f;
+  int best_i = -1;
+  const auto& peaks = vertex_peaks_[js];
+  for (size_t i = 0; i < peaks.size(); ++i) {
+    const float dx = kx - peaks[i].x, dy = ky - peaks[i].y;
+    const float dist = std::sqrt(dx * dx + dy * dy);
+    if (best_i < 0 || dist < best) {
+      best = dist;
+      best_i = static_cast<int>(i);
     }
   }
+  if (best_i >= 0) {
+    const VertexPeak& p = peaks[static_cast<size_t>(best_i)];
+    hx = p.x;
+    hy = p.y;
+    hs = p.score;
+  } else {
+    const float dx = kx - kSentinel, dy = ky - kSentinel;
+    best = std::sqrt(dx * dx + dy * dy);
+  }
+  g.kps_displacement_mean[js] = V(kx, ky);
+  g.kps_heatmap[js] = V(hx, hy);
+  d->kps_heatmap_score[js] = static_cast<double>(hs);
+  // Step 6.
+  const bool reject6 = hx < l || hx > r || hy < t || hy > b || hs < thr || best > box.dist6;
+  const Vec2 p6 = reject6 ? V(kx, ky) : V(hx, hy);
+  // Step 7.
+  Vec2 p7(kInvalidKeypoint, kInvalidKeypoint);
+  if (want_mean && !o.emulate_torch_bool_mask_bug) {
+    bool in_box;
+    if (o.mean_box_rule == MeanBoxRule::kReferenceAbsolute) {
+      const float lo = static_cast<float>(o.mean_box_low), hi = static_cast<float>(o.mean_box_high);
+      in_box = hx > lo * l && hx < hi * r && hy > lo * t && hy < hi * b;
+    } else {
+      const float m = static_cast<float>(o.relative_box_margin);
+      in_box = hx > l - m * (r - l) && hx < r + m * (r - l) && hy > t - m * (b - t) && hy < b + m * (b - t);
+    }
+    const bool keep7 =
+        in_box && hs > thr && best < box.dist7 && center_score > static_cast<float>(o.mean_center_threshold);
+    if (keep7) p7 = V(hx, hy);
+  }
+  g.kps_heatmap_mean[js] = p7;
+  switch (o.strategy) {
+    case Strategy::kDisplacement:
+      g.kps[js] = V(kx, ky);
+      break;
+    case Strategy::kHeatmap:
+      g.kps[js] = V(hx, hy);
+      break;
+    default:
+      g.kps[js] = p6;
+      break;
+  }
+  return best_i;
+}
 
+void Decoder::CollectPoints(const Heads& h, int rank, std::uint64_t frame_key, float maxside,
+                            const std::array<int, kNumVertices>& nearest_idx, Detection* d) const {
+  const DecodeOptions& o = options_;
+  GridDetection& g = d->grid;
   // PnP points (grid units) and vertex indices.
   g.points.clear();
   d->point_vertex.clear();
@@ -315,22 +347,6 @@ void Decoder::DecodeOne(const Heads& h, const Peak& peak, int rank, std::uint64_
       break;
     }
   }
-
-  // Step 8: back to image pixels (sentinels unchanged).
-  const LetterboxTransform& tr = h.transform;
-  auto map = [&](const Vec2& p) { return IsInvalidKeypoint(p) ? p : tr.GridToImage(p); };
-  d->ct = tr.GridToImage(g.ct);
-  const Vec2 p0 = tr.GridToImage(Vec2(g.bbox.x_min, g.bbox.y_min));
-  const Vec2 p1 = tr.GridToImage(Vec2(g.bbox.x_max, g.bbox.y_max));
-  d->bbox = Box2{p0.x(), p0.y(), p1.x(), p1.y()};
-  for (size_t j = 0; j < kNumVertices; ++j) {
-    d->kps[j] = map(g.kps[j]);
-    d->kps_displacement_mean[j] = map(g.kps_displacement_mean[j]);
-    d->kps_heatmap_mean[j] = map(g.kps_heatmap_mean[j]);
-    d->kps_heatmap[j] = map(g.kps_heatmap[j]);
-  }
-  d->points.resize(g.points.size());
-  for (size_t i = 0; i < g.points.size(); ++i) d->points[i] = tr.GridToImage(g.points[i]);
 }
 
 size_t Decoder::Candidates(const Heads& h, double min_score, std::uint64_t frame_key,

@@ -195,6 +195,17 @@ class Decoder {
   size_t Candidates(const Heads& heads, double min_score, std::uint64_t frame_key,
                     std::vector<Detection>* out);
   void DecodeOne(const Heads& heads, const Peak& peak, int rank, std::uint64_t frame_key, Detection* d);
+  // The centre's box (grid units) and the distance limits of steps 6 and 7.
+  struct CellBox {
+    float l = 0.0f, t = 0.0f, r = 0.0f, b = 0.0f;
+    float dist6 = 0.0f, dist7 = 0.0f;
+  };
+  // Steps 5-7 for vertex j (displacement point (kx, ky)): fills its grid keypoints;
+  // returns the index of its nearest vertex peak (-1: none).
+  int DecodeVertex(int j, float kx, float ky, const CellBox& box, float center_score, Detection* d) const;
+  // The strategy's PnP points (grid units) and their vertex indices.
+  void CollectPoints(const Heads& heads, int rank, std::uint64_t frame_key, float maxside,
+                     const std::array<int, kNumVertices>& nearest_idx, Detection* d) const;
 
   // A valid vertex peak: position = cell + hp_offset (float, as the reference).
   struct VertexPeak {

@@ -126,6 +126,249 @@ Measurement Measure(const PredictedObject& p, const Keypoints2& pred_norm, const
   return m;
 }
 
+// Throws unless `pred` holds the predictions of the frame `gt` (check_frame_keys).
+void CheckFrameKeys(const FrameAnnotation& gt, const FramePrediction& pred, const std::string& source) {
+  if (pred.frame_index != gt.frame_index) {
+    throw InputError(source, "predictions.frame_index",
+                     "predictions for frame " + std::to_string(gt.frame_index) + ", got frame " +
+                         std::to_string(pred.frame_index));
+  }
+  if (!pred.dataset.empty() && !gt.scene.empty() && pred.dataset != gt.scene) {
+    throw InputError(source, "predictions.dataset",
+                     "predictions for dataset '" + gt.scene + "', got '" + pred.dataset + "'");
+  }
+}
+
+// Category -> (GT object indices, prediction indices), sorted by name.
+using CategoryGroups = std::map<std::string, std::pair<std::vector<size_t>, std::vector<size_t>>>;
+
+// Groups the frame's target GT objects and its predictions by category,
+// validating each (ValidateGt; a finite score and a category).
+CategoryGroups GroupByCategory(const FrameAnnotation& gt, const FramePrediction& pred,
+                               const std::string& source) {
+  CategoryGroups groups;
+  for (size_t i = 0; i < gt.objects.size(); ++i) {
+    const ObjectAnnotation& obj = gt.objects[i];
+    if (!obj.is_target) continue;
+    ValidateGt(obj, i, source);
+    groups[obj.category].first.push_back(i);
+  }
+  for (size_t k = 0; k < pred.objects.size(); ++k) {
+    const PredictedObject& p = pred.objects[k];
+    const std::string key = "predictions.objects[" + std::to_string(k) + "]";
+    if (!std::isfinite(p.score)) throw InputError(source, key + ".score", "a finite score");
+    const std::string& category = p.category.empty() ? gt.category : p.category;
+    if (category.empty())
+      throw InputError(source, key + ".category", "a category (the frame has none to default to)");
+    groups[category].second.push_back(k);
+  }
+  return groups;
+}
+
+// What one category's evaluation of one frame reads and writes.
+struct CategoryFrame {
+  const FrameAnnotation& gt;
+  const FramePrediction& pred;
+  const EvalOptions& o;
+  const std::string& category;
+  const std::vector<size_t>& gt_idx;
+  const std::vector<size_t>& pred_idx;
+  long long seq = 0;
+  int dataset_idx = 0;
+  int category_idx = 0;
+};
+
+// The category's GT objects in the frame: normalised keypoints, which are kept
+// (visible enough), and whether the frame counts for the category (a kept
+// object with its centre inside the image, in front of the camera).
+struct CategoryGt {
+  std::vector<Keypoints2> norm;
+  std::vector<bool> kept;
+  long long n_kept = 0;
+  bool counted = false;
+};
+
+CategoryGt SelectGt(const CategoryFrame& f) {
+  const int width = f.gt.intrinsics.width, height = f.gt.intrinsics.height;
+  CategoryGt c;
+  c.norm.resize(f.gt_idx.size());
+  c.kept.resize(f.gt_idx.size());
+  for (size_t i = 0; i < f.gt_idx.size(); ++i) {
+    const ObjectAnnotation& g = f.gt.objects[f.gt_idx[i]];
+    c.norm[i] = NormalizeKeypoints(g.keypoints_2d, width, height);
+    c.kept[i] = g.visible_fraction > f.o.visibility_threshold;
+    if (!c.kept[i]) continue;
+    ++c.n_kept;
+    const Vec2& ct = c.norm[i][0];
+    if (ct.x() > 0.0 && ct.x() < 1.0 && ct.y() > 0.0 && ct.y() < 1.0 && g.keypoints_3d[0].z() > 0.0)
+      c.counted = true;
+  }
+  return c;
+}
+
+// The category's predictions as matching inputs, and their matches: nearest
+// (every prediction that can match) and, under the strict protocol, strict
+// (usable predictions only, one per GT).
+struct CategoryMatches {
+  std::vector<MatchInput> inputs;
+  std::vector<bool> pose_ok, usable;
+  std::vector<MatchResult> nearest, strict;
+};
+
+CategoryMatches MatchCategory(const CategoryFrame& f, const CategoryGt& c) {
+  const int width = f.gt.intrinsics.width, height = f.gt.intrinsics.height;
+  const size_t n = f.pred_idx.size();
+  CategoryMatches m;
+  m.inputs.resize(n);
+  m.pose_ok.resize(n);
+  m.usable.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    const PredictedObject& p = f.pred.objects[f.pred_idx[k]];
+    m.pose_ok[k] = p.PoseOk();
+    m.usable[k] = m.pose_ok[k] && PredictionUsable(p);
+    m.inputs[k].confidence = p.score;
+    if (m.usable[k]) {
+      m.inputs[k].corners_norm = NormalizeKeypoints(p.kps_pnp, width, height);
+    } else {
+      Keypoints2 det = ZeroKeypoints2();
+      m.inputs[k].can_match = DetectorKeypoints(p, &det);
+      m.inputs[k].corners_norm = NormalizeKeypoints(det, width, height);
+    }
+  }
+  m.nearest = MatchPredictions(m.inputs, c.norm, c.kept, false);
+  if (f.o.protocol == Protocol::kStrict) {
+    std::vector<MatchInput> only_usable = m.inputs;
+    for (size_t k = 0; k < m.inputs.size(); ++k) only_usable[k].can_match = m.usable[k];
+    m.strict = MatchPredictions(only_usable, c.norm, c.kept, true);
+  }
+  return m;
+}
+
+// One prediction's record, its measurement and the GT object it was measured against.
+struct ScoredPrediction {
+  PredictionRecord record;
+  Measurement meas;
+  const ObjectAnnotation* matched_gt = nullptr;
+};
+
+// The record of the category's k-th prediction: its outcome and confidence, and
+// for a match its metrics (gt_boxes caches the fitted GT boxes).
+ScoredPrediction ScorePrediction(const CategoryFrame& f, const CategoryGt& c, const CategoryMatches& m,
+                                 size_t k, std::vector<std::optional<Box3>>* gt_boxes) {
+  const EvalOptions& o = f.o;
+  const PredictedObject& p = f.pred.objects[f.pred_idx[k]];
+  ScoredPrediction s;
+  PredictionRecord& r = s.record;
+  r.category_idx = f.category_idx;
+  r.dataset_idx = f.dataset_idx;
+  r.frame_index = f.gt.frame_index;
+  r.frame_seq = f.seq;
+  r.prediction_index = static_cast<int>(f.pred_idx[k]);
+  r.pose_status = p.pose_status;
+  r.gt_index = m.nearest[k].gt_index;
+  r.scale_ok = p.scale_ok;
+  for (int mi = 0; mi < kNumMetrics; ++mi) r.values[mi] = o.WorstValue(static_cast<Metric>(mi));
+  const MatchResult& near = m.nearest[k];
+  if (!m.pose_ok[k]) {
+    r.outcome = PredictionOutcome::kPoseFailed;
+    r.confidence = p.score;
+  } else if (!m.usable[k]) {
+    r.outcome = PredictionOutcome::kInvalid;
+    r.confidence = p.score;
+  } else {
+    const MatchOutcome mo = o.protocol == Protocol::kStrict ? m.strict[k].outcome : near.outcome;
+    if (mo == MatchOutcome::kMatched) {
+      r.outcome = PredictionOutcome::kMatched;
+      r.confidence = p.score;
+      const size_t gi = static_cast<size_t>(near.gt_index);
+      s.matched_gt = &f.gt.objects[f.gt_idx[gi]];
+      if (!(*gt_boxes)[gi]) (*gt_boxes)[gi] = FitBox(s.matched_gt->keypoints_3d);
+      s.meas = Measure(p, m.inputs[k].corners_norm, *s.matched_gt, c.norm[gi], *(*gt_boxes)[gi],
+                       f.gt.intrinsics, o);
+      r.values = s.meas.values;
+      r.measured = s.meas.measured;
+    } else if (mo == MatchOutcome::kDuplicate) {
+      r.outcome = PredictionOutcome::kDuplicate;
+      r.confidence = p.score;
+    } else {
+      r.outcome = PredictionOutcome::kUnmatched;
+      r.confidence = o.unmatched_confidence_zero ? 0.0 : p.score;
+    }
+  }
+  return s;
+}
+
+// The records file's line of the category's k-th prediction.
+OrderedJson PredictionLine(const CategoryFrame& f, const CategoryMatches& m, size_t k,
+                           const ScoredPrediction& s) {
+  const PredictedObject& p = f.pred.objects[f.pred_idx[k]];
+  const PredictionRecord& r = s.record;
+  const MatchResult& near = m.nearest[k];
+  OrderedJson j;
+  j["type"] = "prediction";
+  j["frame_seq"] = f.seq;
+  j["dataset"] = f.gt.scene;
+  j["frame_index"] = f.gt.frame_index;
+  j["category"] = f.category;
+  j["prediction_index"] = r.prediction_index;
+  j["outcome"] = PredictionOutcomeName(r.outcome);
+  j["gt_instance_id"] = near.gt_index >= 0 ? f.gt.objects[f.gt_idx[near.gt_index]].instance_id : -1;
+  j["gt_index"] = near.gt_index;
+  j["match_distance"] = near.gt_index >= 0 ? near.distance : 0.0;
+  j["confidence"] = r.confidence;
+  j["score"] = p.score;
+  j["pose_status"] = PoseStatusName(p.pose_status);
+  j["scale_ok"] = p.scale_ok;
+  j["symmetry_rotations"] = s.meas.symmetry_rotations;
+  j["best_rotation_deg"] = s.meas.best_rotation_rad * 180.0 / M_PI;
+  OrderedJson measured = OrderedJson::array();
+  for (int mi = 0; mi < kNumMetrics; ++mi) {
+    j[MetricName(static_cast<Metric>(mi))] = r.values[mi];
+    if (r.Measured(static_cast<Metric>(mi))) measured.push_back(MetricName(static_cast<Metric>(mi)));
+  }
+  j["measured"] = measured;
+  j["pred_keypoints_3d"] =
+      KeypointsOrNull(m.usable[k] ? (s.matched_gt ? &s.meas.pred_keypoints : &p.kps_3d_cam) : nullptr);
+  j["gt_keypoints_3d"] = KeypointsOrNull(s.matched_gt ? &s.matched_gt->keypoints_3d : nullptr);
+  return j;
+}
+
+// Evaluates one category of one frame into `records` (counts and prediction
+// records); with `lines` non-null also appends the records file's category
+// entry of the frame line and its prediction lines.
+void EvaluateCategory(const CategoryFrame& f, RecordSet* records, OrderedJson* frame_categories,
+                      std::vector<OrderedJson>* lines) {
+  FrameCounts& fc = records->counts[f.category_idx];
+  fc.frames += 1;
+  fc.predictions += static_cast<long long>(f.pred_idx.size());
+  const CategoryGt c = SelectGt(f);
+  if (lines) {
+    OrderedJson e;
+    e["category"] = f.category;
+    e["counted"] = c.counted;
+    e["gt_objects"] = static_cast<long long>(f.gt_idx.size());
+    e["gt_kept"] = c.n_kept;
+    e["predictions"] = static_cast<long long>(f.pred_idx.size());
+    frame_categories->push_back(e);
+  }
+  if (!c.counted) {
+    fc.predictions_skipped += static_cast<long long>(f.pred_idx.size());
+    return;
+  }
+  fc.frames_counted += 1;
+  fc.gt_objects += static_cast<long long>(f.gt_idx.size());
+  fc.gt_kept += c.n_kept;
+  if (f.pred_idx.empty()) return;
+
+  const CategoryMatches m = MatchCategory(f, c);
+  std::vector<std::optional<Box3>> gt_boxes(f.gt_idx.size());
+  for (size_t k = 0; k < f.pred_idx.size(); ++k) {
+    const ScoredPrediction s = ScorePrediction(f, c, m, k, &gt_boxes);
+    records->predictions.push_back(s.record);
+    if (lines) lines->push_back(PredictionLine(f, m, k, s));
+  }
+}
+
 }  // namespace
 
 Evaluator::Evaluator(const EvalOptions& options) {
@@ -143,188 +386,26 @@ void Evaluator::AddFrame(const FrameAnnotation& gt, const FramePrediction& pred)
   const std::string source =
       (gt.scene.empty() ? std::string("<scene>") : gt.scene) + " frame " + std::to_string(gt.frame_index);
   // ---- Validate everything before changing any state. ----
-  if (o.check_frame_keys) {
-    if (pred.frame_index != gt.frame_index) {
-      throw InputError(source, "predictions.frame_index",
-                       "predictions for frame " + std::to_string(gt.frame_index) + ", got frame " +
-                           std::to_string(pred.frame_index));
-    }
-    if (!pred.dataset.empty() && !gt.scene.empty() && pred.dataset != gt.scene) {
-      throw InputError(source, "predictions.dataset",
-                       "predictions for dataset '" + gt.scene + "', got '" + pred.dataset + "'");
-    }
-  }
+  if (o.check_frame_keys) CheckFrameKeys(gt, pred, source);
   gt.intrinsics.Check(source, "intrinsics");
-  // Category -> (GT object indices, prediction indices), sorted by name.
-  std::map<std::string, std::pair<std::vector<size_t>, std::vector<size_t>>> groups;
-  for (size_t i = 0; i < gt.objects.size(); ++i) {
-    const ObjectAnnotation& obj = gt.objects[i];
-    if (!obj.is_target) continue;
-    ValidateGt(obj, i, source);
-    groups[obj.category].first.push_back(i);
-  }
-  for (size_t k = 0; k < pred.objects.size(); ++k) {
-    const PredictedObject& p = pred.objects[k];
-    const std::string key = "predictions.objects[" + std::to_string(k) + "]";
-    if (!std::isfinite(p.score)) throw InputError(source, key + ".score", "a finite score");
-    const std::string& category = p.category.empty() ? gt.category : p.category;
-    if (category.empty())
-      throw InputError(source, key + ".category", "a category (the frame has none to default to)");
-    groups[category].second.push_back(k);
-  }
+  const CategoryGroups groups = GroupByCategory(gt, pred, source);
 
   // ---- Evaluate. ----
   const long long seq = records_.frames++;
-  const std::string& dataset = gt.scene;
-  const int dataset_idx = records_.DatasetIndex(dataset);
-  OrderedJson frame_line;
+  const int dataset_idx = records_.DatasetIndex(gt.scene);
   OrderedJson frame_categories = OrderedJson::array();
   std::vector<OrderedJson> prediction_lines;
-  const int width = gt.intrinsics.width, height = gt.intrinsics.height;
-
   for (const auto& [category, members] : groups) {
-    const std::vector<size_t>& gt_idx = members.first;
-    const std::vector<size_t>& pred_idx = members.second;
-    const int cidx = records_.CategoryIndex(category);
-    FrameCounts& fc = records_.counts[cidx];
-    fc.frames += 1;
-    fc.predictions += static_cast<long long>(pred_idx.size());
-
-    std::vector<Keypoints2> gt_norm(gt_idx.size());
-    std::vector<bool> kept(gt_idx.size());
-    long long n_kept = 0;
-    bool counted = false;
-    for (size_t i = 0; i < gt_idx.size(); ++i) {
-      const ObjectAnnotation& g = gt.objects[gt_idx[i]];
-      gt_norm[i] = NormalizeKeypoints(g.keypoints_2d, width, height);
-      kept[i] = g.visible_fraction > o.visibility_threshold;
-      if (!kept[i]) continue;
-      ++n_kept;
-      const Vec2& c = gt_norm[i][0];
-      if (c.x() > 0.0 && c.x() < 1.0 && c.y() > 0.0 && c.y() < 1.0 && g.keypoints_3d[0].z() > 0.0)
-        counted = true;
-    }
-    if (records_out_) {
-      OrderedJson e;
-      e["category"] = category;
-      e["counted"] = counted;
-      e["gt_objects"] = static_cast<long long>(gt_idx.size());
-      e["gt_kept"] = n_kept;
-      e["predictions"] = static_cast<long long>(pred_idx.size());
-      frame_categories.push_back(e);
-    }
-    if (!counted) {
-      fc.predictions_skipped += static_cast<long long>(pred_idx.size());
-      continue;
-    }
-    fc.frames_counted += 1;
-    fc.gt_objects += static_cast<long long>(gt_idx.size());
-    fc.gt_kept += n_kept;
-    if (pred_idx.empty()) continue;
-
-    // Matching inputs.
-    std::vector<MatchInput> inputs(pred_idx.size());
-    std::vector<bool> pose_ok(pred_idx.size()), usable(pred_idx.size());
-    for (size_t k = 0; k < pred_idx.size(); ++k) {
-      const PredictedObject& p = pred.objects[pred_idx[k]];
-      pose_ok[k] = p.PoseOk();
-      usable[k] = pose_ok[k] && PredictionUsable(p);
-      inputs[k].confidence = p.score;
-      if (usable[k]) {
-        inputs[k].corners_norm = NormalizeKeypoints(p.kps_pnp, width, height);
-      } else {
-        Keypoints2 det = ZeroKeypoints2();
-        inputs[k].can_match = DetectorKeypoints(p, &det);
-        inputs[k].corners_norm = NormalizeKeypoints(det, width, height);
-      }
-    }
-    const std::vector<MatchResult> nearest = MatchPredictions(inputs, gt_norm, kept, false);
-    std::vector<MatchResult> strict;
-    if (o.protocol == Protocol::kStrict) {
-      std::vector<MatchInput> only_usable = inputs;
-      for (size_t k = 0; k < inputs.size(); ++k) only_usable[k].can_match = usable[k];
-      strict = MatchPredictions(only_usable, gt_norm, kept, true);
-    }
-    std::vector<std::optional<Box3>> gt_boxes(gt_idx.size());
-
-    for (size_t k = 0; k < pred_idx.size(); ++k) {
-      const PredictedObject& p = pred.objects[pred_idx[k]];
-      PredictionRecord r;
-      r.category_idx = cidx;
-      r.dataset_idx = dataset_idx;
-      r.frame_index = gt.frame_index;
-      r.frame_seq = seq;
-      r.prediction_index = static_cast<int>(pred_idx[k]);
-      r.pose_status = p.pose_status;
-      r.gt_index = nearest[k].gt_index;
-      r.scale_ok = p.scale_ok;
-      for (int m = 0; m < kNumMetrics; ++m) r.values[m] = o.WorstValue(static_cast<Metric>(m));
-      const MatchResult& near = nearest[k];
-      Measurement meas;
-      const ObjectAnnotation* matched_gt = nullptr;
-      if (!pose_ok[k]) {
-        r.outcome = PredictionOutcome::kPoseFailed;
-        r.confidence = p.score;
-      } else if (!usable[k]) {
-        r.outcome = PredictionOutcome::kInvalid;
-        r.confidence = p.score;
-      } else {
-        const MatchOutcome mo = o.protocol == Protocol::kStrict ? strict[k].outcome : near.outcome;
-        if (mo == MatchOutcome::kMatched) {
-          r.outcome = PredictionOutcome::kMatched;
-          r.confidence = p.score;
-          const size_t gi = static_cast<size_t>(near.gt_index);
-          matched_gt = &gt.objects[gt_idx[gi]];
-          if (!gt_boxes[gi]) gt_boxes[gi] = FitBox(matched_gt->keypoints_3d);
-          meas =
-              Measure(p, inputs[k].corners_norm, *matched_gt, gt_norm[gi], *gt_boxes[gi], gt.intrinsics, o);
-          r.values = meas.values;
-          r.measured = meas.measured;
-        } else if (mo == MatchOutcome::kDuplicate) {
-          r.outcome = PredictionOutcome::kDuplicate;
-          r.confidence = p.score;
-        } else {
-          r.outcome = PredictionOutcome::kUnmatched;
-          r.confidence = o.unmatched_confidence_zero ? 0.0 : p.score;
-        }
-      }
-      records_.predictions.push_back(r);
-      if (records_out_) {
-        OrderedJson j;
-        j["type"] = "prediction";
-        j["frame_seq"] = seq;
-        j["dataset"] = dataset;
-        j["frame_index"] = gt.frame_index;
-        j["category"] = category;
-        j["prediction_index"] = r.prediction_index;
-        j["outcome"] = PredictionOutcomeName(r.outcome);
-        j["gt_instance_id"] = near.gt_index >= 0 ? gt.objects[gt_idx[near.gt_index]].instance_id : -1;
-        j["gt_index"] = near.gt_index;
-        j["match_distance"] = near.gt_index >= 0 ? near.distance : 0.0;
-        j["confidence"] = r.confidence;
-        j["score"] = p.score;
-        j["pose_status"] = PoseStatusName(p.pose_status);
-        j["scale_ok"] = p.scale_ok;
-        j["symmetry_rotations"] = meas.symmetry_rotations;
-        j["best_rotation_deg"] = meas.best_rotation_rad * 180.0 / M_PI;
-        OrderedJson measured = OrderedJson::array();
-        for (int m = 0; m < kNumMetrics; ++m) {
-          j[MetricName(static_cast<Metric>(m))] = r.values[m];
-          if (r.Measured(static_cast<Metric>(m))) measured.push_back(MetricName(static_cast<Metric>(m)));
-        }
-        j["measured"] = measured;
-        j["pred_keypoints_3d"] =
-            KeypointsOrNull(usable[k] ? (matched_gt ? &meas.pred_keypoints : &p.kps_3d_cam) : nullptr);
-        j["gt_keypoints_3d"] = KeypointsOrNull(matched_gt ? &matched_gt->keypoints_3d : nullptr);
-        prediction_lines.push_back(std::move(j));
-      }
-    }
+    const CategoryFrame f{gt,       pred,          o,
+                          category, members.first, members.second,
+                          seq,      dataset_idx,   records_.CategoryIndex(category)};
+    EvaluateCategory(f, &records_, &frame_categories, records_out_ ? &prediction_lines : nullptr);
   }
   if (records_out_) {
     OrderedJson f;
     f["type"] = "frame";
     f["frame_seq"] = seq;
-    f["dataset"] = dataset;
+    f["dataset"] = gt.scene;
     f["frame_index"] = gt.frame_index;
     f["categories"] = frame_categories;
     WriteJsonLine(*records_out_, f);

@@ -94,6 +94,137 @@ void WriteJsonLine(std::ostream& out, const OrderedJson& j) { out << j.dump() <<
 
 namespace {
 
+// The last frame line read: what the prediction lines after it must name.
+struct FrameLine {
+  long long seq = -1;
+  std::string dataset;
+  long long index = 0;
+};
+
+// The header line: format, version, options (into part->options).
+void ReadHeaderLine(const Json& j, const JsonPath& at, RecordSet* part) {
+  if (!j.is_object() || !j.contains("format") || j["format"] != "cpsim-eval-records") {
+    at.Fail("the header {\"format\": \"cpsim-eval-records\", ...} on the first line");
+  }
+  CheckKeys(j, {"format", "version", "options"}, at);
+  const long long version = GetInt(Member(j, "version", at), at / "version", 1, 1000000);
+  if (version != kRecordsVersion) (at / "version").Fail("version " + std::to_string(kRecordsVersion));
+  part->options = EvalOptions::FromJson(Member(j, "options", at), at / "options");
+}
+
+// A frame line: the next frame_seq, and its per-category counts added to part.
+void ReadFrameLine(const Json& j, const JsonPath& at, FrameLine* frame, RecordSet* part) {
+  CheckKeys(j, {"type", "frame_seq", "dataset", "frame_index", "categories"}, at);
+  const long long seq = GetInt(Member(j, "frame_seq", at), at / "frame_seq", 0, 1LL << 50);
+  if (seq != frame->seq + 1) (at / "frame_seq").Fail("frame_seq " + std::to_string(frame->seq + 1));
+  frame->seq = seq;
+  frame->dataset = GetString(Member(j, "dataset", at), at / "dataset");
+  frame->index = GetInt(Member(j, "frame_index", at), at / "frame_index", -(1LL << 50), 1LL << 50);
+  const Json& cats = Member(j, "categories", at);
+  if (!cats.is_array()) (at / "categories").Fail("a list");
+  for (size_t i = 0; i < cats.size(); ++i) {
+    const JsonPath cp = (at / "categories")[i];
+    CheckKeys(cats[i], {"category", "counted", "gt_objects", "gt_kept", "predictions"}, cp);
+    const int c = part->CategoryIndex(GetString(Member(cats[i], "category", cp), cp / "category"));
+    FrameCounts& fc = part->counts[c];
+    const bool counted = GetBool(Member(cats[i], "counted", cp), cp / "counted");
+    const long long gt = GetInt(Member(cats[i], "gt_objects", cp), cp / "gt_objects", 0, 1 << 30);
+    const long long kept = GetInt(Member(cats[i], "gt_kept", cp), cp / "gt_kept", 0, gt);
+    const long long np = GetInt(Member(cats[i], "predictions", cp), cp / "predictions", 0, 1 << 30);
+    fc.frames += 1;
+    fc.predictions += np;
+    if (counted) {
+      fc.frames_counted += 1;
+      fc.gt_objects += gt;
+      fc.gt_kept += kept;
+    } else {
+      fc.predictions_skipped += np;
+    }
+  }
+  part->frames += 1;
+}
+
+// The "measured" list of a prediction line as a bit set over the metrics.
+unsigned MeasuredBits(const Json& measured, const JsonPath& at) {
+  if (!measured.is_array()) at.Fail("a list of metric names");
+  unsigned bits = 0;
+  for (size_t i = 0; i < measured.size(); ++i) {
+    const std::string name = GetString(measured[i], at[i]);
+    bool found = false;
+    for (int m = 0; m < kNumMetrics; ++m) {
+      if (name == MetricName(static_cast<Metric>(m))) {
+        bits |= 1u << m;
+        found = true;
+      }
+    }
+    if (!found) at[i].Fail("a metric name, got '" + name + "'");
+  }
+  return bits;
+}
+
+// A prediction line of the frame `frame` (the last frame line).
+PredictionRecord ReadPredictionLine(const Json& j, const JsonPath& at, const FrameLine& frame,
+                                    RecordSet* part) {
+  if (frame.seq < 0) at.Fail("a frame line before the first prediction line");
+  CheckKeys(j,
+            {"type",
+             "frame_seq",
+             "dataset",
+             "frame_index",
+             "category",
+             "prediction_index",
+             "outcome",
+             "gt_instance_id",
+             "gt_index",
+             "match_distance",
+             "confidence",
+             "score",
+             "pose_status",
+             "scale_ok",
+             "symmetry_rotations",
+             "best_rotation_deg",
+             "iou",
+             "error_2d",
+             "azimuth_error_deg",
+             "elevation_error_deg",
+             "rel_dims_error",
+             "metric_scale_error",
+             "add",
+             "adds",
+             "measured",
+             "pred_keypoints_3d",
+             "gt_keypoints_3d"},
+            at);
+  PredictionRecord r;
+  const long long seq = GetInt(Member(j, "frame_seq", at), at / "frame_seq", 0, 1LL << 50);
+  if (seq != frame.seq)
+    (at / "frame_seq").Fail("frame_seq " + std::to_string(frame.seq) + " (of the last frame line)");
+  r.frame_seq = seq;
+  const std::string dataset = GetString(Member(j, "dataset", at), at / "dataset");
+  r.frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", -(1LL << 50), 1LL << 50);
+  if (dataset != frame.dataset || r.frame_index != frame.index)
+    at.Fail("the dataset and frame_index of the last frame line");
+  r.dataset_idx = part->DatasetIndex(dataset);
+  r.category_idx = part->CategoryIndex(GetString(Member(j, "category", at), at / "category"));
+  r.prediction_index =
+      static_cast<int>(GetInt(Member(j, "prediction_index", at), at / "prediction_index", 0, 1 << 30));
+  // Optional (records written before it existed): without it no match counts as shared.
+  if (j.contains("gt_index")) {
+    r.gt_index = static_cast<int>(GetInt(j["gt_index"], at / "gt_index", -1, 1 << 30));
+  }
+  r.outcome = ParsePredictionOutcome(GetString(Member(j, "outcome", at), at / "outcome"), at / "outcome");
+  r.pose_status =
+      ParsePoseStatus(GetString(Member(j, "pose_status", at), at / "pose_status"), at / "pose_status");
+  r.scale_ok = GetBool(Member(j, "scale_ok", at), at / "scale_ok");
+  r.confidence = GetNumber(Member(j, "confidence", at), at / "confidence");
+  for (int m = 0; m < kNumMetrics; ++m) {
+    const char* name = MetricName(static_cast<Metric>(m));
+    r.values[m] = GetNumber(Member(j, name, at), at / name);
+  }
+  r.measured = MeasuredBits(Member(j, "measured", at), at / "measured");
+  return r;
+}
+
 void ReadOne(const fs::path& file, RecordSet* part) {
   CheckReadableFile(file, kMaxJsonLinesBytes, "a readable records file (cpsim-eval-records)");
   std::ifstream in(file);
@@ -101,128 +232,24 @@ void ReadOne(const fs::path& file, RecordSet* part) {
   std::string line;
   long line_number = 0;
   bool header = false;
-  long long frame_seq = -1;
-  std::string frame_dataset;
-  long long frame_index = 0;
+  FrameLine frame;
   while (std::getline(in, line)) {
     ++line_number;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     const Json j = ParseJsonLine(line, file.string(), line_number);
     const JsonPath at(file.string() + ":" + std::to_string(line_number));
     if (!header) {
-      if (!j.is_object() || !j.contains("format") || j["format"] != "cpsim-eval-records") {
-        at.Fail("the header {\"format\": \"cpsim-eval-records\", ...} on the first line");
-      }
-      CheckKeys(j, {"format", "version", "options"}, at);
-      const long long version = GetInt(Member(j, "version", at), at / "version", 1, 1000000);
-      if (version != kRecordsVersion) (at / "version").Fail("version " + std::to_string(kRecordsVersion));
-      part->options = EvalOptions::FromJson(Member(j, "options", at), at / "options");
+      ReadHeaderLine(j, at, part);
       header = true;
       continue;
     }
     const std::string type = GetString(Member(j, "type", at), at / "type");
     if (type == "frame") {
-      CheckKeys(j, {"type", "frame_seq", "dataset", "frame_index", "categories"}, at);
-      const long long seq = GetInt(Member(j, "frame_seq", at), at / "frame_seq", 0, 1LL << 50);
-      if (seq != frame_seq + 1) (at / "frame_seq").Fail("frame_seq " + std::to_string(frame_seq + 1));
-      frame_seq = seq;
-      frame_dataset = GetString(Member(j, "dataset", at), at / "dataset");
-      frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", -(1LL << 50), 1LL << 50);
-      const Json& cats = Member(j, "categories", at);
-      if (!cats.is_array()) (at / "categories").Fail("a list");
-      for (size_t i = 0; i < cats.size(); ++i) {
-        const JsonPath cp = (at / "categories")[i];
-        CheckKeys(cats[i], {"category", "counted", "gt_objects", "gt_kept", "predictions"}, cp);
-        const int c = part->CategoryIndex(GetString(Member(cats[i], "category", cp), cp / "category"));
-        FrameCounts& fc = part->counts[c];
-        const bool counted = GetBool(Member(cats[i], "counted", cp), cp / "counted");
-        const long long gt = GetInt(Member(cats[i], "gt_objects", cp), cp / "gt_objects", 0, 1 << 30);
-        const long long kept = GetInt(Member(cats[i], "gt_kept", cp), cp / "gt_kept", 0, gt);
-        const long long np = GetInt(Member(cats[i], "predictions", cp), cp / "predictions", 0, 1 << 30);
-        fc.frames += 1;
-        fc.predictions += np;
-        if (counted) {
-          fc.frames_counted += 1;
-          fc.gt_objects += gt;
-          fc.gt_kept += kept;
-        } else {
-          fc.predictions_skipped += np;
-        }
-      }
-      part->frames += 1;
+      ReadFrameLine(j, at, &frame, part);
       continue;
     }
     if (type != "prediction") (at / "type").Fail("\"frame\" or \"prediction\", got '" + type + "'");
-    if (frame_seq < 0) at.Fail("a frame line before the first prediction line");
-    CheckKeys(j,
-              {"type",
-               "frame_seq",
-               "dataset",
-               "frame_index",
-               "category",
-               "prediction_index",
-               "outcome",
-               "gt_instance_id",
-               "gt_index",
-               "match_distance",
-               "confidence",
-               "score",
-               "pose_status",
-               "scale_ok",
-               "symmetry_rotations",
-               "best_rotation_deg",
-               "iou",
-               "error_2d",
-               "azimuth_error_deg",
-               "elevation_error_deg",
-               "rel_dims_error",
-               "metric_scale_error",
-               "add",
-               "adds",
-               "measured",
-               "pred_keypoints_3d",
-               "gt_keypoints_3d"},
-              at);
-    PredictionRecord r;
-    const long long seq = GetInt(Member(j, "frame_seq", at), at / "frame_seq", 0, 1LL << 50);
-    if (seq != frame_seq)
-      (at / "frame_seq").Fail("frame_seq " + std::to_string(frame_seq) + " (of the last frame line)");
-    r.frame_seq = seq;
-    const std::string dataset = GetString(Member(j, "dataset", at), at / "dataset");
-    r.frame_index = GetInt(Member(j, "frame_index", at), at / "frame_index", -(1LL << 50), 1LL << 50);
-    if (dataset != frame_dataset || r.frame_index != frame_index)
-      at.Fail("the dataset and frame_index of the last frame line");
-    r.dataset_idx = part->DatasetIndex(dataset);
-    r.category_idx = part->CategoryIndex(GetString(Member(j, "category", at), at / "category"));
-    r.prediction_index =
-        static_cast<int>(GetInt(Member(j, "prediction_index", at), at / "prediction_index", 0, 1 << 30));
-    // Optional (records written before it existed): without it no match counts as shared.
-    if (j.contains("gt_index")) {
-      r.gt_index = static_cast<int>(GetInt(j["gt_index"], at / "gt_index", -1, 1 << 30));
-    }
-    r.outcome = ParsePredictionOutcome(GetString(Member(j, "outcome", at), at / "outcome"), at / "outcome");
-    r.pose_status =
-        ParsePoseStatus(GetString(Member(j, "pose_status", at), at / "pose_status"), at / "pose_status");
-    r.scale_ok = GetBool(Member(j, "scale_ok", at), at / "scale_ok");
-    r.confidence = GetNumber(Member(j, "confidence", at), at / "confidence");
-    for (int m = 0; m < kNumMetrics; ++m) {
-      const char* name = MetricName(static_cast<Metric>(m));
-      r.values[m] = GetNumber(Member(j, name, at), at / name);
-    }
-    const Json& measured = Member(j, "measured", at);
-    if (!measured.is_array()) (at / "measured").Fail("a list of metric names");
-    for (size_t i = 0; i < measured.size(); ++i) {
-      const std::string name = GetString(measured[i], (at / "measured")[i]);
-      bool found = false;
-      for (int m = 0; m < kNumMetrics; ++m) {
-        if (name == MetricName(static_cast<Metric>(m))) {
-          r.measured |= 1u << m;
-          found = true;
-        }
-      }
-      if (!found) (at / "measured")[i].Fail("a metric name, got '" + name + "'");
-    }
-    part->predictions.push_back(r);
+    part->predictions.push_back(ReadPredictionLine(j, at, frame, part));
   }
   if (!header) throw InputError(file.string(), "", "a records file with a header line (it is empty)");
 }

@@ -4,11 +4,11 @@
 #include <sstream>
 
 #include "pipeline/core/fs_util.h"
+#include "pipeline/core/json_io.h"
+#include "pipeline/core/text.h"
 
 namespace cpsim {
 namespace {
-
-OrderedJson OptJson(const std::optional<double>& v) { return v ? OrderedJson(*v) : OrderedJson(nullptr); }
 
 OrderedJson CategoryJson(const CategoryReport& c) {
   OrderedJson j;
@@ -29,18 +29,18 @@ OrderedJson CategoryJson(const CategoryReport& c) {
                       {"scale_failed", c.predictions.scale_failed},
                       {"pose_failures", failures}};
   j["gt_denominator"] = c.gt_denominator;
-  j["headline"] = {{"ap_iou_50", OptJson(c.ApIou50())},
-                   {"mean_error_2d", OptJson(c.MeanError2d())},
-                   {"ap_azimuth_15", OptJson(c.ApAzimuth15())},
-                   {"ap_elevation_10", OptJson(c.ApElevation10())}};
-  j["mean_error_2d_all"] = OptJson(c.mean_error_2d_all);
+  j["headline"] = {{"ap_iou_50", ToJson(c.ApIou50())},
+                   {"mean_error_2d", ToJson(c.MeanError2d())},
+                   {"ap_azimuth_15", ToJson(c.ApAzimuth15())},
+                   {"ap_elevation_10", ToJson(c.ApElevation10())}};
+  j["mean_error_2d_all"] = ToJson(c.mean_error_2d_all);
   OrderedJson metrics;
   for (int m = 0; m < kNumMetrics; ++m) {
     const MetricResult& r = c.metrics[m];
     OrderedJson e;
     e["thresholds"] = r.thresholds;
     e["ap"] = r.ap ? OrderedJson(*r.ap) : OrderedJson(nullptr);
-    e["mean"] = OptJson(r.mean);
+    e["mean"] = ToJson(r.mean);
     e["mean_count"] = r.mean_count;
     metrics[MetricName(static_cast<Metric>(m))] = e;
   }
@@ -60,17 +60,6 @@ std::string Full(const std::optional<double>& v) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.17g", *v);
   return buf;
-}
-
-// RFC 4180 quoting for a text field.
-std::string CsvField(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string out = "\"";
-  for (char ch : s) {
-    if (ch == '"') out += '"';
-    out += ch;
-  }
-  return out + "\"";
 }
 
 std::string ProtocolDescription(Protocol p) {

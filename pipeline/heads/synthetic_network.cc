@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <set>
@@ -16,6 +15,7 @@
 #include "pipeline/core/fs_util.h"
 #include "pipeline/core/json_io.h"
 #include "pipeline/core/random.h"
+#include "pipeline/core/text.h"
 
 namespace cpsim {
 namespace {
@@ -70,12 +70,8 @@ const Param kParams[] = {
 
 const std::vector<std::string> kPresetNames = {"oracle", "clean", "typical", "hard"};
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
-}
+// Messages print the parameters' bounds with 17 significant digits (every double).
+std::string Num(double v) { return FormatNumber(v, 17); }
 
 [[noreturn]] void Bad(const std::string& source, const std::string& key, const std::string& what) {
   throw InputError(source, "key '" + key + "'", "expected " + what);
@@ -369,28 +365,33 @@ bool FirstLineIsFormat(const std::string& text) {
 
 bool LooksLikeSyntheticPresetFile(const std::string& text) { return FirstLineIsFormat(text); }
 
-SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std::string& source) {
+namespace {
+
+// Counts YAML documents with the event parser (not LoadAll, which loops on some inputs).
+struct DocumentCounter : YAML::EventHandler {
+  int* n;
+  explicit DocumentCounter(int* count) : n(count) {}
+  void OnDocumentStart(const YAML::Mark&) override { ++*n; }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+  }
+  void OnMapEnd() override {}
+};
+
+// The one YAML document of a preset file (a mapping is checked later).
+YAML::Node LoadPresetDocument(const std::string& text, const std::string& source) {
   YAML::Node doc;
   int documents = 0;
   try {
-    // Count documents with the event parser (not LoadAll, which loops on some inputs).
     std::istringstream in(text);
     YAML::Parser parser(in);
-    struct Counter : YAML::EventHandler {
-      int* n;
-      explicit Counter(int* count) : n(count) {}
-      void OnDocumentStart(const YAML::Mark&) override { ++*n; }
-      void OnDocumentEnd() override {}
-      void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
-      void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
-      void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
-      void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
-                           YAML::EmitterStyle::value) override {}
-      void OnSequenceEnd() override {}
-      void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
-                      YAML::EmitterStyle::value) override {}
-      void OnMapEnd() override {}
-    } counter(&documents);
+    DocumentCounter counter(&documents);
     for (int k = 0; k < 2 && parser.HandleNextDocument(counter); ++k) {
     }
     doc = YAML::Load(text);
@@ -402,12 +403,21 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
     throw InputError(source, "1:1",
                      "expected a synthetic-network preset (format: " + std::string(kPresetFormat) + ")");
   }
-  SyntheticPresetFile out;
-  const auto entries = MapEntries(doc, source, "");
-  const YAML::Node* parameters = nullptr;
-  const YAML::Node* uncertainty = nullptr;
+  return doc;
+}
+
+// The top-level keys: format and version checked, description and base into
+// `out`, the parameters and uncertainty mappings returned (nullptr: absent).
+struct PresetSections {
+  YAML::Node parameters;
+  YAML::Node uncertainty;
+  bool has_parameters = false, has_uncertainty = false;
+};
+
+PresetSections ReadTopLevel(const YAML::Node& doc, const std::string& source, SyntheticPresetFile* out) {
+  PresetSections sections;
   bool has_format = false, has_version = false;
-  for (const auto& [key, value] : entries) {
+  for (const auto& [key, value] : MapEntries(doc, source, "")) {
     if (key == "format") {
       if (ScalarText(value, source, key, "a string") != kPresetFormat) {
         throw InputError(source, At(value.Mark(), key),
@@ -421,17 +431,19 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
       }
       has_version = true;
     } else if (key == "description") {
-      out.description = ScalarText(value, source, key, "a string");
+      out->description = ScalarText(value, source, key, "a string");
     } else if (key == "base") {
-      out.base = ScalarText(value, source, key, "a preset name");
-      if (std::find(kPresetNames.begin(), kPresetNames.end(), out.base) == kPresetNames.end()) {
+      out->base = ScalarText(value, source, key, "a preset name");
+      if (std::find(kPresetNames.begin(), kPresetNames.end(), out->base) == kPresetNames.end()) {
         throw InputError(source, At(value.Mark(), key),
                          "expected one of oracle, clean, typical, hard, got " + Shown(value));
       }
     } else if (key == "parameters") {
-      parameters = &value;
+      sections.parameters = value;
+      sections.has_parameters = true;
     } else if (key == "uncertainty") {
-      uncertainty = &value;
+      sections.uncertainty = value;
+      sections.has_uncertainty = true;
     } else {
       throw InputError(
           source, At(value.Mark(), key),
@@ -443,12 +455,18 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
     throw InputError(source, "key 'format'", std::string("expected 'format: ") + kPresetFormat + "'");
   if (!has_version)
     throw InputError(source, "key 'version'", "expected 'version: " + std::to_string(kPresetVersion) + "'");
-  if (parameters == nullptr)
+  if (!sections.has_parameters)
     throw InputError(source, "key 'parameters'", "expected a mapping of error-model parameters");
-  out.options = SyntheticPreset(out.base.empty() ? "typical" : out.base, source);
+  return sections;
+}
+
+// The 'parameters' mapping over the base preset's options (every parameter
+// when there is no base).
+void ReadParameters(const YAML::Node& parameters, const std::string& source, SyntheticPresetFile* out) {
+  out->options = SyntheticPreset(out->base.empty() ? "typical" : out->base, source);
   std::string known;
   for (const Param& p : kParams) known += (known.empty() ? "" : ", ") + std::string(p.name);
-  for (const auto& [key, value] : MapEntries(*parameters, source, "parameters")) {
+  for (const auto& [key, value] : MapEntries(parameters, source, "parameters")) {
     const std::string path = "parameters." + key;
     const Param* p = FindParam(key);
     if (p == nullptr) {
@@ -460,34 +478,45 @@ SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std:
       throw InputError(source, At(value.Mark(), path),
                        "expected a value in [" + Num(p->lo) + ", " + Num(p->hi) + "], got " + Shown(value));
     }
-    out.options.*(p->field) = d;
-    out.listed.push_back(key);
+    out->options.*(p->field) = d;
+    out->listed.push_back(key);
   }
-  if (out.base.empty()) {
+  if (out->base.empty()) {
     for (const Param& p : kParams) {
-      if (std::find(out.listed.begin(), out.listed.end(), p.name) == out.listed.end()) {
+      if (std::find(out->listed.begin(), out->listed.end(), p.name) == out->listed.end()) {
         throw InputError(source, "key 'parameters." + std::string(p.name) + "'",
                          "expected every error-model parameter when there is no 'base' preset; missing");
       }
     }
   }
-  if (out.options.fp_score_max < out.options.fp_score_min) {
+  if (out->options.fp_score_max < out->options.fp_score_min) {
     throw InputError(source, "key 'parameters.fp_score_max'",
-                     "expected a value >= fp_score_min (" + Num(out.options.fp_score_min) + ")");
+                     "expected a value >= fp_score_min (" + Num(out->options.fp_score_min) + ")");
   }
-  if (uncertainty != nullptr) {
-    for (const auto& [key, value] : MapEntries(*uncertainty, source, "uncertainty")) {
-      const std::string path = "uncertainty." + key;
-      if (std::find(out.listed.begin(), out.listed.end(), key) == out.listed.end()) {
-        throw InputError(source, At(value.Mark(), path), "expected a parameter listed under 'parameters'");
-      }
-      const double d = ScalarNumber(value, source, path);
-      if (!(d >= 0.0))
-        throw InputError(source, At(value.Mark(), path),
-                         "expected a standard error >= 0, got " + Shown(value));
-      out.uncertainty.emplace_back(key, d);
+}
+
+// The 'uncertainty' mapping: a standard error >= 0 per listed parameter.
+void ReadUncertainty(const YAML::Node& uncertainty, const std::string& source, SyntheticPresetFile* out) {
+  for (const auto& [key, value] : MapEntries(uncertainty, source, "uncertainty")) {
+    const std::string path = "uncertainty." + key;
+    if (std::find(out->listed.begin(), out->listed.end(), key) == out->listed.end()) {
+      throw InputError(source, At(value.Mark(), path), "expected a parameter listed under 'parameters'");
     }
+    const double d = ScalarNumber(value, source, path);
+    if (!(d >= 0.0))
+      throw InputError(source, At(value.Mark(), path), "expected a standard error >= 0, got " + Shown(value));
+    out->uncertainty.emplace_back(key, d);
   }
+}
+
+}  // namespace
+
+SyntheticPresetFile ParseSyntheticPresetFile(const std::string& text, const std::string& source) {
+  const YAML::Node doc = LoadPresetDocument(text, source);
+  SyntheticPresetFile out;
+  const PresetSections sections = ReadTopLevel(doc, source, &out);
+  ReadParameters(sections.parameters, source, &out);
+  if (sections.has_uncertainty) ReadUncertainty(sections.uncertainty, source, &out);
   try {
     out.options.Check();
   } catch (const InputError& e) {
@@ -502,11 +531,6 @@ SyntheticPresetFile ReadSyntheticPresetFile(const std::filesystem::path& file) {
 }
 
 std::string SyntheticPresetFileText(const SyntheticPresetFile& preset) {
-  auto shortest = [](double v) {  // the shortest text that reads back to v
-    char buf[64];
-    const auto r = std::to_chars(buf, buf + sizeof(buf), v);
-    return std::string(buf, r.ptr);
-  };
   std::ostringstream os;
   os << "# cpsim synthetic-network preset (docs/formats.md, docs/synthetic-network.md).\n"
      << "# Use: --heads synthetic:FILE\n"
@@ -515,7 +539,7 @@ std::string SyntheticPresetFileText(const SyntheticPresetFile& preset) {
   if (!preset.description.empty()) os << "description: " << OrderedJson(preset.description).dump() << "\n";
   os << "parameters:\n";
   for (const Param& p : kParams) {
-    os << "  " << p.name << ": " << shortest(preset.options.*(p.field));
+    os << "  " << p.name << ": " << FormatShortest(preset.options.*(p.field));
     for (const auto& [k, c] : preset.comments) {
       if (k == p.name && !c.empty()) os << "  # " << c;
     }
@@ -525,7 +549,7 @@ std::string SyntheticPresetFileText(const SyntheticPresetFile& preset) {
     os << "uncertainty:  # standard errors of the fitted parameters\n";
     for (const Param& p : kParams) {
       for (const auto& [k, se] : preset.uncertainty) {
-        if (k == p.name) os << "  " << p.name << ": " << shortest(se) << "\n";
+        if (k == p.name) os << "  " << p.name << ": " << FormatShortest(se) << "\n";
       }
     }
   }
