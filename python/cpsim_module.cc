@@ -16,14 +16,13 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_io.h"
 #include "pipeline/core/fs_util.h"
-#include "pipeline/core/image_file_check.h"
+#include "pipeline/core/image_io.h"
 #include "pipeline/core/version.h"
 #include "pipeline/eval/evaluate_stored.h"
 #include "pipeline/eval/evaluator.h"
@@ -56,20 +55,8 @@ py::array RgbImage(const DatasetIndex& ds, long long frame_index) {
   cv::Mat rgb;
   {
     py::gil_scoped_release release;
-    const FrameAnnotation a = ds.ReadFrame(frame_index);
-    const fs::path file = FramesFile(ds, a.rgb_file, a, "rgb");
-    // Checked before decoding (as `cpsim infer` reads it): libpng would print its own line for a truncated
-    // file.
-    const std::string bytes = ReadFileBytes(file);
-    CheckEncodedImage(bytes, file.string());
-    const cv::Mat bgr = cv::imdecode(
-        cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())), cv::IMREAD_COLOR);
-    if (bgr.empty()) throw InputError(file.string(), "", "a readable image (the frame's rgb file)");
-    if (bgr.cols != a.intrinsics.width || bgr.rows != a.intrinsics.height) {
-      throw InputError(file.string(), "",
-                       "an image of the annotation's size " + std::to_string(a.intrinsics.width) + "x" +
-                           std::to_string(a.intrinsics.height));
-    }
+    // The one checked reader of frame images (pipeline/core/image_io.h), as `cpsim infer` reads them.
+    const cv::Mat bgr = ReadFrameRgb(ds.root, ds.ReadFrame(frame_index));
     cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   }
   py::array_t<std::uint8_t> out(
@@ -439,16 +426,10 @@ py::dict Evaluate(const py::object& predictions, const py::object& data, const s
   return d;
 }
 
-}  // namespace
-}  // namespace cpsim::py_bind
+// ---- The module's bindings, one function per group (docs/python.md) ----
 
-PYBIND11_MODULE(cpsim, m) {
-  using namespace cpsim;
-  using namespace cpsim::py_bind;
-  namespace fs = std::filesystem;
-  m.doc() =
-      "cpsim: CenterPose's pipeline (oracle targets, decoding, PnP, scale recovery, Objectron metrics) "
-      "on numpy arrays. docs/python.md.";
+// InputError as cpsim.InputError (a ValueError), the version and the head names.
+void BindErrorsAndConstants(py::module_& m) {
   m.attr("__version__") = cpsim::kCpsimVersion;
   static py::exception<InputError> input_error(m, "InputError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
@@ -459,7 +440,10 @@ PYBIND11_MODULE(cpsim, m) {
     }
   });
   m.attr("HEAD_NAMES") = py::make_tuple("hm", "wh", "hps", "reg", "hm_hp", "hp_offset", "scale");
+}
 
+// Datasets, annotations and images.
+void BindDataset(py::module_& m) {
   py::class_<DatasetIndex>(m, "Dataset",
                            "A cpsim dataset folder (docs/formats.md): frames, annotations, images.")
       .def(py::init([](const fs::path& path) { return OpenDataset(path); }), py::arg("path"))
@@ -495,16 +479,27 @@ PYBIND11_MODULE(cpsim, m) {
       "check_annotation", [](const py::object& a) { return AnnotationToPy(AnnotationFromPy(a)); },
       py::arg("annotation"),
       "Validates an annotation dict (every field, as the readers do) and returns it normalised.");
+}
 
+// The oracle training targets.
+void BindTargets(py::module_& m) {
   m.def("encode_targets", &EncodeTargets, py::arg("annotation"), py::kw_only(), py::arg("input_size") = 512,
         py::arg("resize") = "letterbox", py::arg("reference_truncation") = false,
         py::arg("min_overlap") = 0.7, py::arg("fill_radius") = 2, py::arg("num_classes") = 1,
         "The oracle training targets (the heads of --heads oracle) of a frame: dict of the 7 heads "
         "(float32, (C, H, W)), 'transform' and 'image_to_input'.");
+}
+
+// Decoding.
+void BindDecode(py::module_& m) {
   m.def(
       "decode", &DecodePy, py::arg("heads"), py::kw_only(), py::arg("frame_index") = 0,
       py::arg("candidates_min_score") = py::none(),
       "Decodes a head set into detections (list of dicts, image pixels); keyword options as docs/python.md.");
+}
+
+// Pose and scale, and the per-frame pipeline.
+void BindPose(py::module_& m) {
   m.def("solve_pose", &SolvePose, py::arg("detection"), py::arg("annotation") = py::none(), py::kw_only(),
         py::arg("K") = py::none(), py::arg("image_size") = py::none(), py::arg("ground_plane") = py::none(),
         py::arg("category") = "", py::arg("depth") = py::none(), py::arg("vertex_indices") = py::none(),
@@ -514,6 +509,10 @@ PYBIND11_MODULE(cpsim, m) {
         py::arg("dataset") = "", py::arg("frame_index") = py::none(), py::arg("depth") = py::none(),
         "The per-frame pipeline (decode, pose, scale) as cpsim infer runs it; returns the frame's prediction "
         "dict.");
+}
+
+// Prediction folders.
+void BindPredictions(py::module_& m) {
   m.def(
       "read_predictions",
       [](const fs::path& dir) {
@@ -536,7 +535,10 @@ PYBIND11_MODULE(cpsim, m) {
       },
       py::arg("folder"), py::arg("frames"), py::arg("info") = py::none(),
       "Writes meta.json and predictions.jsonl (readable by cpsim eval).");
+}
 
+// 3D IoU.
+void BindIou(py::module_& m) {
   m.def(
       "iou3d",
       [](const py::object& a, const py::object& b, const std::string& method, double thickness) {
@@ -564,9 +566,30 @@ PYBIND11_MODULE(cpsim, m) {
       py::arg("pred"), py::arg("gt"), py::kw_only(), py::arg("rotations") = 100,
       py::arg("method") = "closed_form", py::arg("plane_thickness") = 1e-6,
       "The best IoU over rotations of pred about its up axis by 2 pi i / rotations.");
+}
 
+// The evaluation report.
+void BindEvaluate(py::module_& m) {
   m.def("evaluate", &Evaluate, py::arg("predictions"), py::arg("data"), py::kw_only(),
         py::arg("protocol") = "centerpose", py::arg("symmetric_rotations") = 100,
         py::arg("mug_symmetry") = true, py::arg("out") = py::none(),
         "The report of cpsim eval as a dict (report.json); out= also writes its files.");
+}
+
+}  // namespace
+}  // namespace cpsim::py_bind
+
+PYBIND11_MODULE(cpsim, m) {
+  using namespace cpsim::py_bind;
+  m.doc() =
+      "cpsim: CenterPose's pipeline (oracle targets, decoding, PnP, scale recovery, Objectron metrics) "
+      "on numpy arrays. docs/python.md.";
+  BindErrorsAndConstants(m);
+  BindDataset(m);
+  BindTargets(m);
+  BindDecode(m);
+  BindPose(m);
+  BindPredictions(m);
+  BindIou(m);
+  BindEvaluate(m);
 }
