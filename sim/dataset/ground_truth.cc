@@ -100,6 +100,99 @@ AloneRegion AloneRegionFor(const Box2& corners, bool all_in_front, const Intrins
   return out;
 }
 
+// The 2D keypoints and flags of object idx (a.keypoints_3d set): projections
+// (finite behind the camera), in_image, supported, and occluded or
+// self-occluded by the first hit between the camera centre and the keypoint.
+// True iff every keypoint is in front of the camera.
+bool AnnotateKeypoints(const SceneInstance& scene, const RenderScene& render_scene, size_t idx,
+                       const Keypoints3& kps_object, const Vec3& camera_centre,
+                       const GroundTruthOptions& options, ObjectAnnotation& a) {
+  const Intrinsics& k = scene.intrinsics;
+  const ObjectInstance& obj = scene.objects[idx];
+  bool all_in_front = true;
+  for (int i = 0; i < kNumKeypoints; ++i) {
+    const Vec3& p = a.keypoints_3d[i];
+    KeypointFlags& flags = a.keypoint_flags[i];
+    const bool in_front = p.z() > 0.0;
+    all_in_front = all_in_front && in_front;
+    // Behind the camera the projection is meaningless: write the (finite) value
+    // of the formula with |z| so that files never hold NaN; in_image is false.
+    a.keypoints_2d[i] =
+        in_front ? k.Project(p) : k.Project(Vec3(p.x(), p.y(), std::max(std::abs(p.z()), 1e-9)));
+    flags.in_image = in_front && k.Contains(a.keypoints_2d[i]);
+    flags.supported = SurfaceDistance(obj, kps_object[i]) <= options.supported_tolerance_m;
+    const Vec3 p_world = obj.world_from_object * kps_object[i];
+    const Vec3 d = p_world - camera_centre;
+    const double dist = d.norm();
+    if (dist > options.occlusion_epsilon_m) {
+      const HitResult hit = render_scene.FirstHit(camera_centre, d, dist - options.occlusion_epsilon_m);
+      if (hit.hit) {
+        if (hit.object_index == static_cast<int>(idx)) {
+          flags.self_occluded = true;
+        } else {
+          flags.occluded = true;
+        }
+      }
+    }
+  }
+  return all_in_front;
+}
+
+// The visible and truncated fractions and the amodal box of object idx, from
+// the object alone on an unbounded sensor: the pixel-centre rays over the
+// bounds of its projected cuboid (the silhouette lies inside the projection of
+// the cuboid's convex hull when the cuboid is in front of the camera), so
+// the fractions are exact; see GroundTruthOptions for the one fallback.
+void AnnotateVisibility(const RenderScene& render_scene, const RenderedFrame& frame, size_t idx,
+                        const Box2& corners, bool all_in_front, const Intrinsics& k,
+                        const GroundTruthOptions& options, ObjectAnnotation& a) {
+  const AloneRegion alone_region = AloneRegionFor(corners, all_in_front, k, options);
+  const AloneResult alone = render_scene.RenderAlone(static_cast<int>(idx), alone_region.region);
+  a.visibility_exact = alone_region.exact;
+  a.visible_pixels = frame.visible_pixels[idx];
+  if (alone.hit_pixels > 0) {
+    a.visible_fraction =
+        std::min(1.0, static_cast<double>(a.visible_pixels) / static_cast<double>(alone.hit_pixels));
+    a.truncation_fraction =
+        1.0 - static_cast<double>(alone.hit_pixels_in_image) / static_cast<double>(alone.hit_pixels);
+    a.bbox_amodal = alone.Bounds();
+  } else {
+    a.visible_fraction = 0.0;
+    a.truncation_fraction = (a.keypoint_flags[0].in_image ? 0.0 : 1.0);
+  }
+}
+
+// The annotation of object idx; `modal`: the bounds of its pixels in the id image.
+ObjectAnnotation AnnotateObject(const SceneInstance& scene, const RenderScene& render_scene,
+                                const RenderedFrame& frame, size_t idx, const Vec3& camera_centre,
+                                const Box2& modal, const GroundTruthOptions& options) {
+  const Intrinsics& k = scene.intrinsics;
+  const ObjectInstance& obj = scene.objects[idx];
+  ObjectAnnotation a;
+  a.category = obj.category;
+  a.instance_id = obj.instance_id;
+  a.is_target = obj.is_target;
+  a.symmetry = obj.symmetry;
+  a.cam_from_object = scene.cam_from_world * obj.world_from_object;
+  a.dims = obj.dims;
+  a.relative_dims = RelativeDims(obj.dims);
+  const Keypoints3 kps_object = CuboidKeypoints(obj.dims);
+  a.keypoints_3d = TransformKeypoints(a.cam_from_object, kps_object);
+  const bool all_in_front =
+      AnnotateKeypoints(scene, render_scene, idx, kps_object, camera_centre, options, a);
+  const Box2 corners = CornerBounds(a.keypoints_2d);
+  AnnotateVisibility(render_scene, frame, idx, corners, all_in_front, k, options, a);
+  a.bbox_modal = modal;
+  {
+    const double w1 = k.width - 1.0, h1 = k.height - 1.0;
+    a.bbox_centerpose = Box2{std::clamp(corners.x_min, 0.0, w1), std::clamp(corners.y_min, 0.0, h1),
+                             std::clamp(corners.x_max, 0.0, w1), std::clamp(corners.y_max, 0.0, h1)};
+  }
+  a.supporting_plane = TransformPlane(scene.cam_from_world, obj.supporting_plane);
+  a.attributes = obj.attributes;
+  return a;
+}
+
 }  // namespace
 
 FrameAnnotation ComputeGroundTruth(const SceneInstance& scene, const RenderScene& render_scene,
@@ -119,74 +212,8 @@ FrameAnnotation ComputeGroundTruth(const SceneInstance& scene, const RenderScene
   const Rigid3 world_from_cam = scene.cam_from_world.Inverse();
   const Vec3 camera_centre = world_from_cam.translation;
   const std::vector<Box2> modal = ModalBoxes(scene, frame);
-
   for (size_t idx = 0; idx < scene.objects.size(); ++idx) {
-    const ObjectInstance& obj = scene.objects[idx];
-    ObjectAnnotation a;
-    a.category = obj.category;
-    a.instance_id = obj.instance_id;
-    a.is_target = obj.is_target;
-    a.symmetry = obj.symmetry;
-    a.cam_from_object = scene.cam_from_world * obj.world_from_object;
-    a.dims = obj.dims;
-    a.relative_dims = RelativeDims(obj.dims);
-    const Keypoints3 kps_object = CuboidKeypoints(obj.dims);
-    a.keypoints_3d = TransformKeypoints(a.cam_from_object, kps_object);
-    bool all_in_front = true;
-    for (int i = 0; i < kNumKeypoints; ++i) {
-      const Vec3& p = a.keypoints_3d[i];
-      KeypointFlags& flags = a.keypoint_flags[i];
-      const bool in_front = p.z() > 0.0;
-      all_in_front = all_in_front && in_front;
-      // Behind the camera the projection is meaningless: write the (finite) value
-      // of the formula with |z| so that files never hold NaN; in_image is false.
-      a.keypoints_2d[i] =
-          in_front ? k.Project(p) : k.Project(Vec3(p.x(), p.y(), std::max(std::abs(p.z()), 1e-9)));
-      flags.in_image = in_front && k.Contains(a.keypoints_2d[i]);
-      flags.supported = SurfaceDistance(obj, kps_object[i]) <= options.supported_tolerance_m;
-      const Vec3 p_world = obj.world_from_object * kps_object[i];
-      const Vec3 d = p_world - camera_centre;
-      const double dist = d.norm();
-      if (dist > options.occlusion_epsilon_m) {
-        const HitResult hit = render_scene.FirstHit(camera_centre, d, dist - options.occlusion_epsilon_m);
-        if (hit.hit) {
-          if (hit.object_index == static_cast<int>(idx)) {
-            flags.self_occluded = true;
-          } else {
-            flags.occluded = true;
-          }
-        }
-      }
-    }
-
-    // The object alone on an unbounded sensor: the pixel-centre rays over the
-    // bounds of its projected cuboid (the silhouette lies inside the projection of
-    // the cuboid's convex hull when the cuboid is in front of the camera), so
-    // the fractions are exact; see GroundTruthOptions for the one fallback.
-    const Box2 corners = CornerBounds(a.keypoints_2d);
-    const AloneRegion alone_region = AloneRegionFor(corners, all_in_front, k, options);
-    const AloneResult alone = render_scene.RenderAlone(static_cast<int>(idx), alone_region.region);
-    a.visibility_exact = alone_region.exact;
-    a.visible_pixels = frame.visible_pixels[idx];
-    if (alone.hit_pixels > 0) {
-      a.visible_fraction =
-          std::min(1.0, static_cast<double>(a.visible_pixels) / static_cast<double>(alone.hit_pixels));
-      a.truncation_fraction =
-          1.0 - static_cast<double>(alone.hit_pixels_in_image) / static_cast<double>(alone.hit_pixels);
-      a.bbox_amodal = alone.Bounds();
-    } else {
-      a.visible_fraction = 0.0;
-      a.truncation_fraction = (a.keypoint_flags[0].in_image ? 0.0 : 1.0);
-    }
-    a.bbox_modal = modal[idx];
-    {
-      const double w1 = k.width - 1.0, h1 = k.height - 1.0;
-      a.bbox_centerpose = Box2{std::clamp(corners.x_min, 0.0, w1), std::clamp(corners.y_min, 0.0, h1),
-                               std::clamp(corners.x_max, 0.0, w1), std::clamp(corners.y_max, 0.0, h1)};
-    }
-    a.supporting_plane = TransformPlane(scene.cam_from_world, obj.supporting_plane);
-    a.attributes = obj.attributes;
-    f.objects.push_back(std::move(a));
+    f.objects.push_back(AnnotateObject(scene, render_scene, frame, idx, camera_centre, modal[idx], options));
   }
   return f;
 }

@@ -440,6 +440,16 @@ struct RenderScene::Impl {
     std::vector<float> xy;  // pattern p: xy[2 spp p + 2 s], xy[2 spp p + 2 s + 1]
   };
   PatternTable MakePatterns() const;
+  // One 4 x 4 block of pixels of a tile (lane l: pixel (px[l], py[l])).
+  struct PixelBlock {
+    alignas(64) int valid[kLanes];  // -1 for a pixel inside the tile, else 0 (Embree valid mask)
+    int px[kLanes], py[kLanes];
+  };
+  V3f CameraNormal(const InstanceData& inst, const RTCRayHit16& rh, int l, float sx, float sy) const;
+  void TraceBlockCentres(const PixelBlock& b, RenderedFrame& frame, long long* tile_counts,
+                         RenderStats& stats) const;
+  void ShadeBlock(const PixelBlock& b, const PatternTable& patterns, std::uint64_t frame_seed, float* pattern,
+                  LaneRngs& rngs, float* linear, const RenderedFrame& frame, RenderStats& stats) const;
   // counts: NumObjects() visible-pixel counters of this tile.
   void RenderTile(long long tile, const PatternTable& patterns, float* linear, RenderedFrame& frame,
                   long long* counts, RenderStats& stats) const;
@@ -991,6 +1001,105 @@ RenderScene::Impl::PatternTable RenderScene::Impl::MakePatterns() const {
   return t;
 }
 
+// The unit normal (camera frame, facing the camera) of lane l's hit, the ray
+// through image point (sx, sy).
+V3f RenderScene::Impl::CameraNormal(const InstanceData& inst, const RTCRayHit16& rh, int l, float sx,
+                                    float sy) const {
+  // In the camera frame directly: the ray direction there is (x', y', 1).
+  const float inv_fx = 1.0f / fx, inv_fy = 1.0f / fy;
+  const GeomData& g = inst.geoms[rh.hit.geomID[l]];
+  const unsigned prim = rh.hit.primID[l];
+  const std::uint32_t* idx = g.tris[prim].v;
+  const float u = rh.hit.u[l], v = rh.hit.v[l], w = 1.0f - u - v;
+  const V3f ng = Rotate(inst.cam_rotation, g.tris[prim].normal);
+  V3f n = g.normals.empty() ? ng
+                            : Rotate(inst.cam_rotation,
+                                     w * g.normals[idx[0]] + u * g.normals[idx[1]] + v * g.normals[idx[2]]);
+  const float n2 = n.squaredNorm();
+  n = n2 > 1e-30f ? V3f(n * (1.0f / std::sqrt(n2))) : ng;
+  // Only the sign matters here: reciprocal focal lengths are fine.
+  const float facing = ng.x() * (sx - cx) * inv_fx + ng.y() * (sy - cy) * inv_fy + ng.z();
+  if (facing > 0.0f) n = -n;
+  return n;
+}
+
+// Pixel-centre rays of one block: depth, instance ids, visible-pixel counts
+// (tile_counts) and, when written, normals.
+void RenderScene::Impl::TraceBlockCentres(const PixelBlock& b, RenderedFrame& frame, long long* tile_counts,
+                                          RenderStats& stats) const {
+  const bool normals = scene.settings.write_normals;
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) float sx[kLanes], sy[kLanes];
+  for (int l = 0; l < kLanes; ++l) {
+    sx[l] = static_cast<float>(b.px[l]);
+    sy[l] = static_cast<float>(b.py[l]);
+    stats.pixel_centre_rays += b.valid[l] ? 1 : 0;
+  }
+  FillCameraRays(sx, sy, rh);
+  Intersect(top, b.valid, rh, true);
+  for (int l = 0; l < kLanes; ++l) {
+    if (!b.valid[l]) continue;
+    const size_t pi = frame.PixelIndex(b.px[l], b.py[l]);
+    if (rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) {
+      frame.depth[pi] = kInf;
+      frame.instance_id[pi] = 0;
+      continue;
+    }
+    const InstanceData& inst = instances[rh.hit.instID[0][l]];
+    frame.depth[pi] = rh.ray.tfar[l];
+    frame.instance_id[pi] = inst.instance_id;
+    if (inst.object_index >= 0) ++tile_counts[inst.object_index];
+    if (normals) {
+      const V3f n = CameraNormal(inst, rh, l, sx[l], sy[l]);
+      for (int c = 0; c < 3; ++c) frame.normals[3 * pi + c] = n[c];
+    }
+  }
+}
+
+// The camera samples of one block, shaded and averaged into `linear` (3
+// floats per pixel). `pattern` (2 spp kLanes floats) and `rngs` are scratch.
+void RenderScene::Impl::ShadeBlock(const PixelBlock& b, const PatternTable& patterns,
+                                   std::uint64_t frame_seed, float* pattern, LaneRngs& rngs, float* linear,
+                                   const RenderedFrame& frame, RenderStats& stats) const {
+  const int spp = scene.settings.samples_per_pixel;
+  // Camera samples: each pixel's own Rng picks one multi-jittered pattern.
+  // Stored sample-major: pattern[(2 s) * 16 + l] = x, pattern[(2 s + 1) * 16 + l] = y.
+  for (int l = 0; l < kLanes; ++l) {
+    rngs[l] = Rng(b.valid[l] ? PixelSeed(frame_seed, b.px[l], b.py[l]) : 0);
+    const float* one =
+        b.valid[l] ? &patterns.xy[static_cast<size_t>(rngs[l].NextU32() >> (32 - patterns.bits)) * 2 * spp]
+                   : patterns.xy.data();
+    for (int s = 0; s < spp; ++s) {
+      pattern[static_cast<size_t>(2 * s) * kLanes + l] = one[2 * s];
+      pattern[static_cast<size_t>(2 * s + 1) * kLanes + l] = one[2 * s + 1];
+    }
+  }
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) float sx[kLanes], sy[kLanes];
+  Accum acc;
+  for (int l = 0; l < kLanes; ++l) acc.r[l] = acc.g[l] = acc.b[l] = 0.0f;
+  for (int s = 0; s < spp; ++s) {
+    const float* jx = &pattern[static_cast<size_t>(s) * 2 * kLanes];
+    const float* jy = jx + kLanes;
+    for (int l = 0; l < kLanes; ++l) {
+      sx[l] = (static_cast<float>(b.px[l]) - 0.5f) + jx[l];
+      sy[l] = (static_cast<float>(b.py[l]) - 0.5f) + jy[l];
+      stats.camera_rays += b.valid[l] ? 1 : 0;
+    }
+    FillCameraRays(sx, sy, rh);
+    Intersect(top, b.valid, rh, true);
+    ShadeSample(b.valid, rh, rngs, acc, stats);
+  }
+  const float inv_spp = 1.0f / static_cast<float>(spp);
+  for (int l = 0; l < kLanes; ++l) {
+    if (!b.valid[l]) continue;
+    const size_t pi = frame.PixelIndex(b.px[l], b.py[l]);
+    linear[3 * pi] = acc.r[l] * inv_spp;
+    linear[3 * pi + 1] = acc.g[l] * inv_spp;
+    linear[3 * pi + 2] = acc.b[l] * inv_spp;
+  }
+}
+
 void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns, float* linear,
                                    RenderedFrame& frame, long long* counts, RenderStats& tile_stats) const {
   const int ts = options.tile_size;
@@ -1000,12 +1109,10 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
   const int tx1 = std::min(width, tx0 + ts);
   const int ty1 = std::min(height, ty0 + ts);
   const int spp = scene.settings.samples_per_pixel;
-  const bool normals = scene.settings.write_normals;
   const std::uint64_t frame_seed =
       SeedFor(scene.seed, "pixel", {static_cast<std::uint64_t>(scene.frame_index)});
   // (Not needed by a geometry-only pass: no allocation there.)
   std::vector<float> pattern(options.geometry_only ? 0 : static_cast<size_t>(kLanes) * 2 * spp);
-  const float inv_fx = 1.0f / fx, inv_fy = 1.0f / fy;
   LaneRngs rngs = UnseededLaneRngs(std::make_index_sequence<kLanes>());
   RenderStats stats;  // local: no shared cache line while the tile runs
   // Visible-pixel counters, local for the same reason (neighbouring tiles'
@@ -1017,90 +1124,15 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
 
   for (int by = ty0; by < ty1; by += 4) {
     for (int bx = tx0; bx < tx1; bx += 4) {
-      alignas(64) int valid[kLanes];
-      int px[kLanes], py[kLanes];
+      PixelBlock b;
       for (int l = 0; l < kLanes; ++l) {
-        px[l] = bx + (l & 3);
-        py[l] = by + (l >> 2);
-        valid[l] = (px[l] < tx1 && py[l] < ty1) ? -1 : 0;
+        b.px[l] = bx + (l & 3);
+        b.py[l] = by + (l >> 2);
+        b.valid[l] = (b.px[l] < tx1 && b.py[l] < ty1) ? -1 : 0;
       }
-      // Pixel-centre rays: depth, ids, normals.
-      alignas(64) RTCRayHit16 rh;
-      alignas(64) float sx[kLanes], sy[kLanes];
-      for (int l = 0; l < kLanes; ++l) {
-        sx[l] = static_cast<float>(px[l]);
-        sy[l] = static_cast<float>(py[l]);
-        stats.pixel_centre_rays += valid[l] ? 1 : 0;
-      }
-      FillCameraRays(sx, sy, rh);
-      Intersect(top, valid, rh, true);
-      for (int l = 0; l < kLanes; ++l) {
-        if (!valid[l]) continue;
-        const size_t pi = frame.PixelIndex(px[l], py[l]);
-        if (rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) {
-          frame.depth[pi] = kInf;
-          frame.instance_id[pi] = 0;
-          continue;
-        }
-        const InstanceData& inst = instances[rh.hit.instID[0][l]];
-        frame.depth[pi] = rh.ray.tfar[l];
-        frame.instance_id[pi] = inst.instance_id;
-        if (inst.object_index >= 0) ++tile_counts[inst.object_index];
-        if (normals) {
-          // In the camera frame directly: the ray direction there is (x', y', 1).
-          const GeomData& g = inst.geoms[rh.hit.geomID[l]];
-          const unsigned prim = rh.hit.primID[l];
-          const std::uint32_t* idx = g.tris[prim].v;
-          const float u = rh.hit.u[l], v = rh.hit.v[l], w = 1.0f - u - v;
-          const V3f ng = Rotate(inst.cam_rotation, g.tris[prim].normal);
-          V3f n = g.normals.empty()
-                      ? ng
-                      : Rotate(inst.cam_rotation,
-                               w * g.normals[idx[0]] + u * g.normals[idx[1]] + v * g.normals[idx[2]]);
-          const float n2 = n.squaredNorm();
-          n = n2 > 1e-30f ? V3f(n * (1.0f / std::sqrt(n2))) : ng;
-          // Only the sign matters here: reciprocal focal lengths are fine.
-          const float facing = ng.x() * (sx[l] - cx) * inv_fx + ng.y() * (sy[l] - cy) * inv_fy + ng.z();
-          if (facing > 0.0f) n = -n;
-          for (int c = 0; c < 3; ++c) frame.normals[3 * pi + c] = n[c];
-        }
-      }
+      TraceBlockCentres(b, frame, tile_counts, stats);
       if (options.geometry_only) continue;
-
-      // Camera samples: each pixel's own Rng picks one multi-jittered pattern.
-      // Stored sample-major: pattern[(2 s) * 16 + l] = x, pattern[(2 s + 1) * 16 + l] = y.
-      for (int l = 0; l < kLanes; ++l) {
-        rngs[l] = Rng(valid[l] ? PixelSeed(frame_seed, px[l], py[l]) : 0);
-        const float* one =
-            valid[l] ? &patterns.xy[static_cast<size_t>(rngs[l].NextU32() >> (32 - patterns.bits)) * 2 * spp]
-                     : patterns.xy.data();
-        for (int s = 0; s < spp; ++s) {
-          pattern[static_cast<size_t>(2 * s) * kLanes + l] = one[2 * s];
-          pattern[static_cast<size_t>(2 * s + 1) * kLanes + l] = one[2 * s + 1];
-        }
-      }
-      Accum acc;
-      for (int l = 0; l < kLanes; ++l) acc.r[l] = acc.g[l] = acc.b[l] = 0.0f;
-      for (int s = 0; s < spp; ++s) {
-        const float* jx = &pattern[static_cast<size_t>(s) * 2 * kLanes];
-        const float* jy = jx + kLanes;
-        for (int l = 0; l < kLanes; ++l) {
-          sx[l] = (static_cast<float>(px[l]) - 0.5f) + jx[l];
-          sy[l] = (static_cast<float>(py[l]) - 0.5f) + jy[l];
-          stats.camera_rays += valid[l] ? 1 : 0;
-        }
-        FillCameraRays(sx, sy, rh);
-        Intersect(top, valid, rh, true);
-        ShadeSample(valid, rh, rngs, acc, stats);
-      }
-      const float inv_spp = 1.0f / static_cast<float>(spp);
-      for (int l = 0; l < kLanes; ++l) {
-        if (!valid[l]) continue;
-        const size_t pi = frame.PixelIndex(px[l], py[l]);
-        linear[3 * pi] = acc.r[l] * inv_spp;
-        linear[3 * pi + 1] = acc.g[l] * inv_spp;
-        linear[3 * pi + 2] = acc.b[l] * inv_spp;
-      }
+      ShadeBlock(b, patterns, frame_seed, pattern.data(), rngs, linear, frame, stats);
     }
   }
   tile_stats = stats;
