@@ -79,13 +79,32 @@ DeviceConfigResult ConfigureEmbreeDevice(const EmbreeDeviceOptions& options) {
   options.Check();
   DeviceState& s = State();
   std::lock_guard<std::mutex> lock(s.mutex);
+  DeviceConfigResult r;
   if (s.device != nullptr && !SameOptions(s.options, options)) {
-    return {false, "the Embree device already exists with \"" + s.options.ConfigString() +
-                       "\"; it is created once per process, configure it before the first render"};
+    r.status = DeviceConfigStatus::kAlreadyCreated;
+    r.message = "the Embree device already exists with \"" + s.options.ConfigString() +
+                "\"; it is created once per process, configure it before the first render";
+    return r;
   }
   s.options = options;
-  return {true, ""};
+  r.status = DeviceConfigStatus::kOk;
+  r.message = "ok";
+  return r;
 }
+
+std::string DeviceConfigStatusName(DeviceConfigStatus s) {
+  switch (s) {
+    case DeviceConfigStatus::kNotRun:
+      return "not_run";
+    case DeviceConfigStatus::kOk:
+      return "ok";
+    case DeviceConfigStatus::kAlreadyCreated:
+      return "already_created";
+  }
+  return "?";
+}
+
+std::string DeviceConfigResult::ToString() const { return DeviceConfigStatusName(status) + ": " + message; }
 
 EmbreeDeviceOptions CurrentEmbreeDeviceOptions() {
   DeviceState& s = State();

@@ -32,10 +32,22 @@ struct EmbreeDeviceOptions {
   std::string ConfigString() const;
 };
 
-// Outcome of ConfigureEmbreeDevice.
+enum class DeviceConfigStatus {
+  kNotRun,
+  kOk,
+  kAlreadyCreated,  // the device exists with other options (it is created once per process)
+};
+// "not_run", "ok", "already_created".
+std::string DeviceConfigStatusName(DeviceConfigStatus s);
+
+// Outcome of ConfigureEmbreeDevice (the PoseResult shape: status, message, ok(), ToString()).
 struct DeviceConfigResult {
-  bool ok = false;
-  std::string message;  // why not (empty when ok)
+  DeviceConfigStatus status = DeviceConfigStatus::kNotRun;
+  std::string message = "not run";  // "ok", or one line saying why not
+
+  bool ok() const { return status == DeviceConfigStatus::kOk; }
+  // "<status>: <message>".
+  std::string ToString() const;
 };
 
 // Sets the options the device will be created with. Succeeds if the device

@@ -157,13 +157,16 @@ TEST(InputsDeathTest, DeviceIsConfiguredOnceBeforeFirstUse) {
       {
         EmbreeDeviceOptions o;
         o.threads = 1;
-        if (!ConfigureEmbreeDevice(o).ok) std::exit(1);
+        if (!ConfigureEmbreeDevice(o).ok()) std::exit(1);
         if (EmbreeDevice() == nullptr) std::exit(2);
-        if (!ConfigureEmbreeDevice(o).ok) std::exit(3);
+        if (ConfigureEmbreeDevice(o).ToString() != "ok: ok") std::exit(3);
         o.threads = 2;
         const DeviceConfigResult r = ConfigureEmbreeDevice(o);
-        if (r.ok || r.message.find("threads=1") == std::string::npos) std::exit(4);
+        if (r.ok() || r.status != DeviceConfigStatus::kAlreadyCreated) std::exit(4);
+        if (r.message.find("threads=1") == std::string::npos) std::exit(6);
+        if (r.ToString().rfind("already_created: the Embree device already exists", 0) != 0) std::exit(7);
         if (CurrentEmbreeDeviceOptions().threads != 1) std::exit(5);
+        if (DeviceConfigResult().ok() || DeviceConfigResult().ToString() != "not_run: not run") std::exit(8);
         std::exit(0);
       },
       ::testing::ExitedWithCode(0), "");
