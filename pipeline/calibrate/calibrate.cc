@@ -91,134 +91,138 @@ int NearestPeak(const std::vector<Peak>& peaks, const std::vector<bool>& taken, 
   return best;
 }
 
-}  // namespace
+// The frame's vertex peaks per channel, and where the nearest one to a position lies.
+struct VertexPeakFinder {
+  const Heads& heads;
+  int radius = 0;
+  std::array<std::vector<Peak>, kNumVertices> peaks;
 
-CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads,
-                                const SyntheticNetworkOptions& model, const CalibrationOptions& o) {
-  const LetterboxTransform& tr = heads.transform;
-  const std::vector<ObjectTarget> targets = OracleTargets(frame, tr, o.oracle);
-  const int gw = tr.grid_width(), gh = tr.grid_height();
-  CalibrationSamples s;
-  s.frames = 1;
-  std::vector<Peak> centre_peaks;
-  FindPeaks(heads.hm, 0, heads.hm.channels() - 1, static_cast<float>(o.centre_threshold), 1000,
-            &centre_peaks);
-  std::vector<bool> taken(centre_peaks.size(), false);
-  std::array<std::vector<Peak>, kNumVertices> vertex_peaks;
-  for (int j = 0; j < kNumVertices; ++j) {
-    FindPeaks(heads.hm_hp, j, j, static_cast<float>(o.vertex_threshold), 1000,
-              &vertex_peaks[static_cast<size_t>(j)]);
-  }
-  auto vertex_at = [&](int j, const Vec2& pos, Vec2* found_pos, double* height) {
-    const auto& peaks = vertex_peaks[static_cast<size_t>(j)];
-    const int k = NearestPeak(peaks, {}, FloorVec(pos), o.vertex_radius);
+  // The peak of channel j nearest pos within the radius: its position (cell +
+  // hp_offset) and height; false if there is none.
+  bool At(int j, const Vec2& pos, Vec2* found_pos, double* height) const {
+    const auto& ps = peaks[static_cast<size_t>(j)];
+    const int k = NearestPeak(ps, {}, FloorVec(pos), radius);
     if (k < 0) return false;
-    const Peak& p = peaks[static_cast<size_t>(k)];
+    const Peak& p = ps[static_cast<size_t>(k)];
     *found_pos = Vec2(p.x + heads.hp_offset.at(0, p.y, p.x), p.y + heads.hp_offset.at(1, p.y, p.x));
     *height = p.score;
     return true;
-  };
-
-  for (const ObjectTarget& t : targets) {
-    const ObjectAnnotation& ann = frame.objects[static_cast<size_t>(t.object_index)];
-    CentreSample c;
-    const double w = t.box.Width(), h = t.box.Height();
-    c.size = std::max(w, h);
-    c.visible = std::clamp(ann.visible_fraction, 0.0, 1.0);
-    c.truncation = std::clamp(ann.truncation_fraction, 0.0, 1.0);
-    c.smallness = std::clamp(1.0 - std::sqrt(w * h) / model.small_size, 0.0, 1.0);
-    const double dx = ann.dims.x(), dz = ann.dims.z();
-    c.yaw_qualifies = std::abs(dx - dz) < model.yaw_flip_tolerance * std::max(dx, dz);
-    for (int j = 0; j < kNumVertices; ++j) {
-      const KeypointFlags& f = ann.keypoint_flags[static_cast<size_t>(j + 1)];
-      c.corner_flagged[static_cast<size_t>(j)] = f.occluded || f.self_occluded || !f.supported;
-    }
-    const Vec2 cell = FloorVec(t.center);
-    const int k = NearestPeak(centre_peaks, taken, cell, o.centre_radius);
-    if (k >= 0) {
-      taken[static_cast<size_t>(k)] = true;
-      const Peak& p = centre_peaks[static_cast<size_t>(k)];
-      c.found = true;
-      c.score = p.score;
-      c.centre_error = Vec2(p.x + heads.reg.at(0, p.y, p.x), p.y + heads.reg.at(1, p.y, p.x)) - t.center;
-      const double pw = heads.wh.at(0, p.y, p.x), ph = heads.wh.at(1, p.y, p.x);
-      if (pw > 0.0 && ph > 0.0 && w > 0.0 && h > 0.0) {
-        c.wh_valid = true;
-        c.log_wh_error = Vec2(std::log(pw / w), std::log(ph / h));
-      }
-      // Displacement, against the identity and the yaw-flipped assignment.
-      std::array<Vec2, kNumVertices> id{}, fl{};
-      double sid = 0.0, sfl = 0.0;
-      for (int j = 0; j < kNumVertices; ++j) {
-        const Vec2 d(heads.hps.at(2 * j, p.y, p.x), heads.hps.at(2 * j + 1, p.y, p.x));
-        id[static_cast<size_t>(j)] = (d - (t.displacement[static_cast<size_t>(j)] - t.hps_origin)) / c.size;
-        fl[static_cast<size_t>(j)] =
-            (d - (t.displacement[static_cast<size_t>(j ^ 5)] - t.hps_origin)) / c.size;
-        sid += id[static_cast<size_t>(j)].squaredNorm();
-        sfl += fl[static_cast<size_t>(j)].squaredNorm();
-      }
-      c.yaw_flipped = sfl < sid;
-      c.disp_error = c.yaw_flipped ? fl : id;
-      // Relative dims.
-      const double sx = heads.scale.at(0, p.y, p.x), sz = heads.scale.at(2, p.y, p.x);
-      const Vec3 rel = RelativeDims(ann.dims);
-      if (sx > 0.0 && sz > 0.0 && ann.dims.minCoeff() > 0.0) {
-        c.dims_valid = true;
-        c.dims_log_error = Vec2(std::log(sx / rel.x()), std::log(sz / rel.z()));
-        const double dmax = ann.dims.maxCoeff();
-        for (int a = 0; a < 3; ++a)
-          c.dims_thin[a] = std::min(4.0, std::pow(dmax / ann.dims[a], model.dims_thin_power));
-      }
-    }
-    // Vertex heatmaps (flipped objects: only which assignment the peaks follow).
-    for (int j = 0; j < kNumVertices; ++j) {
-      const size_t js = static_cast<size_t>(j);
-      const VertexTarget& v = t.vertices[js];
-      if (c.yaw_flipped) {
-        const VertexTarget& other = t.vertices[static_cast<size_t>(j ^ 5)];
-        Vec2 pos;
-        double height = 0.0;
-        const bool near_own = v.has_peak && vertex_at(j, v.position, &pos, &height);
-        const bool near_flip = other.has_peak && vertex_at(j, other.position, &pos, &height);
-        c.heatmap_flip_votes += (near_flip ? 1 : 0) - (near_own ? 1 : 0);
-        continue;
-      }
-      if (v.has_peak) {
-        const KeypointFlags& f = ann.keypoint_flags[js + 1];
-        VertexSample vs;
-        vs.occluded = f.occluded;
-        vs.self_occluded = f.self_occluded;
-        vs.unsupported = !f.supported;
-        Vec2 pos;
-        vs.found = vertex_at(j, v.position, &pos, &vs.height);
-        if (vs.found) vs.error = pos - v.position;
-        s.vertices.push_back(vs);
-      } else if (!t.vertex_in_image[js] && t.vertex_in_grid[js]) {
-        Vec2 pos;
-        double height = 0.0;
-        s.outside.push_back(vertex_at(j, v.position, &pos, &height));
-      }
-    }
-    s.centres.push_back(c);
   }
+};
 
-  // Vertex peaks near no corner of their channel (spurious peaks Heatmap may pick).
+// The object's sample before its centre peak is looked at: size, visibility,
+// truncation, smallness, yaw qualification and corner flags.
+CentreSample CentreShape(const ObjectTarget& t, const ObjectAnnotation& ann,
+                         const SyntheticNetworkOptions& model) {
+  CentreSample c;
+  const double w = t.box.Width(), h = t.box.Height();
+  c.size = std::max(w, h);
+  c.visible = std::clamp(ann.visible_fraction, 0.0, 1.0);
+  c.truncation = std::clamp(ann.truncation_fraction, 0.0, 1.0);
+  c.smallness = std::clamp(1.0 - std::sqrt(w * h) / model.small_size, 0.0, 1.0);
+  const double dx = ann.dims.x(), dz = ann.dims.z();
+  c.yaw_qualifies = std::abs(dx - dz) < model.yaw_flip_tolerance * std::max(dx, dz);
   for (int j = 0; j < kNumVertices; ++j) {
-    for (const Peak& p : vertex_peaks[static_cast<size_t>(j)]) {
-      ++s.vertex_peaks;
+    const KeypointFlags& f = ann.keypoint_flags[static_cast<size_t>(j + 1)];
+    c.corner_flagged[static_cast<size_t>(j)] = f.occluded || f.self_occluded || !f.supported;
+  }
+  return c;
+}
+
+// The errors of the heads at the object's centre peak p: centre, box size,
+// displacement (against the nearer of the identity and the yaw-flipped
+// assignment) and relative dims.
+void MeasureCentrePeak(const Peak& p, const ObjectTarget& t, const ObjectAnnotation& ann, const Heads& heads,
+                       const SyntheticNetworkOptions& model, CentreSample* c) {
+  const double w = t.box.Width(), h = t.box.Height();
+  c->found = true;
+  c->score = p.score;
+  c->centre_error = Vec2(p.x + heads.reg.at(0, p.y, p.x), p.y + heads.reg.at(1, p.y, p.x)) - t.center;
+  const double pw = heads.wh.at(0, p.y, p.x), ph = heads.wh.at(1, p.y, p.x);
+  if (pw > 0.0 && ph > 0.0 && w > 0.0 && h > 0.0) {
+    c->wh_valid = true;
+    c->log_wh_error = Vec2(std::log(pw / w), std::log(ph / h));
+  }
+  // Displacement, against the identity and the yaw-flipped assignment.
+  std::array<Vec2, kNumVertices> id{}, fl{};
+  double sid = 0.0, sfl = 0.0;
+  for (int j = 0; j < kNumVertices; ++j) {
+    const Vec2 d(heads.hps.at(2 * j, p.y, p.x), heads.hps.at(2 * j + 1, p.y, p.x));
+    id[static_cast<size_t>(j)] = (d - (t.displacement[static_cast<size_t>(j)] - t.hps_origin)) / c->size;
+    fl[static_cast<size_t>(j)] = (d - (t.displacement[static_cast<size_t>(j ^ 5)] - t.hps_origin)) / c->size;
+    sid += id[static_cast<size_t>(j)].squaredNorm();
+    sfl += fl[static_cast<size_t>(j)].squaredNorm();
+  }
+  c->yaw_flipped = sfl < sid;
+  c->disp_error = c->yaw_flipped ? fl : id;
+  // Relative dims.
+  const double sx = heads.scale.at(0, p.y, p.x), sz = heads.scale.at(2, p.y, p.x);
+  const Vec3 rel = RelativeDims(ann.dims);
+  if (sx > 0.0 && sz > 0.0 && ann.dims.minCoeff() > 0.0) {
+    c->dims_valid = true;
+    c->dims_log_error = Vec2(std::log(sx / rel.x()), std::log(sz / rel.z()));
+    const double dmax = ann.dims.maxCoeff();
+    for (int a = 0; a < 3; ++a)
+      c->dims_thin[a] = std::min(4.0, std::pow(dmax / ann.dims[a], model.dims_thin_power));
+  }
+}
+
+// The object's vertex peaks (flipped objects: only which assignment the peaks follow).
+void MeasureVertices(const ObjectTarget& t, const ObjectAnnotation& ann, const VertexPeakFinder& finder,
+                     CentreSample* c, CalibrationSamples* s) {
+  for (int j = 0; j < kNumVertices; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    const VertexTarget& v = t.vertices[js];
+    if (c->yaw_flipped) {
+      const VertexTarget& other = t.vertices[static_cast<size_t>(j ^ 5)];
+      Vec2 pos;
+      double height = 0.0;
+      const bool near_own = v.has_peak && finder.At(j, v.position, &pos, &height);
+      const bool near_flip = other.has_peak && finder.At(j, other.position, &pos, &height);
+      c->heatmap_flip_votes += (near_flip ? 1 : 0) - (near_own ? 1 : 0);
+      continue;
+    }
+    if (v.has_peak) {
+      const KeypointFlags& f = ann.keypoint_flags[js + 1];
+      VertexSample vs;
+      vs.occluded = f.occluded;
+      vs.self_occluded = f.self_occluded;
+      vs.unsupported = !f.supported;
+      Vec2 pos;
+      vs.found = finder.At(j, v.position, &pos, &vs.height);
+      if (vs.found) vs.error = pos - v.position;
+      s->vertices.push_back(vs);
+    } else if (!t.vertex_in_image[js] && t.vertex_in_grid[js]) {
+      Vec2 pos;
+      double height = 0.0;
+      s->outside.push_back(finder.At(j, v.position, &pos, &height));
+    }
+  }
+}
+
+// Vertex peaks near no corner of their channel (spurious peaks Heatmap may pick).
+void CountFreeVertexPeaks(const VertexPeakFinder& finder, const std::vector<ObjectTarget>& targets,
+                          CalibrationSamples* s) {
+  const int radius = finder.radius;
+  for (int j = 0; j < kNumVertices; ++j) {
+    for (const Peak& p : finder.peaks[static_cast<size_t>(j)]) {
+      ++s->vertex_peaks;
       bool near = false;
       for (const ObjectTarget& t : targets) {
         for (int k : {j, j ^ 5}) {
           const Vec2 c = FloorVec(t.vertices[static_cast<size_t>(k)].position);
-          near =
-              near || (std::abs(p.x - c.x()) <= o.vertex_radius && std::abs(p.y - c.y()) <= o.vertex_radius);
+          near = near || (std::abs(p.x - c.x()) <= radius && std::abs(p.y - c.y()) <= radius);
         }
       }
-      s.vertex_peaks_free += near ? 0 : 1;
+      s->vertex_peaks_free += near ? 0 : 1;
     }
   }
+}
 
-  // False positives: peaks no object took.
+// False positives: centre peaks no object took, their heights, and how many lie
+// within 1.5 sizes of an object (against the area those cells cover).
+void CountFalsePositives(const std::vector<Peak>& centre_peaks, const std::vector<bool>& taken,
+                         const std::vector<ObjectTarget>& targets, int gw, int gh, CalibrationSamples* s) {
   int fps = 0;
   std::vector<bool> near_cell(static_cast<size_t>(gw) * static_cast<size_t>(gh), false);
   for (const ObjectTarget& t : targets) {
@@ -235,14 +239,19 @@ CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads
   for (size_t i = 0; i < centre_peaks.size(); ++i) {
     if (taken[i]) continue;
     ++fps;
-    s.fp_scores.push_back(centre_peaks[i].score);
-    if (near_cell[static_cast<size_t>(centre_peaks[i].y) * gw + centre_peaks[i].x]) ++s.fp_near;
-    s.near_area_sum += near_area;
+    s->fp_scores.push_back(centre_peaks[i].score);
+    if (near_cell[static_cast<size_t>(centre_peaks[i].y) * gw + centre_peaks[i].x]) ++s->fp_near;
+    s->near_area_sum += near_area;
   }
-  s.fp_per_frame.push_back(fps);
+  s->fp_per_frame.push_back(fps);
+}
 
-  // Background: cells outside every target box dilated by 3 cells.
-  std::vector<bool> object_cell(near_cell.size(), false);
+// Background: cells outside every target box dilated by 3 cells (and away from
+// the false-positive peaks).
+void MeasureBackground(const Heads& heads, const std::vector<Peak>& centre_peaks,
+                       const std::vector<bool>& taken, const std::vector<ObjectTarget>& targets, int gw,
+                       int gh, CalibrationSamples* s) {
+  std::vector<bool> object_cell(static_cast<size_t>(gw) * static_cast<size_t>(gh), false);
   for (const ObjectTarget& t : targets) {
     const int x0 = std::max(0, static_cast<int>(std::floor(t.box.x_min)) - 3);
     const int x1 = std::min(gw - 1, static_cast<int>(std::ceil(t.box.x_max)) + 3);
@@ -263,14 +272,48 @@ CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads
   for (size_t cidx = 0; cidx < object_cell.size(); ++cidx) {
     if (object_cell[cidx]) continue;
     for (int ch = 0; ch < heads.hm.channels(); ++ch) {
-      s.bg_hm_sum += heads.hm.channel(ch)[cidx];
-      ++s.bg_hm_cells;
+      s->bg_hm_sum += heads.hm.channel(ch)[cidx];
+      ++s->bg_hm_cells;
     }
     for (int ch = 0; ch < heads.hm_hp.channels(); ++ch) {
-      s.bg_hm_hp_sum += heads.hm_hp.channel(ch)[cidx];
-      ++s.bg_hm_hp_cells;
+      s->bg_hm_hp_sum += heads.hm_hp.channel(ch)[cidx];
+      ++s->bg_hm_hp_cells;
     }
   }
+}
+
+}  // namespace
+
+CalibrationSamples MeasureFrame(const FrameAnnotation& frame, const Heads& heads,
+                                const SyntheticNetworkOptions& model, const CalibrationOptions& o) {
+  const LetterboxTransform& tr = heads.transform;
+  const std::vector<ObjectTarget> targets = OracleTargets(frame, tr, o.oracle);
+  const int gw = tr.grid_width(), gh = tr.grid_height();
+  CalibrationSamples s;
+  s.frames = 1;
+  std::vector<Peak> centre_peaks;
+  FindPeaks(heads.hm, 0, heads.hm.channels() - 1, static_cast<float>(o.centre_threshold), 1000,
+            &centre_peaks);
+  std::vector<bool> taken(centre_peaks.size(), false);
+  VertexPeakFinder finder{heads, o.vertex_radius, {}};
+  for (int j = 0; j < kNumVertices; ++j) {
+    FindPeaks(heads.hm_hp, j, j, static_cast<float>(o.vertex_threshold), 1000,
+              &finder.peaks[static_cast<size_t>(j)]);
+  }
+  for (const ObjectTarget& t : targets) {
+    const ObjectAnnotation& ann = frame.objects[static_cast<size_t>(t.object_index)];
+    CentreSample c = CentreShape(t, ann, model);
+    const int k = NearestPeak(centre_peaks, taken, FloorVec(t.center), o.centre_radius);
+    if (k >= 0) {
+      taken[static_cast<size_t>(k)] = true;
+      MeasureCentrePeak(centre_peaks[static_cast<size_t>(k)], t, ann, heads, model, &c);
+    }
+    MeasureVertices(t, ann, finder, &c, &s);
+    s.centres.push_back(c);
+  }
+  CountFreeVertexPeaks(finder, targets, &s);
+  CountFalsePositives(centre_peaks, taken, targets, gw, gh, &s);
+  MeasureBackground(heads, centre_peaks, taken, targets, gw, gh, &s);
   return s;
 }
 
@@ -489,15 +532,13 @@ ProductFit FitProductModel(const std::vector<std::vector<double>>& x, const std:
 
 std::string Count(long long n, const char* what) { return "n = " + std::to_string(n) + " " + what; }
 
-}  // namespace
-
-CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOptions& base,
-                          double vertex_threshold) {
-  CalibrationFit fit;
-  fit.options = base;
+// The parameters FitSamples has fitted so far, by name.
+struct FittedSet {
   std::map<std::string, FittedParameter> got;
-  auto set = [&](const std::string& name, double value, double se, long long n, const std::string& method,
-                 const std::string& note = "") {
+
+  // Records a measured parameter (clamped to its range, noted if it was).
+  void Set(const std::string& name, double value, double se, long long n, const std::string& method,
+           const std::string& note = "") {
     const auto [lo, hi] = SyntheticParameterRange(name);
     FittedParameter p;
     p.name = name;
@@ -510,282 +551,330 @@ CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOpt
     if (value < lo || value > hi)
       p.note += (p.note.empty() ? "" : "; ") + std::string("clamped to the range");
     got[name] = p;
-  };
+  }
+};
 
-  // Centre misses: product-model MLE on (1, 1 - v, trunc, smallness).
-  {
-    std::vector<std::vector<double>> x;
-    std::vector<bool> miss;
-    for (const auto& c : s.centres) {
-      x.push_back({1.0, 1.0 - c.visible, c.truncation, c.smallness});
-      miss.push_back(!c.found);
+// Centre misses: product-model MLE on (1, 1 - v, trunc, smallness).
+void FitCentreMisses(const CalibrationSamples& s, FittedSet* fits) {
+  std::vector<std::vector<double>> x;
+  std::vector<bool> miss;
+  for (const auto& c : s.centres) {
+    x.push_back({1.0, 1.0 - c.visible, c.truncation, c.smallness});
+    miss.push_back(!c.found);
+  }
+  const ProductFit f = FitProductModel(x, miss, 4);
+  const char* names[4] = {"miss_base", "miss_occluded", "miss_truncated", "miss_small"};
+  const char* what[4] = {"objects", "objects with v < 1", "truncated objects", "small objects"};
+  for (int k = 0; k < 4; ++k) {
+    if (f.n[static_cast<size_t>(k)] >= 5) {
+      fits->Set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)],
+                f.n[static_cast<size_t>(k)],
+                "Bernoulli MLE of the miss formula (" + Count(f.n[static_cast<size_t>(k)], what[k]) + ")");
     }
-    const ProductFit f = FitProductModel(x, miss, 4);
-    const char* names[4] = {"miss_base", "miss_occluded", "miss_truncated", "miss_small"};
-    const char* what[4] = {"objects", "objects with v < 1", "truncated objects", "small objects"};
-    for (int k = 0; k < 4; ++k) {
-      if (f.n[static_cast<size_t>(k)] >= 5) {
-        set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)],
-            f.n[static_cast<size_t>(k)],
-            "Bernoulli MLE of the miss formula (" + Count(f.n[static_cast<size_t>(k)], what[k]) + ")");
+  }
+}
+
+// Confidence: least squares of the found peaks' height on (1, 1 - v).
+void FitConfidence(const CalibrationSamples& s, FittedSet* fits) {
+  std::vector<const CentreSample*> found;
+  for (const auto& c : s.centres) {
+    if (c.found) found.push_back(&c);
+  }
+  const long long n = static_cast<long long>(found.size());
+  long long occluded = 0;
+  for (const auto* c : found) occluded += (1.0 - c->visible) > 0.05 ? 1 : 0;
+  if (n >= 5) {
+    const bool with_occ = occluded >= 5;
+    const int p = with_occ ? 2 : 1;
+    Eigen::MatrixXd X(n, p);
+    Eigen::VectorXd y(n);
+    for (long long i = 0; i < n; ++i) {
+      X(i, 0) = 1.0;
+      if (with_occ) X(i, 1) = -(1.0 - found[static_cast<size_t>(i)]->visible);
+      y(i) = found[static_cast<size_t>(i)]->score;
+    }
+    const Eigen::MatrixXd XtX = X.transpose() * X;
+    const Eigen::VectorXd beta = XtX.ldlt().solve(X.transpose() * y);
+    const Eigen::VectorXd r = y - X * beta;
+    const double dof = static_cast<double>(std::max<long long>(1, n - p));
+    const double sigma = std::sqrt(r.squaredNorm() / dof);
+    const Eigen::MatrixXd cov = sigma * sigma * XtX.inverse();
+    std::vector<double> resid(r.data(), r.data() + r.size());
+    const double sigma_se = Rms(resid).se;  // without assuming normal residuals
+    fits->Set(
+        "score_mean", beta(0), std::sqrt(cov(0, 0)), n,
+        "least squares of the found centre peaks' height on (1, 1 - v) (" + Count(n, "found objects") + ")");
+    if (with_occ) {
+      fits->Set("score_occluded", beta(1), std::sqrt(cov(1, 1)), occluded,
+                "least squares, slope on 1 - v (" + Count(occluded, "found objects with v < 0.95") + ")");
+    }
+    fits->Set("score_sigma", sigma, sigma_se, n, "residual standard deviation of that fit");
+  }
+}
+
+// Centre position and box size.
+void FitCentreAndBox(const CalibrationSamples& s, FittedSet* fits) {
+  std::vector<double> ce, wh;
+  for (const auto& c : s.centres) {
+    if (!c.found) continue;
+    ce.push_back(c.centre_error.x());
+    ce.push_back(c.centre_error.y());
+    if (c.wh_valid) {
+      wh.push_back(c.log_wh_error.x());
+      wh.push_back(c.log_wh_error.y());
+    }
+  }
+  if (ce.size() >= 10) {
+    const MeanSe m = RobustSigma(ce, 2);
+    fits->Set("center_sigma", m.mean, m.se, m.n / 2,
+              "median |decoded centre error| / 0.6745 per axis (robust normal sigma; bootstrap se)");
+  }
+  if (wh.size() >= 10) {
+    const MeanSe m = Rms(wh, 2);
+    fits->Set("wh_sigma", m.mean, m.se, m.n / 2, "RMS of log(predicted / true wh) per axis");
+  }
+}
+
+// Displacement.
+void FitDisplacement(const CalibrationSamples& s, FittedSet* fits) {
+  std::vector<double> d;
+  for (const auto& c : s.centres) {
+    if (!c.found) continue;
+    for (const Vec2& e : c.disp_error) {
+      d.push_back(e.x());
+      d.push_back(e.y());
+    }
+  }
+  if (d.size() >= 16 * 5) {
+    const MeanSe m = RobustSigma(d, 16);
+    fits->Set("disp_sigma", m.mean, m.se, m.n / 16,
+              "median |hps at the found peak - exact offset| / size / 0.6745 per axis and keypoint (robust "
+              "normal sigma, "
+              "nearer of the two yaw assignments; bootstrap se over objects)");
+  }
+}
+
+// Vertex heatmaps: the missing-peak product model on the corner flags, and the
+// peak position error.
+void FitVertexMisses(const CalibrationSamples& s, FittedSet* fits) {
+  std::vector<std::vector<double>> x;
+  std::vector<bool> miss;
+  std::vector<double> err;
+  for (const auto& v : s.vertices) {
+    x.push_back({1.0, v.occluded ? 1.0 : 0.0, v.self_occluded ? 1.0 : 0.0, v.unsupported ? 1.0 : 0.0});
+    miss.push_back(!v.found);
+    if (!v.found) continue;
+    err.push_back(v.error.x());
+    err.push_back(v.error.y());
+  }
+  // A flag every corner has cannot be told apart from the base rate: it is
+  // left out of the fit (0, the base rate takes it).
+  const long long nv = static_cast<long long>(x.size());
+  std::vector<bool> confounded(4, false);
+  {
+    std::vector<long long> count(4, 0);
+    for (const auto& xi : x) {
+      for (int k = 1; k < 4; ++k) count[static_cast<size_t>(k)] += xi[static_cast<size_t>(k)] > 0.0 ? 1 : 0;
+    }
+    for (int k = 1; k < 4; ++k) {
+      if (count[static_cast<size_t>(k)] == nv && nv > 0) {
+        confounded[static_cast<size_t>(k)] = true;
+        for (auto& xi : x) xi[static_cast<size_t>(k)] = 0.0;
       }
     }
   }
-  // Confidence: least squares of the found peaks' height on (1, 1 - v).
-  {
-    std::vector<const CentreSample*> found;
-    for (const auto& c : s.centres) {
-      if (c.found) found.push_back(&c);
+  const ProductFit f = FitProductModel(x, miss, 4);
+  const char* names[4] = {"missing_base", "missing_occluded", "missing_self_occluded", "missing_unsupported"};
+  const char* what[4] = {"corners with a target", "occluded corners", "self-occluded corners",
+                         "unsupported corners"};
+  for (int k = 0; k < 4; ++k) {
+    if (confounded[static_cast<size_t>(k)]) {
+      fits->Set(names[k], 0.0, 0.0, nv, "not separable from missing_base",
+                std::string("every corner is ") +
+                    (k == 3   ? "unsupported"
+                     : k == 2 ? "self-occluded"
+                              : "occluded") +
+                    ": set to 0, missing_base holds its rate");
+      fits->got[names[k]].measured = false;
+      continue;
     }
-    const long long n = static_cast<long long>(found.size());
-    long long occluded = 0;
-    for (const auto* c : found) occluded += (1.0 - c->visible) > 0.05 ? 1 : 0;
-    if (n >= 5) {
-      const bool with_occ = occluded >= 5;
-      const int p = with_occ ? 2 : 1;
-      Eigen::MatrixXd X(n, p);
-      Eigen::VectorXd y(n);
-      for (long long i = 0; i < n; ++i) {
-        X(i, 0) = 1.0;
-        if (with_occ) X(i, 1) = -(1.0 - found[static_cast<size_t>(i)]->visible);
-        y(i) = found[static_cast<size_t>(i)]->score;
-      }
-      const Eigen::MatrixXd XtX = X.transpose() * X;
-      const Eigen::VectorXd beta = XtX.ldlt().solve(X.transpose() * y);
-      const Eigen::VectorXd r = y - X * beta;
-      const double dof = static_cast<double>(std::max<long long>(1, n - p));
-      const double sigma = std::sqrt(r.squaredNorm() / dof);
-      const Eigen::MatrixXd cov = sigma * sigma * XtX.inverse();
-      std::vector<double> resid(r.data(), r.data() + r.size());
-      const double sigma_se = Rms(resid).se;  // without assuming normal residuals
-      set("score_mean", beta(0), std::sqrt(cov(0, 0)), n,
-          "least squares of the found centre peaks' height on (1, 1 - v) (" + Count(n, "found objects") +
-              ")");
-      if (with_occ) {
-        set("score_occluded", beta(1), std::sqrt(cov(1, 1)), occluded,
-            "least squares, slope on 1 - v (" + Count(occluded, "found objects with v < 0.95") + ")");
-      }
-      set("score_sigma", sigma, sigma_se, n, "residual standard deviation of that fit");
+    if (f.n[static_cast<size_t>(k)] >= 5) {
+      fits->Set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)],
+                f.n[static_cast<size_t>(k)],
+                "Bernoulli MLE of the keep formula (" + Count(f.n[static_cast<size_t>(k)], what[k]) + ")");
     }
   }
-  // Centre position and box size.
-  {
-    std::vector<double> ce, wh;
-    for (const auto& c : s.centres) {
-      if (!c.found) continue;
-      ce.push_back(c.centre_error.x());
-      ce.push_back(c.centre_error.y());
-      if (c.wh_valid) {
-        wh.push_back(c.log_wh_error.x());
-        wh.push_back(c.log_wh_error.y());
-      }
+  if (err.size() >= 10) {
+    const MeanSe m = RobustSigma(err, 2);
+    fits->Set(
+        "vertex_sigma", m.mean, m.se, m.n / 2,
+        "median |found vertex peak position (cell + hp_offset) - corner| / 0.6745 per axis (robust normal "
+        "sigma)");
+  }
+}
+
+// Vertex heatmaps: the heights of the found peaks.
+void FitVertexHeights(const CalibrationSamples& s, const SyntheticNetworkOptions& base,
+                      double vertex_threshold, FittedSet* fits) {
+  std::vector<double> unflagged_h, flagged_h;
+  for (const auto& v : s.vertices) {
+    if (!v.found) continue;
+    const bool flagged = v.occluded || v.self_occluded || v.unsupported;
+    (flagged ? flagged_h : unflagged_h).push_back(v.height);
+  }
+  // Heights of the found peaks, by moments. Peaks below the threshold count
+  // as missing here and in the simulation alike, so the correction rounds
+  // (Calibrate) absorb the truncation.
+  (void)vertex_threshold;
+  const MeanSe u = Moments(unflagged_h);
+  const MeanSe fl = Moments(flagged_h);
+  auto deviations = [](const std::vector<double>& h, double mean, double scale) {
+    std::vector<double> dev;
+    for (double v : h) dev.push_back((v - mean) / scale);
+    return dev;
+  };
+  if (u.n >= 5) {
+    fits->Set("vertex_score_mean", u.mean, u.se, u.n, "mean height of the found unflagged vertex peaks");
+    fits->Set("vertex_score_sigma", u.sd, Rms(deviations(unflagged_h, u.mean, 1.0)).se, u.n,
+              "their standard deviation");
+    if (fl.n >= 5 && u.mean > 0.0) {
+      const double ratio = fl.mean / u.mean;
+      const double se =
+          ratio * std::sqrt(std::pow(fl.se / std::max(1e-12, fl.mean), 2) + std::pow(u.se / u.mean, 2));
+      fits->Set("weak_factor", ratio, se, fl.n,
+                "mean height of found flagged peaks / mean height of unflagged ones");
     }
-    if (ce.size() >= 10) {
-      const MeanSe m = RobustSigma(ce, 2);
-      set("center_sigma", m.mean, m.se, m.n / 2,
-          "median |decoded centre error| / 0.6745 per axis (robust normal sigma; bootstrap se)");
-    }
-    if (wh.size() >= 10) {
-      const MeanSe m = Rms(wh, 2);
-      set("wh_sigma", m.mean, m.se, m.n / 2, "RMS of log(predicted / true wh) per axis");
+  } else if (fl.n >= 5) {
+    // Only flagged corners (every cuboid corner of a round object is unsupported):
+    // height = vertex_score_mean * weak_factor cannot be split; weak_factor keeps
+    // the base value (1 if that would need a mean above 1).
+    const double wf = fl.mean / std::max(1e-9, base.weak_factor) <= 1.0 ? base.weak_factor : 1.0;
+    const std::string note = "no unflagged corners: weak_factor fixed at " + std::to_string(wf).substr(0, 4);
+    fits->Set("vertex_score_mean", fl.mean / wf, fl.se / wf, fl.n,
+              "mean height of the found flagged vertex peaks / weak_factor", note);
+    fits->Set("vertex_score_sigma", fl.sd / wf, Rms(deviations(flagged_h, fl.mean, wf)).se, fl.n,
+              "their standard deviation / weak_factor", note);
+  }
+}
+
+// Vertex heatmaps: peaks of the corners outside the image (inside the grid).
+void FitOutsidePeaks(const CalibrationSamples& s, FittedSet* fits) {
+  long long out_found = 0;
+  for (bool b : s.outside) out_found += b ? 1 : 0;
+  const long long n_out = static_cast<long long>(s.outside.size());
+  if (n_out >= 5) {
+    const double p = static_cast<double>(out_found) / static_cast<double>(n_out);
+    fits->Set("outside_peak", p, std::sqrt(std::max(p * (1 - p), 1.0 / n_out) / static_cast<double>(n_out)),
+              n_out, "fraction of corners outside the image (inside the grid) with a vertex peak (binomial)");
+  }
+}
+
+// Relative dims: (e_x, e_z) ~ N(0, sigma^2 C), C = [[mx^2+my^2, my^2], [my^2, mz^2+my^2]].
+void FitDims(const CalibrationSamples& s, FittedSet* fits) {
+  double q = 0.0;
+  long long n = 0;
+  for (const auto& c : s.centres) {
+    if (!c.found || !c.dims_valid) continue;
+    const double mx = c.dims_thin.x(), my = c.dims_thin.y(), mz = c.dims_thin.z();
+    Eigen::Matrix2d C;
+    C << mx * mx + my * my, my * my, my * my, mz * mz + my * my;
+    const Eigen::Vector2d e(c.dims_log_error.x(), c.dims_log_error.y());
+    q += e.dot(C.inverse() * e);
+    ++n;
+  }
+  if (n >= 5) {
+    const double sigma = std::sqrt(q / (2.0 * static_cast<double>(n)));
+    fits->Set("dims_sigma", sigma, sigma / std::sqrt(4.0 * static_cast<double>(n)), n,
+              "MLE of the dims log-error scale with the model's thin-axis factors (dims_thin_power fixed)");
+  }
+}
+
+// Yaw flips.
+void FitYawFlips(const CalibrationSamples& s, FittedSet* fits) {
+  long long q = 0, flipped = 0, hm_flipped = 0;
+  for (const auto& c : s.centres) {
+    if (!c.found || !c.yaw_qualifies) continue;
+    ++q;
+    if (c.yaw_flipped) {
+      ++flipped;
+      hm_flipped += c.heatmap_flip_votes > 0 ? 1 : 0;
     }
   }
-  // Displacement.
-  {
-    std::vector<double> d;
-    for (const auto& c : s.centres) {
-      if (!c.found) continue;
-      for (const Vec2& e : c.disp_error) {
-        d.push_back(e.x());
-        d.push_back(e.y());
-      }
-    }
-    if (d.size() >= 16 * 5) {
-      const MeanSe m = RobustSigma(d, 16);
-      set("disp_sigma", m.mean, m.se, m.n / 16,
-          "median |hps at the found peak - exact offset| / size / 0.6745 per axis and keypoint (robust "
-          "normal sigma, "
-          "nearer of the two yaw assignments; bootstrap se over objects)");
+  if (q >= 5) {
+    const double p = static_cast<double>(flipped) / static_cast<double>(q);
+    fits->Set("yaw_flip", p, std::sqrt(std::max(p * (1 - p), 1.0 / q) / static_cast<double>(q)), q,
+              "fraction of found near-square objects whose displacement set is nearer the 180-degree-flipped "
+              "one");
+    if (flipped >= 5) {
+      const double ph = static_cast<double>(hm_flipped) / static_cast<double>(flipped);
+      fits->Set("yaw_flip_heatmap", ph,
+                std::sqrt(std::max(ph * (1 - ph), 1.0 / flipped) / static_cast<double>(flipped)), flipped,
+                "fraction of those whose vertex peaks follow the flipped corners");
     }
   }
-  // Vertex heatmaps.
-  {
-    std::vector<std::vector<double>> x;
-    std::vector<bool> miss;
-    std::vector<double> err, unflagged_h, flagged_h;
-    for (const auto& v : s.vertices) {
-      x.push_back({1.0, v.occluded ? 1.0 : 0.0, v.self_occluded ? 1.0 : 0.0, v.unsupported ? 1.0 : 0.0});
-      miss.push_back(!v.found);
-      if (!v.found) continue;
-      err.push_back(v.error.x());
-      err.push_back(v.error.y());
-      const bool flagged = v.occluded || v.self_occluded || v.unsupported;
-      (flagged ? flagged_h : unflagged_h).push_back(v.height);
-    }
-    // A flag every corner has cannot be told apart from the base rate: it is
-    // left out of the fit (0, the base rate takes it).
-    const long long nv = static_cast<long long>(x.size());
-    std::vector<bool> confounded(4, false);
-    {
-      std::vector<long long> count(4, 0);
-      for (const auto& xi : x) {
-        for (int k = 1; k < 4; ++k) count[static_cast<size_t>(k)] += xi[static_cast<size_t>(k)] > 0.0 ? 1 : 0;
-      }
-      for (int k = 1; k < 4; ++k) {
-        if (count[static_cast<size_t>(k)] == nv && nv > 0) {
-          confounded[static_cast<size_t>(k)] = true;
-          for (auto& xi : x) xi[static_cast<size_t>(k)] = 0.0;
-        }
-      }
-    }
-    const ProductFit f = FitProductModel(x, miss, 4);
-    const char* names[4] = {"missing_base", "missing_occluded", "missing_self_occluded",
-                            "missing_unsupported"};
-    const char* what[4] = {"corners with a target", "occluded corners", "self-occluded corners",
-                           "unsupported corners"};
-    for (int k = 0; k < 4; ++k) {
-      if (confounded[static_cast<size_t>(k)]) {
-        set(names[k], 0.0, 0.0, nv, "not separable from missing_base",
-            std::string("every corner is ") +
-                (k == 3   ? "unsupported"
-                 : k == 2 ? "self-occluded"
-                          : "occluded") +
-                ": set to 0, missing_base holds its rate");
-        got[names[k]].measured = false;
-        continue;
-      }
-      if (f.n[static_cast<size_t>(k)] >= 5) {
-        set(names[k], f.theta[static_cast<size_t>(k)], f.se[static_cast<size_t>(k)],
-            f.n[static_cast<size_t>(k)],
-            "Bernoulli MLE of the keep formula (" + Count(f.n[static_cast<size_t>(k)], what[k]) + ")");
-      }
-    }
-    if (err.size() >= 10) {
-      const MeanSe m = RobustSigma(err, 2);
-      set("vertex_sigma", m.mean, m.se, m.n / 2,
-          "median |found vertex peak position (cell + hp_offset) - corner| / 0.6745 per axis (robust normal "
-          "sigma)");
-    }
-    // Heights of the found peaks, by moments. Peaks below the threshold count
-    // as missing here and in the simulation alike, so the correction rounds
-    // (Calibrate) absorb the truncation.
-    (void)vertex_threshold;
-    const MeanSe u = Moments(unflagged_h);
-    const MeanSe fl = Moments(flagged_h);
-    auto deviations = [](const std::vector<double>& h, double mean, double scale) {
-      std::vector<double> dev;
-      for (double v : h) dev.push_back((v - mean) / scale);
-      return dev;
-    };
-    if (u.n >= 5) {
-      set("vertex_score_mean", u.mean, u.se, u.n, "mean height of the found unflagged vertex peaks");
-      set("vertex_score_sigma", u.sd, Rms(deviations(unflagged_h, u.mean, 1.0)).se, u.n,
-          "their standard deviation");
-      if (fl.n >= 5 && u.mean > 0.0) {
-        const double ratio = fl.mean / u.mean;
-        const double se =
-            ratio * std::sqrt(std::pow(fl.se / std::max(1e-12, fl.mean), 2) + std::pow(u.se / u.mean, 2));
-        set("weak_factor", ratio, se, fl.n,
-            "mean height of found flagged peaks / mean height of unflagged ones");
-      }
-    } else if (fl.n >= 5) {
-      // Only flagged corners (every cuboid corner of a round object is unsupported):
-      // height = vertex_score_mean * weak_factor cannot be split; weak_factor keeps
-      // the base value (1 if that would need a mean above 1).
-      const double wf = fl.mean / std::max(1e-9, base.weak_factor) <= 1.0 ? base.weak_factor : 1.0;
-      const std::string note =
-          "no unflagged corners: weak_factor fixed at " + std::to_string(wf).substr(0, 4);
-      set("vertex_score_mean", fl.mean / wf, fl.se / wf, fl.n,
-          "mean height of the found flagged vertex peaks / weak_factor", note);
-      set("vertex_score_sigma", fl.sd / wf, Rms(deviations(flagged_h, fl.mean, wf)).se, fl.n,
-          "their standard deviation / weak_factor", note);
-    }
-    long long out_found = 0;
-    for (bool b : s.outside) out_found += b ? 1 : 0;
-    const long long n_out = static_cast<long long>(s.outside.size());
-    if (n_out >= 5) {
-      const double p = static_cast<double>(out_found) / static_cast<double>(n_out);
-      set("outside_peak", p, std::sqrt(std::max(p * (1 - p), 1.0 / n_out) / static_cast<double>(n_out)),
-          n_out, "fraction of corners outside the image (inside the grid) with a vertex peak (binomial)");
-    }
-  }
-  // Relative dims: (e_x, e_z) ~ N(0, sigma^2 C), C = [[mx^2+my^2, my^2], [my^2, mz^2+my^2]].
-  {
-    double q = 0.0;
-    long long n = 0;
-    for (const auto& c : s.centres) {
-      if (!c.found || !c.dims_valid) continue;
-      const double mx = c.dims_thin.x(), my = c.dims_thin.y(), mz = c.dims_thin.z();
-      Eigen::Matrix2d C;
-      C << mx * mx + my * my, my * my, my * my, mz * mz + my * my;
-      const Eigen::Vector2d e(c.dims_log_error.x(), c.dims_log_error.y());
-      q += e.dot(C.inverse() * e);
-      ++n;
-    }
-    if (n >= 5) {
-      const double sigma = std::sqrt(q / (2.0 * static_cast<double>(n)));
-      set("dims_sigma", sigma, sigma / std::sqrt(4.0 * static_cast<double>(n)), n,
-          "MLE of the dims log-error scale with the model's thin-axis factors (dims_thin_power fixed)");
-    }
-  }
-  // Yaw flips.
-  {
-    long long q = 0, flipped = 0, hm_flipped = 0;
-    for (const auto& c : s.centres) {
-      if (!c.found || !c.yaw_qualifies) continue;
-      ++q;
-      if (c.yaw_flipped) {
-        ++flipped;
-        hm_flipped += c.heatmap_flip_votes > 0 ? 1 : 0;
-      }
-    }
-    if (q >= 5) {
-      const double p = static_cast<double>(flipped) / static_cast<double>(q);
-      set("yaw_flip", p, std::sqrt(std::max(p * (1 - p), 1.0 / q) / static_cast<double>(q)), q,
-          "fraction of found near-square objects whose displacement set is nearer the 180-degree-flipped "
-          "one");
-      if (flipped >= 5) {
-        const double ph = static_cast<double>(hm_flipped) / static_cast<double>(flipped);
-        set("yaw_flip_heatmap", ph,
-            std::sqrt(std::max(ph * (1 - ph), 1.0 / flipped) / static_cast<double>(flipped)), flipped,
-            "fraction of those whose vertex peaks follow the flipped corners");
-      }
-    }
-  }
-  // False positives.
+}
+
+// False positives.
+void FitFalsePositives(const CalibrationSamples& s, FittedSet* fits) {
   if (s.frames > 0) {
     long long total = 0;
     for (int c : s.fp_per_frame) total += c;
     const double lambda = static_cast<double>(total) / static_cast<double>(s.frames);
-    set("fp_rate", lambda, std::sqrt(std::max(lambda, 1.0 / s.frames) / static_cast<double>(s.frames)),
+    fits->Set(
+        "fp_rate", lambda, std::sqrt(std::max(lambda, 1.0 / s.frames) / static_cast<double>(s.frames)),
         s.frames,
         "mean count of unmatched centre peaks per frame (Poisson MLE, " + Count(s.frames, "frames") + ")");
     const long long nfp = static_cast<long long>(s.fp_scores.size());
     if (nfp >= 5) {
       const MeanSe m = Moments(s.fp_scores);
       const double half = std::sqrt(3.0) * m.sd;  // U(a, b): mean (a+b)/2, sd (b-a)/sqrt(12)
-      set("fp_score_min", m.mean - half,
-          std::sqrt(m.se * m.se + 0.5 * half * half / static_cast<double>(nfp)), nfp,
-          "uniform fit by moments: mean - sqrt(3) sd of the false positives' heights");
-      set("fp_score_max", m.mean + half,
-          std::sqrt(m.se * m.se + 0.5 * half * half / static_cast<double>(nfp)), nfp,
-          "uniform fit by moments: mean + sqrt(3) sd");
+      fits->Set("fp_score_min", m.mean - half,
+                std::sqrt(m.se * m.se + 0.5 * half * half / static_cast<double>(nfp)), nfp,
+                "uniform fit by moments: mean - sqrt(3) sd of the false positives' heights");
+      fits->Set("fp_score_max", m.mean + half,
+                std::sqrt(m.se * m.se + 0.5 * half * half / static_cast<double>(nfp)), nfp,
+                "uniform fit by moments: mean + sqrt(3) sd");
       const double area = s.near_area_sum / static_cast<double>(nfp);
       const double pn = static_cast<double>(s.fp_near) / static_cast<double>(nfp);
       if (area < 0.95) {
         const double f = (pn - area) / (1.0 - area);
-        set("fp_near_object", f,
+        fits->Set(
+            "fp_near_object", f,
             std::sqrt(std::max(pn * (1 - pn), 1.0 / nfp) / static_cast<double>(nfp)) / (1.0 - area), nfp,
             "fraction within 1.5 sizes of an object, corrected for the uniform ones landing there by chance");
       }
     }
   }
-  // Background.
+}
+
+// Background.
+void FitBackground(const CalibrationSamples& s, FittedSet* fits) {
   if (s.bg_hm_cells >= 100) {
     const double a = 2.0 * s.bg_hm_sum / static_cast<double>(s.bg_hm_cells);
-    set("heatmap_noise", a, a / std::sqrt(3.0 * static_cast<double>(s.frames)), s.frames,
-        "twice the mean hm value away from objects (uniform background U(0, a)); se per frame");
+    fits->Set("heatmap_noise", a, a / std::sqrt(3.0 * static_cast<double>(s.frames)), s.frames,
+              "twice the mean hm value away from objects (uniform background U(0, a)); se per frame");
   }
+}
+
+}  // namespace
+
+CalibrationFit FitSamples(const CalibrationSamples& s, const SyntheticNetworkOptions& base,
+                          double vertex_threshold) {
+  CalibrationFit fit;
+  fit.options = base;
+  FittedSet fits;
+  FitCentreMisses(s, &fits);
+  FitConfidence(s, &fits);
+  FitCentreAndBox(s, &fits);
+  FitDisplacement(s, &fits);
+  FitVertexMisses(s, &fits);
+  FitVertexHeights(s, base, vertex_threshold, &fits);
+  FitOutsidePeaks(s, &fits);
+  FitDims(s, &fits);
+  FitYawFlips(s, &fits);
+  FitFalsePositives(s, &fits);
+  FitBackground(s, &fits);
+  const std::map<std::string, FittedParameter>& got = fits.got;
 
   // Assemble in table order.
   for (const std::string& name : SyntheticErrorParameterNames()) {
@@ -1059,6 +1148,43 @@ CalibrationSamples SimulateAndMeasure(const SyntheticNetworkOptions& net,
 
 }  // namespace
 
+namespace {
+
+// Fits o.simulation_repeats synthetic passes of the network `at` (seeds of
+// `round`): the mean closed-form estimate per parameter, and (diag non-null)
+// the mean diagnostics with the standard error of that mean.
+void SimulateFits(const SyntheticNetworkOptions& at, int round, const std::vector<FrameAnnotation>& frames,
+                  const std::vector<LetterboxTransform>& transforms, const CalibrationOptions& o,
+                  std::map<std::string, double>* mean_estimate, std::vector<DiagnosticStatistic>* diag) {
+  std::map<std::string, double> sum;
+  std::vector<std::vector<DiagnosticStatistic>> diags;
+  for (int rep = 0; rep < o.simulation_repeats; ++rep) {
+    SyntheticNetworkOptions net = at;
+    net.seed = 1000003ULL * static_cast<std::uint64_t>(round + 1) + static_cast<std::uint64_t>(rep);
+    const CalibrationSamples sim = SimulateAndMeasure(net, frames, transforms, o);
+    const CalibrationFit f = FitSamples(sim, at, o.vertex_threshold);
+    for (const auto& p : f.parameters) sum[p.name] += p.closed_form;
+    diags.push_back(f.diagnostics);
+  }
+  for (auto& [k, v] : sum) (*mean_estimate)[k] = v / o.simulation_repeats;
+  if (diag == nullptr) return;
+  *diag = diags.front();
+  for (size_t i = 0; i < diag->size(); ++i) {
+    std::vector<double> vals;
+    for (const auto& d : diags) vals.push_back(d[i].real);
+    const MeanSe m = Moments(vals);
+    (*diag)[i].real = m.mean;
+    // The spread of one repeat around its mean estimates one repeat's error; the mean's is smaller.
+    double se = 0.0;
+    for (const auto& d : diags) se += d[i].real_se;
+    (*diag)[i].real_se =
+        se / static_cast<double>(diags.size()) / std::sqrt(static_cast<double>(diags.size()));
+    (*diag)[i].defined = diags.front()[i].defined;
+  }
+}
+
+}  // namespace
+
 CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<FrameAnnotation>& frames,
                             const std::vector<LetterboxTransform>& transforms, const CalibrationOptions& o) {
   o.Check();
@@ -1081,38 +1207,9 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
     return std::clamp(v, lo, hi);
   };
   SyntheticNetworkOptions theta = closed.options;
-  auto simulate = [&](const SyntheticNetworkOptions& at, int round,
-                      std::map<std::string, double>* mean_estimate, std::vector<DiagnosticStatistic>* diag) {
-    std::map<std::string, double> sum;
-    std::vector<std::vector<DiagnosticStatistic>> diags;
-    for (int rep = 0; rep < o.simulation_repeats; ++rep) {
-      SyntheticNetworkOptions net = at;
-      net.seed = 1000003ULL * static_cast<std::uint64_t>(round + 1) + static_cast<std::uint64_t>(rep);
-      const CalibrationSamples sim = SimulateAndMeasure(net, frames, transforms, o);
-      const CalibrationFit f = FitSamples(sim, at, o.vertex_threshold);
-      for (const auto& p : f.parameters) sum[p.name] += p.closed_form;
-      diags.push_back(f.diagnostics);
-    }
-    for (auto& [k, v] : sum) (*mean_estimate)[k] = v / o.simulation_repeats;
-    if (diag != nullptr) {
-      *diag = diags.front();
-      for (size_t i = 0; i < diag->size(); ++i) {
-        std::vector<double> vals;
-        for (const auto& d : diags) vals.push_back(d[i].real);
-        const MeanSe m = Moments(vals);
-        (*diag)[i].real = m.mean;
-        // The spread of one repeat around its mean estimates one repeat's error; the mean's is smaller.
-        double se = 0.0;
-        for (const auto& d : diags) se += d[i].real_se;
-        (*diag)[i].real_se =
-            se / static_cast<double>(diags.size()) / std::sqrt(static_cast<double>(diags.size()));
-        (*diag)[i].defined = diags.front()[i].defined;
-      }
-    }
-  };
   for (int round = 0; round < o.refine_rounds; ++round) {
     std::map<std::string, double> est;
-    simulate(theta, round, &est, nullptr);
+    SimulateFits(theta, round, frames, transforms, o, &est, nullptr);
     for (const std::string& name : measured) {
       const double real_value = [&] {
         for (const auto& p : closed.parameters) {
@@ -1128,7 +1225,7 @@ CalibrationResult Calibrate(const CalibrationSamples& real, const std::vector<Fr
   // Final check pass: the calibrated network measured like the real one.
   std::map<std::string, double> est;
   std::vector<DiagnosticStatistic> model_diag;
-  simulate(theta, o.refine_rounds, &est, &model_diag);
+  SimulateFits(theta, o.refine_rounds, frames, transforms, o, &est, &model_diag);
   result.fit = closed;
   result.fit.options = theta;
   const double inflate = std::sqrt(1.0 + 1.0 / o.simulation_repeats);

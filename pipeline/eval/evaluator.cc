@@ -418,20 +418,15 @@ void Evaluator::AddFrame(const FrameAnnotation& gt, const FramePrediction& pred)
 
 namespace {
 
-CategoryReport ReportCategory(const RecordSet& set, int cidx,
-                              const std::vector<const PredictionRecord*>& recs) {
-  const EvalOptions& o = set.options;
-  CategoryReport cr;
-  cr.category = set.categories[cidx];
-  cr.frames = set.counts[cidx];
-  cr.gt_denominator = o.protocol == Protocol::kObjectron ? cr.frames.gt_objects : cr.frames.gt_kept;
-  // Rank order (centerpose, strict): confidence descending, ties by (dataset,
-  // frame index, prediction index, frame position), which does not depend on the
-  // order frames were added or shards merged. Means are summed in this order too,
-  // so that they are bit-identical whatever the shard order. objectron keeps the
-  // frame order.
+// Rank order (centerpose, strict): confidence descending, ties by (dataset,
+// frame index, prediction index, frame position), which does not depend on the
+// order frames were added or shards merged. Means are summed in this order too,
+// so that they are bit-identical whatever the shard order. objectron keeps the
+// frame order.
+std::vector<const PredictionRecord*> RankPredictions(const RecordSet& set,
+                                                     const std::vector<const PredictionRecord*>& recs) {
   std::vector<const PredictionRecord*> ranked = recs;
-  if (o.protocol != Protocol::kObjectron) {
+  if (set.options.protocol != Protocol::kObjectron) {
     std::stable_sort(ranked.begin(), ranked.end(), [&](const PredictionRecord* a, const PredictionRecord* b) {
       if (a->confidence != b->confidence) return a->confidence > b->confidence;
       if (a->dataset_idx != b->dataset_idx) {
@@ -443,7 +438,13 @@ CategoryReport ReportCategory(const RecordSet& set, int cidx,
       return a->frame_seq < b->frame_seq;
     });
   }
-  PredictionCounts& pc = cr.predictions;
+  return ranked;
+}
+
+// The outcome counts of the ranked predictions, and their mean 2D error over all
+// of them (cr->mean_error_2d_all).
+void CountOutcomes(const std::vector<const PredictionRecord*>& ranked, CategoryReport* cr) {
+  PredictionCounts& pc = cr->predictions;
   double sum_2d_all = 0.0;
   // GTs already matched, as (dataset, frame, GT index): the second and later
   // matches of one GT are shared_gt.
@@ -474,7 +475,44 @@ CategoryReport ReportCategory(const RecordSet& set, int cidx,
         break;
     }
   }
-  if (pc.evaluated > 0) cr.mean_error_2d_all = sum_2d_all / static_cast<double>(pc.evaluated);
+  if (pc.evaluated > 0) cr->mean_error_2d_all = sum_2d_all / static_cast<double>(pc.evaluated);
+}
+
+// AP of metric mi at threshold thr: objectron over the frames in frame order
+// (recs), the others over the ranked predictions.
+double MetricAp(const EvalOptions& o, int mi, double thr, const std::vector<const PredictionRecord*>& recs,
+                const std::vector<const PredictionRecord*>& ranked, double num_gt) {
+  const bool higher = MetricHigherIsBetter(static_cast<Metric>(mi));
+  if (o.protocol == Protocol::kObjectron) {
+    std::vector<std::pair<long long, long long>> per_frame;
+    long long current = -1;
+    for (const PredictionRecord* r : recs) {
+      if (r->frame_seq != current) {
+        per_frame.emplace_back(0, 0);
+        current = r->frame_seq;
+      }
+      if (IsHit(r->values[mi], thr, higher)) {
+        ++per_frame.back().first;
+      } else {
+        ++per_frame.back().second;
+      }
+    }
+    return FrameOrderAveragePrecision(per_frame, num_gt);
+  }
+  std::vector<char> hits(ranked.size());
+  for (size_t k = 0; k < ranked.size(); ++k) hits[k] = IsHit(ranked[k]->values[mi], thr, higher) ? 1 : 0;
+  return RankedAveragePrecision(hits, num_gt);
+}
+
+CategoryReport ReportCategory(const RecordSet& set, int cidx,
+                              const std::vector<const PredictionRecord*>& recs) {
+  const EvalOptions& o = set.options;
+  CategoryReport cr;
+  cr.category = set.categories[cidx];
+  cr.frames = set.counts[cidx];
+  cr.gt_denominator = o.protocol == Protocol::kObjectron ? cr.frames.gt_objects : cr.frames.gt_kept;
+  const std::vector<const PredictionRecord*> ranked = RankPredictions(set, recs);
+  CountOutcomes(ranked, &cr);
 
   const double num_gt = static_cast<double>(cr.gt_denominator);
   for (int mi = 0; mi < kNumMetrics; ++mi) {
@@ -491,31 +529,7 @@ CategoryReport ReportCategory(const RecordSet& set, int cidx,
     if (mr.mean_count > 0) mr.mean = sum / static_cast<double>(mr.mean_count);
     if (!(num_gt > 0.0)) continue;
     ThresholdArray ap{};
-    const bool higher = MetricHigherIsBetter(m);
-    for (int t = 0; t < kNumThresholds; ++t) {
-      const double thr = mr.thresholds[t];
-      if (o.protocol == Protocol::kObjectron) {
-        std::vector<std::pair<long long, long long>> per_frame;
-        long long current = -1;
-        for (const PredictionRecord* r : recs) {
-          if (r->frame_seq != current) {
-            per_frame.emplace_back(0, 0);
-            current = r->frame_seq;
-          }
-          if (IsHit(r->values[mi], thr, higher)) {
-            ++per_frame.back().first;
-          } else {
-            ++per_frame.back().second;
-          }
-        }
-        ap[t] = FrameOrderAveragePrecision(per_frame, num_gt);
-      } else {
-        std::vector<char> hits(ranked.size());
-        for (size_t k = 0; k < ranked.size(); ++k)
-          hits[k] = IsHit(ranked[k]->values[mi], thr, higher) ? 1 : 0;
-        ap[t] = RankedAveragePrecision(hits, num_gt);
-      }
-    }
+    for (int t = 0; t < kNumThresholds; ++t) ap[t] = MetricAp(o, mi, mr.thresholds[t], recs, ranked, num_gt);
     mr.ap = ap;
   }
   return cr;

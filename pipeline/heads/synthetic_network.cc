@@ -568,6 +568,174 @@ Vec2 ClampToGrid(const Vec2& p, int gw, int gh) {
           std::clamp(p.y(), 0.0, std::nextafter(static_cast<double>(gh), 0.0))};
 }
 
+// The seeds of one object's draws: SeedFor(seed, purpose, {scene, frame seed,
+// frame index, instance id}).
+struct ObjectSeeds {
+  std::uint64_t seed = 0, scene = 0, fseed = 0, findex = 0, id = 0;
+  Rng For(const char* purpose) const { return Rng(SeedFor(seed, purpose, {scene, fseed, findex, id})); }
+};
+
+// Centre miss, confidence, centre peak position and box size.
+void PerturbCentre(const Opt& o, const ObjectAnnotation& ann, const ObjectSeeds& seeds, int gw, int gh,
+                   ObjectTarget* t) {
+  const double w = t->box.Width(), h = t->box.Height();
+  const double vis = std::clamp(ann.visible_fraction, 0.0, 1.0);
+  const double trunc = std::clamp(ann.truncation_fraction, 0.0, 1.0);
+  const double smallness = std::clamp(1.0 - std::sqrt(w * h) / o.small_size, 0.0, 1.0);
+  {  // Centre miss.
+    Rng r = seeds.For("synthetic.miss");
+    const double u = r.Uniform();
+    const double keep = (1.0 - o.miss_base) * (1.0 - o.miss_occluded * (1.0 - vis)) *
+                        (1.0 - o.miss_truncated * trunc) * (1.0 - o.miss_small * smallness);
+    if (u < 1.0 - keep) t->has_peak = false;
+  }
+  {  // Confidence.
+    Rng r = seeds.For("synthetic.score");
+    const double n = r.Normal();
+    t->peak = std::clamp(o.score_mean - o.score_occluded * (1.0 - vis) + o.score_sigma * n, o.score_min, 1.0);
+  }
+  {  // Centre peak position (hps_origin stays at the true integer cell).
+    Rng r = seeds.For("synthetic.center");
+    const double nx = r.Normal(), ny = r.Normal();
+    if (o.center_sigma > 0.0) {
+      t->peak_center = ClampToGrid(t->center + o.center_sigma * Vec2(nx, ny), gw, gh);
+    }
+  }
+  {  // Box size.
+    Rng r = seeds.For("synthetic.wh");
+    const double nx = r.Normal(), ny = r.Normal();
+    if (o.wh_sigma > 0.0)
+      t->wh = Vec2(t->wh.x() * std::exp(o.wh_sigma * nx), t->wh.y() * std::exp(o.wh_sigma * ny));
+  }
+}
+
+// Yaw confusion: channel j of the displacement (hm_hp) heads shows physical
+// corner disp[j] (hm[j]).
+struct YawSources {
+  std::array<int, kNumVertices> disp{}, hm{};
+};
+
+YawSources YawConfusion(const Opt& o, const ObjectAnnotation& ann, const ObjectSeeds& seeds,
+                        ObjectTarget* t) {
+  YawSources src;
+  for (int j = 0; j < kNumVertices; ++j)
+    src.disp[static_cast<size_t>(j)] = src.hm[static_cast<size_t>(j)] = j;
+  Rng r = seeds.For("synthetic.yaw");
+  const double u1 = r.Uniform(), u2 = r.Uniform();
+  const double dx = ann.dims.x(), dz = ann.dims.z();
+  const bool qualifies = std::abs(dx - dz) < o.yaw_flip_tolerance * std::max(dx, dz);
+  if (qualifies && u1 < o.yaw_flip) {
+    t->yaw_flipped = true;
+    // 180 degrees about the object y axis: (x, y, z) -> (-x, y, -z), i.e. vertex j -> j ^ 0b101.
+    for (int j = 0; j < kNumVertices; ++j) src.disp[static_cast<size_t>(j)] = j ^ 5;
+    if (u2 < o.yaw_flip_heatmap) {
+      for (int j = 0; j < kNumVertices; ++j) src.hm[static_cast<size_t>(j)] = j ^ 5;
+    }
+  }
+  return src;
+}
+
+// Displacement error proportional to the object's size.
+void PerturbDisplacement(const Opt& o, const ObjectSeeds& seeds, const YawSources& src, ObjectTarget* t) {
+  const double size = std::max(t->box.Width(), t->box.Height());
+  Rng r = seeds.For("synthetic.disp");
+  const std::array<Vec2, kNumVertices> truth = t->displacement;
+  for (int j = 0; j < kNumVertices; ++j) {
+    const double nx = r.Normal(), ny = r.Normal();
+    Vec2 d = truth[static_cast<size_t>(src.disp[static_cast<size_t>(j)])];
+    if (o.disp_sigma > 0.0) d += o.disp_sigma * size * Vec2(nx, ny);
+    t->displacement[static_cast<size_t>(j)] = d;
+  }
+}
+
+// Vertex heatmap peaks: missing, weak, spurious outside the image, displaced.
+void PerturbVertices(const Opt& o, const ObjectAnnotation& ann, const ObjectSeeds& seeds,
+                     const YawSources& src, int gw, int gh, ObjectTarget* t) {
+  const std::array<VertexTarget, kNumVertices> truth = t->vertices;
+  for (int j = 0; j < kNumVertices; ++j) {
+    Rng r(SeedFor(o.seed, "synthetic.vertex",
+                  {seeds.scene, seeds.fseed, seeds.findex, seeds.id, static_cast<std::uint64_t>(j)}));
+    const double nx = r.Normal(), ny = r.Normal(), ns = r.Normal();
+    const double u_miss = r.Uniform(), u_out = r.Uniform();
+    const size_t s = static_cast<size_t>(src.hm[static_cast<size_t>(j)]);
+    const KeypointFlags& f = ann.keypoint_flags[s + 1];
+    VertexTarget v = truth[s];
+    double height = std::clamp(o.vertex_score_mean + o.vertex_score_sigma * ns, 0.0, 1.0);
+    const bool flagged = f.occluded || f.self_occluded || !f.supported;
+    if (v.has_peak) {
+      const double keep = (1.0 - o.missing_base) * (1.0 - (f.occluded ? o.missing_occluded : 0.0)) *
+                          (1.0 - (f.self_occluded ? o.missing_self_occluded : 0.0)) *
+                          (1.0 - (!f.supported ? o.missing_unsupported : 0.0));
+      if (u_miss < 1.0 - keep) v.has_peak = false;
+      if (flagged) height *= o.weak_factor;
+    } else if (!t->vertex_in_image[s] && t->vertex_in_grid[s]) {
+      v.has_peak = u_out < o.outside_peak;
+      height *= o.weak_factor;
+    }
+    v.peak = height;
+    if (o.vertex_sigma > 0.0) v.position = ClampToGrid(v.position + o.vertex_sigma * Vec2(nx, ny), gw, gh);
+    t->vertices[static_cast<size_t>(j)] = v;
+  }
+}
+
+// Relative dims with a log-normal error per axis (larger on thin axes).
+void PerturbDims(const Opt& o, const ObjectAnnotation& ann, const ObjectSeeds& seeds, ObjectTarget* t) {
+  Rng r = seeds.For("synthetic.dims");
+  const double n[3] = {r.Normal(), r.Normal(), r.Normal()};
+  if (o.dims_sigma > 0.0 && ann.dims.minCoeff() > 0.0) {
+    Vec3 d = ann.dims;
+    const double dmax = d.maxCoeff();
+    for (int a = 0; a < 3; ++a) {
+      const double s = o.dims_sigma * std::min(4.0, std::pow(dmax / ann.dims[a], o.dims_thin_power));
+      d[a] *= std::exp(s * n[a]);
+    }
+    t->scale = RelativeDims(d);
+  }
+}
+
+// False positive k: near a true object (a copy of its keypoints about a shifted
+// centre) or anywhere (a box-like keypoint set).
+ObjectTarget FalsePositive(const Opt& o, const std::vector<ObjectTarget>& targets, size_t num_true, Rng& r,
+                           int gw, int gh) {
+  const double u_near = r.Uniform();
+  const std::uint32_t pick = num_true > 0 ? r.UniformInt(static_cast<std::uint32_t>(num_true)) : 0;
+  const double n1 = r.Normal(), n2 = r.Normal(), n3 = r.Normal(), n4 = r.Normal();
+  const double u_score = r.Uniform(), ux = r.Uniform(), uy = r.Uniform(), uw = r.Uniform(), uh = r.Uniform();
+  ObjectTarget fp;
+  fp.false_positive = true;
+  fp.class_id = 0;
+  fp.peak = o.fp_score_min + (o.fp_score_max - o.fp_score_min) * u_score;
+  if (num_true > 0 && u_near < o.fp_near_object) {
+    const ObjectTarget& near = targets[pick];
+    const double size = std::max(near.box.Width(), near.box.Height());
+    fp.center = ClampToGrid(near.center + 0.5 * size * Vec2(n1, n2), gw, gh);
+    fp.wh = Vec2(near.box.Width() * std::exp(0.3 * n3), near.box.Height() * std::exp(0.3 * n4));
+    for (int j = 0; j < kNumVertices; ++j) {
+      fp.displacement[static_cast<size_t>(j)] =
+          near.displacement[static_cast<size_t>(j)] - near.center + fp.center;
+    }
+    fp.scale = near.scale;
+  } else {
+    fp.center = ClampToGrid(Vec2(ux * gw, uy * gh), gw, gh);
+    const double side = std::max(4.0, 0.3 * std::min(gw, gh));
+    fp.wh = Vec2(4.0 + (side - 4.0) * uw, 4.0 + (side - 4.0) * uh);
+    // A box-like keypoint set: the front face is the box, the back face shifted by a quarter.
+    for (int j = 0; j < kNumVertices; ++j) {
+      const double sx = (j & 4) ? 0.5 : -0.5, sy = (j & 2) ? -0.5 : 0.5, back = (j & 1) ? 0.0 : 0.25;
+      fp.displacement[static_cast<size_t>(j)] =
+          fp.center + Vec2((sx * 0.75 + back * 0.5) * fp.wh.x(), (sy * 0.75 - back * 0.5) * fp.wh.y());
+    }
+    fp.scale = Vec3::Ones();
+  }
+  fp.box = Box2{fp.center.x() - 0.5 * fp.wh.x(), fp.center.y() - 0.5 * fp.wh.y(),
+                fp.center.x() + 0.5 * fp.wh.x(), fp.center.y() + 0.5 * fp.wh.y()};
+  fp.peak_center = fp.center;
+  fp.hps_origin = Vec2(std::floor(fp.center.x()), std::floor(fp.center.y()));
+  fp.radius = std::max(
+      0, static_cast<int>(GaussianRadius(std::ceil(fp.wh.y()), std::ceil(fp.wh.x()), o.oracle.min_overlap)));
+  return fp;
+}
+
 }  // namespace
 
 std::vector<ObjectTarget> SyntheticNetwork::Targets(const FrameAnnotation& frame,
@@ -582,107 +750,12 @@ std::vector<ObjectTarget> SyntheticNetwork::Targets(const FrameAnnotation& frame
   for (ObjectTarget& t : targets) {
     const ObjectAnnotation& ann = frame.objects[static_cast<size_t>(t.object_index)];
     const auto id = static_cast<std::uint64_t>(static_cast<std::int64_t>(ann.instance_id));
-    auto rng = [&](const char* purpose) { return Rng(SeedFor(o.seed, purpose, {scene, fseed, findex, id})); };
-    const double w = t.box.Width(), h = t.box.Height();
-    const double size = std::max(w, h);
-    const double vis = std::clamp(ann.visible_fraction, 0.0, 1.0);
-    const double trunc = std::clamp(ann.truncation_fraction, 0.0, 1.0);
-    const double smallness = std::clamp(1.0 - std::sqrt(w * h) / o.small_size, 0.0, 1.0);
-
-    {  // Centre miss.
-      Rng r = rng("synthetic.miss");
-      const double u = r.Uniform();
-      const double keep = (1.0 - o.miss_base) * (1.0 - o.miss_occluded * (1.0 - vis)) *
-                          (1.0 - o.miss_truncated * trunc) * (1.0 - o.miss_small * smallness);
-      if (u < 1.0 - keep) t.has_peak = false;
-    }
-    {  // Confidence.
-      Rng r = rng("synthetic.score");
-      const double n = r.Normal();
-      t.peak =
-          std::clamp(o.score_mean - o.score_occluded * (1.0 - vis) + o.score_sigma * n, o.score_min, 1.0);
-    }
-    {  // Centre peak position (hps_origin stays at the true integer cell).
-      Rng r = rng("synthetic.center");
-      const double nx = r.Normal(), ny = r.Normal();
-      if (o.center_sigma > 0.0) {
-        t.peak_center = ClampToGrid(t.center + o.center_sigma * Vec2(nx, ny), gw, gh);
-      }
-    }
-    {  // Box size.
-      Rng r = rng("synthetic.wh");
-      const double nx = r.Normal(), ny = r.Normal();
-      if (o.wh_sigma > 0.0)
-        t.wh = Vec2(t.wh.x() * std::exp(o.wh_sigma * nx), t.wh.y() * std::exp(o.wh_sigma * ny));
-    }
-    // Yaw confusion: channel j shows physical corner source[j].
-    std::array<int, kNumVertices> disp_source{}, hm_source{};
-    for (int j = 0; j < kNumVertices; ++j)
-      disp_source[static_cast<size_t>(j)] = hm_source[static_cast<size_t>(j)] = j;
-    {
-      Rng r = rng("synthetic.yaw");
-      const double u1 = r.Uniform(), u2 = r.Uniform();
-      const double dx = ann.dims.x(), dz = ann.dims.z();
-      const bool qualifies = std::abs(dx - dz) < o.yaw_flip_tolerance * std::max(dx, dz);
-      if (qualifies && u1 < o.yaw_flip) {
-        t.yaw_flipped = true;
-        // 180 degrees about the object y axis: (x, y, z) -> (-x, y, -z), i.e. vertex j -> j ^ 0b101.
-        for (int j = 0; j < kNumVertices; ++j) disp_source[static_cast<size_t>(j)] = j ^ 5;
-        if (u2 < o.yaw_flip_heatmap) {
-          for (int j = 0; j < kNumVertices; ++j) hm_source[static_cast<size_t>(j)] = j ^ 5;
-        }
-      }
-    }
-    {  // Displacement error proportional to size.
-      Rng r = rng("synthetic.disp");
-      const std::array<Vec2, kNumVertices> truth = t.displacement;
-      for (int j = 0; j < kNumVertices; ++j) {
-        const double nx = r.Normal(), ny = r.Normal();
-        Vec2 d = truth[static_cast<size_t>(disp_source[static_cast<size_t>(j)])];
-        if (o.disp_sigma > 0.0) d += o.disp_sigma * size * Vec2(nx, ny);
-        t.displacement[static_cast<size_t>(j)] = d;
-      }
-    }
-    {  // Vertex heatmaps.
-      const std::array<VertexTarget, kNumVertices> truth = t.vertices;
-      for (int j = 0; j < kNumVertices; ++j) {
-        Rng r(SeedFor(o.seed, "synthetic.vertex", {scene, fseed, findex, id, static_cast<std::uint64_t>(j)}));
-        const double nx = r.Normal(), ny = r.Normal(), ns = r.Normal();
-        const double u_miss = r.Uniform(), u_out = r.Uniform();
-        const size_t s = static_cast<size_t>(hm_source[static_cast<size_t>(j)]);
-        const KeypointFlags& f = ann.keypoint_flags[s + 1];
-        VertexTarget v = truth[s];
-        double height = std::clamp(o.vertex_score_mean + o.vertex_score_sigma * ns, 0.0, 1.0);
-        const bool flagged = f.occluded || f.self_occluded || !f.supported;
-        if (v.has_peak) {
-          const double keep = (1.0 - o.missing_base) * (1.0 - (f.occluded ? o.missing_occluded : 0.0)) *
-                              (1.0 - (f.self_occluded ? o.missing_self_occluded : 0.0)) *
-                              (1.0 - (!f.supported ? o.missing_unsupported : 0.0));
-          if (u_miss < 1.0 - keep) v.has_peak = false;
-          if (flagged) height *= o.weak_factor;
-        } else if (!t.vertex_in_image[s] && t.vertex_in_grid[s]) {
-          v.has_peak = u_out < o.outside_peak;
-          height *= o.weak_factor;
-        }
-        v.peak = height;
-        if (o.vertex_sigma > 0.0)
-          v.position = ClampToGrid(v.position + o.vertex_sigma * Vec2(nx, ny), gw, gh);
-        t.vertices[static_cast<size_t>(j)] = v;
-      }
-    }
-    {  // Relative dims.
-      Rng r = rng("synthetic.dims");
-      const double n[3] = {r.Normal(), r.Normal(), r.Normal()};
-      if (o.dims_sigma > 0.0 && ann.dims.minCoeff() > 0.0) {
-        Vec3 d = ann.dims;
-        const double dmax = d.maxCoeff();
-        for (int a = 0; a < 3; ++a) {
-          const double s = o.dims_sigma * std::min(4.0, std::pow(dmax / ann.dims[a], o.dims_thin_power));
-          d[a] *= std::exp(s * n[a]);
-        }
-        t.scale = RelativeDims(d);
-      }
-    }
+    const ObjectSeeds seeds{o.seed, scene, fseed, findex, id};
+    PerturbCentre(o, ann, seeds, gw, gh, &t);
+    const YawSources src = YawConfusion(o, ann, seeds, &t);
+    PerturbDisplacement(o, seeds, src, &t);
+    PerturbVertices(o, ann, seeds, src, gw, gh, &t);
+    PerturbDims(o, ann, seeds, &t);
   }
 
   // False positives.
@@ -691,44 +764,7 @@ std::vector<ObjectTarget> SyntheticNetwork::Targets(const FrameAnnotation& frame
   const int count = Poisson(count_rng, o.fp_rate);
   for (int k = 0; k < count; ++k) {
     Rng r(SeedFor(o.seed, "synthetic.fp", {scene, fseed, findex, static_cast<std::uint64_t>(k)}));
-    const double u_near = r.Uniform();
-    const std::uint32_t pick = num_true > 0 ? r.UniformInt(static_cast<std::uint32_t>(num_true)) : 0;
-    const double n1 = r.Normal(), n2 = r.Normal(), n3 = r.Normal(), n4 = r.Normal();
-    const double u_score = r.Uniform(), ux = r.Uniform(), uy = r.Uniform(), uw = r.Uniform(),
-                 uh = r.Uniform();
-    ObjectTarget fp;
-    fp.false_positive = true;
-    fp.class_id = 0;
-    fp.peak = o.fp_score_min + (o.fp_score_max - o.fp_score_min) * u_score;
-    if (num_true > 0 && u_near < o.fp_near_object) {
-      const ObjectTarget& near = targets[pick];
-      const double size = std::max(near.box.Width(), near.box.Height());
-      fp.center = ClampToGrid(near.center + 0.5 * size * Vec2(n1, n2), gw, gh);
-      fp.wh = Vec2(near.box.Width() * std::exp(0.3 * n3), near.box.Height() * std::exp(0.3 * n4));
-      for (int j = 0; j < kNumVertices; ++j) {
-        fp.displacement[static_cast<size_t>(j)] =
-            near.displacement[static_cast<size_t>(j)] - near.center + fp.center;
-      }
-      fp.scale = near.scale;
-    } else {
-      fp.center = ClampToGrid(Vec2(ux * gw, uy * gh), gw, gh);
-      const double side = std::max(4.0, 0.3 * std::min(gw, gh));
-      fp.wh = Vec2(4.0 + (side - 4.0) * uw, 4.0 + (side - 4.0) * uh);
-      // A box-like keypoint set: the front face is the box, the back face shifted by a quarter.
-      for (int j = 0; j < kNumVertices; ++j) {
-        const double sx = (j & 4) ? 0.5 : -0.5, sy = (j & 2) ? -0.5 : 0.5, back = (j & 1) ? 0.0 : 0.25;
-        fp.displacement[static_cast<size_t>(j)] =
-            fp.center + Vec2((sx * 0.75 + back * 0.5) * fp.wh.x(), (sy * 0.75 - back * 0.5) * fp.wh.y());
-      }
-      fp.scale = Vec3::Ones();
-    }
-    fp.box = Box2{fp.center.x() - 0.5 * fp.wh.x(), fp.center.y() - 0.5 * fp.wh.y(),
-                  fp.center.x() + 0.5 * fp.wh.x(), fp.center.y() + 0.5 * fp.wh.y()};
-    fp.peak_center = fp.center;
-    fp.hps_origin = Vec2(std::floor(fp.center.x()), std::floor(fp.center.y()));
-    fp.radius = std::max(0, static_cast<int>(GaussianRadius(std::ceil(fp.wh.y()), std::ceil(fp.wh.x()),
-                                                            o.oracle.min_overlap)));
-    targets.push_back(fp);
+    targets.push_back(FalsePositive(o, targets, num_true, r, gw, gh));
   }
   return targets;
 }

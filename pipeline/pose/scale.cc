@@ -114,6 +114,101 @@ ScaleResult ScaleFromGroundPlane(const PoseResult& pose, const Plane& plane_cam,
   return Success(r, sum / 4.0);
 }
 
+namespace {
+
+// The pixel range (inclusive, clipped to the image) holding the pixel centres
+// inside the bounds of the 8 projected corners (the silhouette of a box in front
+// of the camera is their convex hull); empty when c_lo > c_hi or r_lo > r_hi.
+struct PixelRegion {
+  double c_lo = 0.0, c_hi = 0.0, r_lo = 0.0, r_hi = 0.0;
+};
+
+PixelRegion BoxPixelRegion(const PoseResult& pose, int width, int height) {
+  double x_min = std::numeric_limits<double>::infinity();
+  double y_min = x_min;
+  double x_max = -x_min;
+  double y_max = -x_min;
+  bool all_in_front = true;
+  for (int i = 1; i < kNumKeypoints; ++i) all_in_front = all_in_front && pose.keypoints_cam[i].z() > 0.0;
+  for (int i = 1; i < kNumKeypoints && all_in_front; ++i) {
+    x_min = std::min(x_min, pose.keypoints_px[i].x());
+    x_max = std::max(x_max, pose.keypoints_px[i].x());
+    y_min = std::min(y_min, pose.keypoints_px[i].y());
+    y_max = std::max(y_max, pose.keypoints_px[i].y());
+  }
+  const double w = width;
+  const double h = height;
+  if (!all_in_front) {
+    // A corner behind the camera (poses solved with require_corners_in_front
+    // off): its projection is meaningless, so test every pixel.
+    x_min = 0.0;
+    y_min = 0.0;
+    x_max = w - 1.0;
+    y_max = h - 1.0;
+  }
+  PixelRegion region;
+  region.c_lo = std::max(0.0, std::ceil(x_min));
+  region.c_hi = std::min(w - 1.0, std::floor(x_max));
+  region.r_lo = std::max(0.0, std::ceil(y_min));
+  region.r_hi = std::min(h - 1.0, std::floor(y_max));
+  return region;
+}
+
+// Ray/box slab test in the object frame (box centred at the origin, half sizes
+// `half`): true iff the ray origin + t dir (t > 0) enters the box from outside;
+// *t_near is then the entry parameter.
+bool RayEntersBox(const Vec3& origin, const Vec3& dir, const Vec3& half, double* t_near) {
+  double near = -std::numeric_limits<double>::infinity();
+  double far = std::numeric_limits<double>::infinity();
+  bool miss = false;
+  for (int a = 0; a < 3 && !miss; ++a) {
+    if (std::abs(dir[a]) < 1e-300) {
+      miss = std::abs(origin[a]) > half[a];
+      continue;
+    }
+    double t1 = (-half[a] - origin[a]) / dir[a];
+    double t2 = (half[a] - origin[a]) / dir[a];
+    if (t1 > t2) std::swap(t1, t2);
+    near = std::max(near, t1);
+    far = std::min(far, t2);
+    miss = near > far;
+  }
+  *t_near = near;
+  return !miss && near > 0.0;  // a hit, and the camera outside the box
+}
+
+// The ratios measured depth / model front-surface depth over the region's
+// (stride-sampled) pixels whose ray meets the model box and whose depth is
+// valid; *support counts the pixels whose ray meets the box.
+std::vector<double> DepthRatios(const PoseResult& pose, const Intrinsics& intrinsics,
+                                const DepthImageView& depth, const PixelRegion& region, int stride,
+                                long long* support) {
+  // The ray through pixel (c, r) is x(t) = t (K^-1 [c, r, 1]) (camera frame, z
+  // component 1), so t is the depth along the optical axis.
+  const Mat3 r_t = pose.cam_from_object.RotationMatrix().transpose();
+  const Vec3 origin = -(r_t * pose.cam_from_object.translation);
+  const Vec3 half = 0.5 * pose.dims;
+  std::vector<double> ratios;
+  const auto first = [stride](double lo) {
+    const long long v = static_cast<long long>(lo);
+    return ((v + stride - 1) / stride) * stride;  // first multiple of stride >= lo (lo >= 0)
+  };
+  for (long long row = first(region.r_lo); row <= static_cast<long long>(region.r_hi); row += stride) {
+    for (long long col = first(region.c_lo); col <= static_cast<long long>(region.c_hi); col += stride) {
+      const Vec3 dir = r_t * intrinsics.Unproject(Vec2(static_cast<double>(col), static_cast<double>(row)));
+      double t_near = 0.0;
+      if (!RayEntersBox(origin, dir, half, &t_near)) continue;
+      ++*support;
+      const float d = depth.At(static_cast<int>(col), static_cast<int>(row));
+      if (!(std::isfinite(d) && d > 0.0f)) continue;
+      ratios.push_back(static_cast<double>(d) / t_near);
+    }
+  }
+  return ratios;
+}
+
+}  // namespace
+
 void DepthScaleOptions::Check() const {
   if (!(quantile >= 0.0 && quantile <= 1.0)) {
     throw InputError("DepthScaleOptions", "key 'quantile'", "a quantile in [0, 1]");
@@ -144,76 +239,13 @@ ScaleResult ScaleFromDepth(const PoseResult& pose, const Intrinsics& intrinsics,
                        " does not match the camera's " + std::to_string(intrinsics.width) + "x" +
                        std::to_string(intrinsics.height));
   }
-  // Region: pixel centres inside the bounds of the 8 projected corners (the
-  // silhouette of a box in front of the camera is their convex hull).
-  double x_min = std::numeric_limits<double>::infinity();
-  double y_min = x_min;
-  double x_max = -x_min;
-  double y_max = -x_min;
-  bool all_in_front = true;
-  for (int i = 1; i < kNumKeypoints; ++i) all_in_front = all_in_front && pose.keypoints_cam[i].z() > 0.0;
-  for (int i = 1; i < kNumKeypoints && all_in_front; ++i) {
-    x_min = std::min(x_min, pose.keypoints_px[i].x());
-    x_max = std::max(x_max, pose.keypoints_px[i].x());
-    y_min = std::min(y_min, pose.keypoints_px[i].y());
-    y_max = std::max(y_max, pose.keypoints_px[i].y());
-  }
-  const double w = depth.width;
-  const double h = depth.height;
-  if (!all_in_front) {
-    // A corner behind the camera (poses solved with require_corners_in_front
-    // off): its projection is meaningless, so test every pixel.
-    x_min = 0.0;
-    y_min = 0.0;
-    x_max = w - 1.0;
-    y_max = h - 1.0;
-  }
-  const double c_lo = std::max(0.0, std::ceil(x_min));
-  const double c_hi = std::min(w - 1.0, std::floor(x_max));
-  const double r_lo = std::max(0.0, std::ceil(y_min));
-  const double r_hi = std::min(h - 1.0, std::floor(y_max));
+  const PixelRegion region = BoxPixelRegion(pose, depth.width, depth.height);
   ScaleResult r;
   r.method = method;
-  if (!(c_lo <= c_hi && r_lo <= r_hi))
+  if (!(region.c_lo <= region.c_hi && region.r_lo <= region.r_hi))
     return Failure(method, ScaleStatus::kNoSupport, "the object's box covers no pixel of the image");
-
-  // Ray/box slab test in the object frame. The ray through pixel (c, r) is
-  // x(t) = t (K^-1 [c, r, 1]) (camera frame, z component 1), so t is the depth
-  // along the optical axis.
-  const Mat3 r_t = pose.cam_from_object.RotationMatrix().transpose();
-  const Vec3 origin = -(r_t * pose.cam_from_object.translation);
-  const Vec3 half = 0.5 * pose.dims;
-  const int stride = options.stride;
-  std::vector<double> ratios;
-  const auto first = [stride](double lo) {
-    const long long v = static_cast<long long>(lo);
-    return ((v + stride - 1) / stride) * stride;  // first multiple of stride >= lo (lo >= 0)
-  };
-  for (long long row = first(r_lo); row <= static_cast<long long>(r_hi); row += stride) {
-    for (long long col = first(c_lo); col <= static_cast<long long>(c_hi); col += stride) {
-      const Vec3 dir = r_t * intrinsics.Unproject(Vec2(static_cast<double>(col), static_cast<double>(row)));
-      double t_near = -std::numeric_limits<double>::infinity();
-      double t_far = std::numeric_limits<double>::infinity();
-      bool miss = false;
-      for (int a = 0; a < 3 && !miss; ++a) {
-        if (std::abs(dir[a]) < 1e-300) {
-          miss = std::abs(origin[a]) > half[a];
-          continue;
-        }
-        double t1 = (-half[a] - origin[a]) / dir[a];
-        double t2 = (half[a] - origin[a]) / dir[a];
-        if (t1 > t2) std::swap(t1, t2);
-        t_near = std::max(t_near, t1);
-        t_far = std::min(t_far, t2);
-        miss = t_near > t_far;
-      }
-      if (miss || !(t_near > 0.0)) continue;  // no hit, or the camera is inside the box
-      ++r.support_pixels;
-      const float d = depth.At(static_cast<int>(col), static_cast<int>(row));
-      if (!(std::isfinite(d) && d > 0.0f)) continue;
-      ratios.push_back(static_cast<double>(d) / t_near);
-    }
-  }
+  std::vector<double> ratios =
+      DepthRatios(pose, intrinsics, depth, region, options.stride, &r.support_pixels);
   r.valid_pixels = static_cast<long long>(ratios.size());
   if (r.support_pixels == 0)
     return Failure(method, ScaleStatus::kNoSupport, "the object's box covers no pixel of the image");
