@@ -470,113 +470,129 @@ T Get(py::handle v, const std::string& function, const std::string& key) {
   }
 }
 
+// Sets the decode option `key` from v; false if `key` is none.
+bool SetDecodeOption(const std::string& key, py::handle v, const std::string& function, DecodeOptions* o) {
+  DecodeOptions& d = *o;
+  const auto num = [&]() { return Get<double>(v, function, key); };
+  const auto integer = [&]() { return Get<int>(v, function, key); };
+  const auto flag = [&]() { return Get<bool>(v, function, key); };
+  const auto text = [&]() { return Get<std::string>(v, function, key); };
+  if (key == "strategy")
+    d.strategy = ParseStrategy(text(), function);
+  else if (key == "k" || key == "top_k")
+    d.top_k = integer();
+  else if (key == "vertex_top_k")
+    d.vertex_top_k = integer();
+  else if (key == "vertex_threshold")
+    d.vertex_threshold = num();
+  else if (key == "keep_threshold")
+    d.keep_threshold = num();
+  else if (key == "distance_fraction")
+    d.distance_fraction = num();
+  else if (key == "mean_distance_fraction")
+    d.mean_distance_fraction = num();
+  else if (key == "mean_center_threshold")
+    d.mean_center_threshold = num();
+  else if (key == "mean_box") {
+    const std::string rule = text();
+    if (rule == "reference")
+      d.mean_box_rule = MeanBoxRule::kReferenceAbsolute;
+    else if (rule == "relative")
+      d.mean_box_rule = MeanBoxRule::kRelative;
+    else
+      throw InputError(function, "mean_box", "reference or relative, got '" + rule + "'");
+  } else if (key == "mean_box_low")
+    d.mean_box_low = num();
+  else if (key == "mean_box_high")
+    d.mean_box_high = num();
+  else if (key == "relative_box_margin")
+    d.relative_box_margin = num();
+  else if (key == "torch_bool_bug")
+    d.emulate_torch_bool_mask_bug = flag();
+  else if (key == "soft_nms")
+    d.soft_nms = flag();
+  else if (key == "soft_nms_sigma")
+    d.soft_nms_sigma = num();
+  else if (key == "soft_nms_threshold")
+    d.soft_nms_threshold = num();
+  else if (key == "seed")
+    d.sampling_seed = Get<unsigned long long>(v, function, key);
+  else if (key == "samples_per_vertex")
+    d.samples_per_vertex = integer();
+  else if (key == "sampling_heatmap_weight")
+    d.sampling_heatmap_weight = num();
+  else if (key == "sampling_displacement_sigma")
+    d.sampling_displacement_sigma = num();
+  else if (key == "sampling_min_sigma")
+    d.sampling_min_sigma = num();
+  else if (key == "sampling_max_sigma")
+    d.sampling_max_sigma = num();
+  else
+    return false;
+  return true;
+}
+
+// Sets the pose option `key` from v; false if `key` is none.
+bool SetPoseOption(const std::string& key, py::handle v, const std::string& function,
+                   FrameInferOptions* opts) {
+  FrameInferOptions& o = *opts;
+  const auto flag = [&]() { return Get<bool>(v, function, key); };
+  const auto text = [&]() { return Get<std::string>(v, function, key); };
+  if (key == "dims")
+    o.pose.dims_source = ParseDimsSource(text(), function, "dims");
+  else if (key == "post_checks")
+    o.pose.pnp.reference_post_checks = flag();
+  else
+    return false;
+  return true;
+}
+
+// Sets the scale option `key` from v; false if `key` is none.
+bool SetScaleOption(const std::string& key, py::handle v, const std::string& function,
+                    FrameInferOptions* opts) {
+  FrameInferOptions& o = *opts;
+  const auto num = [&]() { return Get<double>(v, function, key); };
+  const auto integer = [&]() { return Get<int>(v, function, key); };
+  const auto text = [&]() { return Get<std::string>(v, function, key); };
+  if (key == "scale")
+    o.scale = ParseScaleMethod(text(), function + " scale");
+  else if (key == "height")
+    o.known_height_m = num();
+  else if (key == "gt_scale") {
+    const std::string mode = text();
+    if (mode == "gt_height")
+      o.gt_scale = GtScaleMode::kHeight;
+    else if (mode == "gt_centre_depth")
+      o.gt_scale = GtScaleMode::kCentreDepth;
+    else
+      throw InputError(function, "gt_scale", "gt_height or gt_centre_depth, got '" + mode + "'");
+  } else if (key == "plane_min_ray_plane_cosine")
+    o.plane.min_ray_plane_cosine = num();
+  else if (key == "depth_quantile")
+    o.depth.quantile = num();
+  else if (key == "depth_min_valid_pixels")
+    o.depth.min_valid_pixels = integer();
+  else if (key == "depth_stride")
+    o.depth.stride = integer();
+  else if (key == "depth_inlier_band")
+    o.depth.inlier_band = num();
+  else if (key == "depth_min_inlier_fraction")
+    o.depth.min_inlier_fraction = num();
+  else
+    return false;
+  return true;
+}
+
 }  // namespace
 
 FrameInferOptions InferOptionsFromKwargs(const py::kwargs& kwargs, unsigned groups,
                                          const std::string& function) {
   FrameInferOptions o;
-  DecodeOptions& d = o.decode;
   for (const auto& [k, v] : kwargs) {
     const std::string key = py::str(k);
-    const auto num = [&]() { return Get<double>(v, function, key); };
-    const auto integer = [&]() { return Get<int>(v, function, key); };
-    const auto flag = [&]() { return Get<bool>(v, function, key); };
-    const auto text = [&]() { return Get<std::string>(v, function, key); };
-    bool used = true;
-    if (groups & kDecodeOptions) {
-      if (key == "strategy")
-        d.strategy = ParseStrategy(text(), function);
-      else if (key == "k" || key == "top_k")
-        d.top_k = integer();
-      else if (key == "vertex_top_k")
-        d.vertex_top_k = integer();
-      else if (key == "vertex_threshold")
-        d.vertex_threshold = num();
-      else if (key == "keep_threshold")
-        d.keep_threshold = num();
-      else if (key == "distance_fraction")
-        d.distance_fraction = num();
-      else if (key == "mean_distance_fraction")
-        d.mean_distance_fraction = num();
-      else if (key == "mean_center_threshold")
-        d.mean_center_threshold = num();
-      else if (key == "mean_box") {
-        const std::string rule = text();
-        if (rule == "reference")
-          d.mean_box_rule = MeanBoxRule::kReferenceAbsolute;
-        else if (rule == "relative")
-          d.mean_box_rule = MeanBoxRule::kRelative;
-        else
-          throw InputError(function, "mean_box", "reference or relative, got '" + rule + "'");
-      } else if (key == "mean_box_low")
-        d.mean_box_low = num();
-      else if (key == "mean_box_high")
-        d.mean_box_high = num();
-      else if (key == "relative_box_margin")
-        d.relative_box_margin = num();
-      else if (key == "torch_bool_bug")
-        d.emulate_torch_bool_mask_bug = flag();
-      else if (key == "soft_nms")
-        d.soft_nms = flag();
-      else if (key == "soft_nms_sigma")
-        d.soft_nms_sigma = num();
-      else if (key == "soft_nms_threshold")
-        d.soft_nms_threshold = num();
-      else if (key == "seed")
-        d.sampling_seed = Get<unsigned long long>(v, function, key);
-      else if (key == "samples_per_vertex")
-        d.samples_per_vertex = integer();
-      else if (key == "sampling_heatmap_weight")
-        d.sampling_heatmap_weight = num();
-      else if (key == "sampling_displacement_sigma")
-        d.sampling_displacement_sigma = num();
-      else if (key == "sampling_min_sigma")
-        d.sampling_min_sigma = num();
-      else if (key == "sampling_max_sigma")
-        d.sampling_max_sigma = num();
-      else
-        used = false;
-    } else {
-      used = false;
-    }
-    if (!used && (groups & kPoseOptions)) {
-      used = true;
-      if (key == "dims")
-        o.pose.dims_source = ParseDimsSource(text(), function, "dims");
-      else if (key == "post_checks")
-        o.pose.pnp.reference_post_checks = flag();
-      else
-        used = false;
-    }
-    if (!used && (groups & kScaleOptions)) {
-      used = true;
-      if (key == "scale")
-        o.scale = ParseScaleMethod(text(), function + " scale");
-      else if (key == "height")
-        o.known_height_m = num();
-      else if (key == "gt_scale") {
-        const std::string mode = text();
-        if (mode == "gt_height")
-          o.gt_scale = GtScaleMode::kHeight;
-        else if (mode == "gt_centre_depth")
-          o.gt_scale = GtScaleMode::kCentreDepth;
-        else
-          throw InputError(function, "gt_scale", "gt_height or gt_centre_depth, got '" + mode + "'");
-      } else if (key == "plane_min_ray_plane_cosine")
-        o.plane.min_ray_plane_cosine = num();
-      else if (key == "depth_quantile")
-        o.depth.quantile = num();
-      else if (key == "depth_min_valid_pixels")
-        o.depth.min_valid_pixels = integer();
-      else if (key == "depth_stride")
-        o.depth.stride = integer();
-      else if (key == "depth_inlier_band")
-        o.depth.inlier_band = num();
-      else if (key == "depth_min_inlier_fraction")
-        o.depth.min_inlier_fraction = num();
-      else
-        used = false;
-    }
+    bool used = (groups & kDecodeOptions) && SetDecodeOption(key, v, function, &o.decode);
+    if (!used && (groups & kPoseOptions)) used = SetPoseOption(key, v, function, &o);
+    if (!used && (groups & kScaleOptions)) used = SetScaleOption(key, v, function, &o);
     if (!used)
       throw py::type_error(function + "() got an unexpected keyword argument '" + key + "' (docs/python.md)");
   }

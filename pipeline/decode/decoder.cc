@@ -164,24 +164,6 @@ constexpr float kSentinel = static_cast<float>(kInvalidKeypoint);
 
 Vec2 V(float x, float y) { return {static_cast<double>(x), static_cast<double>(y)}; }
 
-// Step 8: the detection's grid quantities back to image pixels (sentinels unchanged).
-void GridToImagePixels(const LetterboxTransform& tr, Detection* d) {
-  const GridDetection& g = d->grid;
-  auto map = [&](const Vec2& p) { return IsInvalidKeypoint(p) ? p : tr.GridToImage(p); };
-  d->ct = tr.GridToImage(g.ct);
-  const Vec2 p0 = tr.GridToImage(Vec2(g.bbox.x_min, g.bbox.y_min));
-  const Vec2 p1 = tr.GridToImage(Vec2(g.bbox.x_max, g.bbox.y_max));
-  d->bbox = Box2{p0.x(), p0.y(), p1.x(), p1.y()};
-  for (size_t j = 0; j < kNumVertices; ++j) {
-    d->kps[j] = map(g.kps[j]);
-    d->kps_displacement_mean[j] = map(g.kps_displacement_mean[j]);
-    d->kps_heatmap_mean[j] = map(g.kps_heatmap_mean[j]);
-    d->kps_heatmap[j] = map(g.kps_heatmap[j]);
-  }
-  d->points.resize(g.points.size());
-  for (size_t i = 0; i < g.points.size(); ++i) d->points[i] = tr.GridToImage(g.points[i]);
-}
-
 }  // namespace
 
 void Decoder::DecodeOne(const Heads& h, const Peak& peak, int rank, std::uint64_t frame_key, Detection* d) {

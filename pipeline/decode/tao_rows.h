@@ -34,4 +34,9 @@ size_t TaoRowsToDetections(const Heads& heads, const DecodeOptions& options, dou
 // True iff `strategy` can run on decoded rows (all but kSampling).
 bool StrategyRunsOnDecodedRows(Strategy strategy);
 
+// Step 8, shared with Decoder: the detection's grid quantities (d->grid: centre,
+// box, keypoints, PnP points) into image pixels through the heads' letterbox
+// (invalid keypoint sentinels unchanged).
+void GridToImagePixels(const LetterboxTransform& transform, Detection* d);
+
 }  // namespace cpsim

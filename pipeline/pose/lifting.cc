@@ -43,6 +43,54 @@ LiftingResult LiftKeypoints(const std::vector<Vec2>& points_px, const std::vecto
                        intrinsics.height, options);
 }
 
+namespace {
+
+// The 2n x 12 system M c = 0 of the 4 control points c (OpenGL camera frame)
+// whose barycentric combinations (LiftingAlphas) project to the points.
+Eigen::MatrixXd LiftingSystem(const PreparedPoints& prep, const Mat4& projection, int width, int height) {
+  const int n = static_cast<int>(prep.points_px.size());
+  const double fx = projection(0, 0);
+  const double fy = projection(1, 1);
+  const double cx = projection(0, 2);
+  const double cy = projection(1, 2);
+  const auto& alphas = LiftingAlphas();
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(2 * n, 12);
+  for (int i = 0; i < n; ++i) {
+    const Vec2 ndc = CenterPoseNdcFromPixel(prep.points_px[i], width, height);
+    const double u = ndc.x();
+    const double v = ndc.y();
+    const auto& a = alphas[prep.vertex_indices[i]];
+    for (int k = 0; k < 4; ++k) {
+      m(2 * i, 3 * k) = fx * a[k];
+      m(2 * i, 3 * k + 2) = (cx + u) * a[k];
+      m(2 * i + 1, 3 * k + 1) = fy * a[k];
+      m(2 * i + 1, 3 * k + 2) = (cy + v) * a[k];
+    }
+  }
+  return m;
+}
+
+// The 9 keypoints (OpenGL camera frame) of the control points in the null
+// vector `v` (12 values, 4 points x 3), signed so that the first point has z <= 0.
+Keypoints3 GlKeypointsFromControlPoints(const Eigen::Matrix<double, 12, 1>& v) {
+  const auto& alphas = LiftingAlphas();
+  Eigen::Matrix<double, 4, 3> c;
+  for (int k = 0; k < 4; ++k) {
+    for (int d = 0; d < 3; ++d) c(k, d) = v(3 * k + d);
+  }
+  if (c(0, 2) > 0.0) c = -c;
+  Keypoints3 gl;
+  gl[0] = c.row(0).transpose();
+  for (int j = 0; j < kNumVertices; ++j) {
+    Vec3 x = Vec3::Zero();
+    for (int k = 0; k < 4; ++k) x += alphas[j][k] * c.row(k).transpose();
+    gl[j + 1] = x;
+  }
+  return gl;
+}
+
+}  // namespace
+
 LiftingResult LiftKeypoints(const std::vector<Vec2>& points_px, const std::vector<int>& vertex_indices,
                             const Mat4& projection, int width, int height, const LiftingOptions& options) {
   options.Check();
@@ -66,24 +114,7 @@ LiftingResult LiftKeypoints(const std::vector<Vec2>& points_px, const std::vecto
     return out;
   };
 
-  const double fx = projection(0, 0);
-  const double fy = projection(1, 1);
-  const double cx = projection(0, 2);
-  const double cy = projection(1, 2);
-  const auto& alphas = LiftingAlphas();
-  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(2 * n, 12);
-  for (int i = 0; i < n; ++i) {
-    const Vec2 ndc = CenterPoseNdcFromPixel(prep.points_px[i], width, height);
-    const double u = ndc.x();
-    const double v = ndc.y();
-    const auto& a = alphas[prep.vertex_indices[i]];
-    for (int k = 0; k < 4; ++k) {
-      m(2 * i, 3 * k) = fx * a[k];
-      m(2 * i, 3 * k + 2) = (cx + u) * a[k];
-      m(2 * i + 1, 3 * k + 1) = fy * a[k];
-      m(2 * i + 1, 3 * k + 2) = (cy + v) * a[k];
-    }
-  }
+  const Eigen::MatrixXd m = LiftingSystem(prep, projection, width, height);
   const Eigen::Matrix<double, 12, 12> mtm = m.transpose() * m;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>> eig(mtm);
   if (eig.info() != Eigen::Success) return fail(PoseStatus::kSolverFailed, "eigen-decomposition failed");
@@ -96,18 +127,7 @@ LiftingResult LiftKeypoints(const std::vector<Vec2>& points_px, const std::vecto
        << largest;
     return fail(PoseStatus::kSolverFailed, os.str());
   }
-  Eigen::Matrix<double, 4, 3> c;
-  for (int k = 0; k < 4; ++k) {
-    for (int d = 0; d < 3; ++d) c(k, d) = eig.eigenvectors()(3 * k + d, 0);
-  }
-  if (c(0, 2) > 0.0) c = -c;
-  Keypoints3 gl;
-  gl[0] = c.row(0).transpose();
-  for (int j = 0; j < kNumVertices; ++j) {
-    Vec3 x = Vec3::Zero();
-    for (int k = 0; k < 4; ++k) x += alphas[j][k] * c.row(k).transpose();
-    gl[j + 1] = x;
-  }
+  const Keypoints3 gl = GlKeypointsFromControlPoints(eig.eigenvectors().col(0));
   out.lifted_gl = gl;
   Keypoints3 cv;
   for (int i = 0; i < kNumKeypoints; ++i) cv[i] = CvFromGlPoint(gl[i]);

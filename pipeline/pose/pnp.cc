@@ -168,6 +168,109 @@ std::string VecString(const Vec3& v) {
   return os.str();
 }
 
+// A candidate pose of the solver.
+struct Candidate {
+  Rigid3 pose;
+  PoseMethod method;
+};
+
+// Runs OpenCV's solvers and collects their candidate poses (optionally
+// LM-refined on all points); the first OpenCV error is kept for the message.
+struct CandidateSolver {
+  const cv::Matx33d& k;
+  const std::vector<Vec3>& model_points;
+  const std::vector<Vec2>& points_px;
+  const Intrinsics& intrinsics;
+  std::vector<Candidate> candidates;
+  std::string first_error;
+
+  void Solve(const std::vector<cv::Point3d>& obj, const std::vector<cv::Point2d>& img, int flag, PoseMethod m,
+             bool refine) {
+    try {
+      std::vector<cv::Mat> rvecs;
+      std::vector<cv::Mat> tvecs;
+      const int count =
+          cv::solvePnPGeneric(obj, img, k, cv::noArray(), rvecs, tvecs,
+                              /*useExtrinsicGuess=*/false, static_cast<cv::SolvePnPMethod>(flag));
+      for (int s = 0; s < count && s < static_cast<int>(rvecs.size()) && s < static_cast<int>(tvecs.size());
+           ++s) {
+        cv::Mat r;
+        cv::Mat t;
+        rvecs[s].convertTo(r, CV_64F);
+        tvecs[s].convertTo(t, CV_64F);
+        if (r.total() != 3 || t.total() != 3) continue;
+        Candidate c{Rigid3(), m};
+        Vec3 rv;
+        Vec3 tv;
+        for (int i = 0; i < 3; ++i) {
+          rv[i] = r.at<double>(i);
+          tv[i] = t.at<double>(i);
+        }
+        if (!rv.allFinite() || !tv.allFinite()) continue;
+        c.pose = Rigid3(RotationFromRotationVector(rv), tv);
+        if (refine) {
+          // LM on all points (the AP3P candidates saw one point per vertex).
+          const PoseRefinement ref =
+              RefinePoseLevenbergMarquardt(model_points, points_px, intrinsics, c.pose);
+          if (ref.valid) c.pose = ref.cam_from_object;
+        }
+        candidates.push_back(c);
+      }
+    } catch (const cv::Exception& e) {
+      if (first_error.empty()) first_error = "OpenCV: " + OneLine(e.what());
+    }
+  }
+};
+
+// AP3P takes exactly 4 points: one per vertex (the mean of its observations).
+void MeanPointPerVertex(const PreparedPoints& prep, const Keypoints3& model, std::vector<cv::Point3d>* obj4,
+                        std::vector<cv::Point2d>* img4) {
+  const int n = static_cast<int>(prep.points_px.size());
+  for (int v = 0; v < kNumVertices; ++v) {
+    Vec2 sum = Vec2::Zero();
+    int cnt = 0;
+    for (int i = 0; i < n; ++i) {
+      if (prep.vertex_indices[i] != v) continue;
+      sum += prep.points_px[i];
+      ++cnt;
+    }
+    if (cnt == 0) continue;
+    const Vec3& x = model[v + 1];
+    obj4->emplace_back(x.x(), x.y(), x.z());
+    img4->emplace_back(sum.x() / cnt, sum.y() / cnt);
+  }
+}
+
+// The candidate with the lowest RMS reprojection error (every point in front
+// of the camera), ties to the first.
+size_t BestCandidate(const CandidateSolver& solver) {
+  const std::vector<Candidate>& candidates = solver.candidates;
+  const int n = static_cast<int>(solver.points_px.size());
+  // Own RMS reprojection error of a candidate (infinite if a point is at z <= 0).
+  auto rms = [&](const Candidate& c) {
+    const Mat3 r = c.pose.RotationMatrix();
+    double sum = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const Vec3 x = r * solver.model_points[i] + c.pose.translation;
+      if (!(x.z() > 0.0)) return std::numeric_limits<double>::infinity();
+      sum += (solver.intrinsics.Project(x) - solver.points_px[i]).squaredNorm();
+    }
+    return std::sqrt(sum / n);
+  };
+  size_t best = 0;
+  if (candidates.size() > 1) {
+    double best_rms = std::numeric_limits<double>::infinity();
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      const double e = rms(candidates[c]);
+      if (e < best_rms) {
+        best = c;
+        best_rms = e;
+      }
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& vertex_indices,
@@ -210,109 +313,33 @@ PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& 
   const bool few = prep.distinct_vertices < 6 && !(planar && options.planar_uses_iterative);
   const cv::Matx33d k(intrinsics.fx, 0.0, intrinsics.cx, 0.0, intrinsics.fy, intrinsics.cy, 0.0, 0.0, 1.0);
 
-  // Candidate poses; with several, the lowest RMS reprojection error (every
-  // point in front of the camera) wins, ties to the first.
-  struct Candidate {
-    Rigid3 pose;
-    PoseMethod method;
-  };
-  std::vector<Candidate> candidates;
-  std::string first_error;
-  auto solve = [&](const std::vector<cv::Point3d>& obj, const std::vector<cv::Point2d>& img, int flag,
-                   PoseMethod m, bool refine) {
-    try {
-      std::vector<cv::Mat> rvecs;
-      std::vector<cv::Mat> tvecs;
-      const int count =
-          cv::solvePnPGeneric(obj, img, k, cv::noArray(), rvecs, tvecs,
-                              /*useExtrinsicGuess=*/false, static_cast<cv::SolvePnPMethod>(flag));
-      for (int s = 0; s < count && s < static_cast<int>(rvecs.size()) && s < static_cast<int>(tvecs.size());
-           ++s) {
-        cv::Mat r;
-        cv::Mat t;
-        rvecs[s].convertTo(r, CV_64F);
-        tvecs[s].convertTo(t, CV_64F);
-        if (r.total() != 3 || t.total() != 3) continue;
-        Candidate c{Rigid3(), m};
-        Vec3 rv;
-        Vec3 tv;
-        for (int i = 0; i < 3; ++i) {
-          rv[i] = r.at<double>(i);
-          tv[i] = t.at<double>(i);
-        }
-        if (!rv.allFinite() || !tv.allFinite()) continue;
-        c.pose = Rigid3(RotationFromRotationVector(rv), tv);
-        if (refine) {
-          // LM on all points (the AP3P candidates saw one point per vertex).
-          const PoseRefinement ref =
-              RefinePoseLevenbergMarquardt(model_points, prep.points_px, intrinsics, c.pose);
-          if (ref.valid) c.pose = ref.cam_from_object;
-        }
-        candidates.push_back(c);
-      }
-    } catch (const cv::Exception& e) {
-      if (first_error.empty()) first_error = "OpenCV: " + OneLine(e.what());
-    }
-  };
+  // Candidate poses; with several, the lowest RMS reprojection error wins.
+  CandidateSolver solver{k, model_points, prep.points_px, intrinsics, {}, {}};
   if (!few) {
-    solve(object_points, image_points, cv::SOLVEPNP_ITERATIVE, PoseMethod::kIterative, false);
+    solver.Solve(object_points, image_points, cv::SOLVEPNP_ITERATIVE, PoseMethod::kIterative, false);
   } else if (options.few_points == FewPointsSolver::kReferenceEpnp) {
-    solve(object_points, image_points, cv::SOLVEPNP_EPNP, PoseMethod::kEpnp, false);
+    solver.Solve(object_points, image_points, cv::SOLVEPNP_EPNP, PoseMethod::kEpnp, false);
   } else {
-    solve(object_points, image_points, cv::SOLVEPNP_EPNP, PoseMethod::kEpnp, true);
+    solver.Solve(object_points, image_points, cv::SOLVEPNP_EPNP, PoseMethod::kEpnp, true);
     if (prep.distinct_vertices == 4) {
-      // AP3P takes exactly 4 points: one per vertex (the mean of its observations).
       std::vector<cv::Point3d> obj4;
       std::vector<cv::Point2d> img4;
-      for (int v = 0; v < kNumVertices; ++v) {
-        Vec2 sum = Vec2::Zero();
-        int cnt = 0;
-        for (int i = 0; i < n; ++i) {
-          if (prep.vertex_indices[i] != v) continue;
-          sum += prep.points_px[i];
-          ++cnt;
-        }
-        if (cnt == 0) continue;
-        const Vec3& x = model[v + 1];
-        obj4.emplace_back(x.x(), x.y(), x.z());
-        img4.emplace_back(sum.x() / cnt, sum.y() / cnt);
-      }
-      solve(obj4, img4, cv::SOLVEPNP_AP3P, PoseMethod::kAp3p, true);
+      MeanPointPerVertex(prep, model, &obj4, &img4);
+      solver.Solve(obj4, img4, cv::SOLVEPNP_AP3P, PoseMethod::kAp3p, true);
     }
   }
-  if (candidates.empty()) {
+  if (solver.candidates.empty()) {
     return PoseFailure(PoseStatus::kSolverFailed,
-                       first_error.empty() ? "OpenCV returned no solution" : first_error,
+                       solver.first_error.empty() ? "OpenCV returned no solution" : solver.first_error,
                        few ? PoseMethod::kEpnp : PoseMethod::kIterative, n);
   }
-  // Own RMS reprojection error of a candidate (infinite if a point is at z <= 0).
-  auto rms = [&](const Candidate& c) {
-    const Mat3 r = c.pose.RotationMatrix();
-    double sum = 0.0;
-    for (int i = 0; i < n; ++i) {
-      const Vec3 x = r * model_points[i] + c.pose.translation;
-      if (!(x.z() > 0.0)) return std::numeric_limits<double>::infinity();
-      sum += (intrinsics.Project(x) - prep.points_px[i]).squaredNorm();
-    }
-    return std::sqrt(sum / n);
-  };
-  size_t best = 0;
-  if (candidates.size() > 1) {
-    double best_rms = std::numeric_limits<double>::infinity();
-    for (size_t c = 0; c < candidates.size(); ++c) {
-      const double e = rms(candidates[c]);
-      if (e < best_rms) {
-        best = c;
-        best_rms = e;
-      }
-    }
-  }
-  const PoseMethod method = candidates[best].method;
+  const size_t best = BestCandidate(solver);
+  const PoseMethod method = solver.candidates[best].method;
 
   PoseResult result;
   result.method = method;
   result.num_points = n;
-  result.cam_from_object = candidates[best].pose;
+  result.cam_from_object = solver.candidates[best].pose;
   result.dims = dims;
   FinishPoseResult(intrinsics, prep.points_px, prep.vertex_indices, options.require_corners_in_front,
                    &result);
