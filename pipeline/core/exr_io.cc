@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstring>
 
+#include <Iex.h>
 #include <ImfChannelList.h>
 #include <ImfCompression.h>
 #include <ImfFrameBuffer.h>
@@ -48,6 +50,30 @@ class MemoryOStream : public Imf::OStream {
   size_t pos_ = 0;
 };
 
+// An OpenEXR input stream over bytes in memory (a file read with the bounded
+// reader, or an asset compiled into the binary).
+class MemoryIStream : public Imf::IStream {
+ public:
+  MemoryIStream(const char* data, std::size_t size, const std::string& name)
+      : Imf::IStream(name.c_str()), data_(data), size_(size) {}
+  bool read(char c[], int n) override {
+    if (n < 0 || pos_ + static_cast<std::size_t>(n) > size_) {
+      throw IEX_NAMESPACE::InputExc("unexpected end of the EXR data");
+    }
+    std::memcpy(c, data_ + pos_, static_cast<std::size_t>(n));
+    pos_ += static_cast<std::size_t>(n);
+    return pos_ < size_;
+  }
+  uint64_t tellg() override { return pos_; }
+  void seekg(uint64_t pos) override { pos_ = std::min<std::size_t>(static_cast<std::size_t>(pos), size_); }
+  void clear() override {}
+
+ private:
+  const char* data_;
+  std::size_t size_;
+  std::size_t pos_ = 0;
+};
+
 }  // namespace
 
 void WriteExr(const std::filesystem::path& file, const ExrImage& image) {
@@ -80,14 +106,19 @@ void WriteExr(const std::filesystem::path& file, const ExrImage& image) {
 }
 
 ExrImage ReadExr(const std::filesystem::path& file) {
-  CheckReadableFile(file, kMaxImageBytes, "an existing OpenEXR file");
+  const std::string bytes = ReadFileBytes(file, kMaxImageBytes, "an existing OpenEXR file");
+  return DecodeExr(bytes.data(), bytes.size(), file.string());
+}
+
+ExrImage DecodeExr(const void* data, std::size_t size, const std::string& what) {
   try {
-    Imf::InputFile in(file.c_str(), 1);
+    MemoryIStream stream(static_cast<const char*>(data), size, what);
+    Imf::InputFile in(stream, 1);
     const Imath::Box2i dw = in.header().dataWindow();
     const long long w = static_cast<long long>(dw.max.x) - dw.min.x + 1;
     const long long h = static_cast<long long>(dw.max.y) - dw.min.y + 1;
     if (w < 1 || h < 1 || w > kMaxImageSide || h > kMaxImageSide || w * h > kMaxImagePixels) {
-      throw InputError(file.string(), "dataWindow",
+      throw InputError(what, "dataWindow",
                        "an image of at most " + std::to_string(kMaxImagePixels) + " pixels");
     }
     ExrImage image;
@@ -122,7 +153,7 @@ ExrImage ReadExr(const std::filesystem::path& file) {
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {
-    throw InputError(file.string(), "", std::string("a valid OpenEXR file (") + e.what() + ")");
+    throw InputError(what, "", std::string("a valid OpenEXR file (") + e.what() + ")");
   }
 }
 

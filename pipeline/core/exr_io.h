@@ -4,6 +4,7 @@
 // "N.Z", float32, camera frame). docs/formats.md.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -36,6 +37,10 @@ void WriteExr(const std::filesystem::path& file, const ExrImage& image);
 // Throws InputError naming the file for a missing/corrupt file or a size above
 // kMaxImagePixels.
 ExrImage ReadExr(const std::filesystem::path& file);
+// The same reader on an OpenEXR file held in memory (`what` names it in
+// messages): the one EXR decoder (ReadExr reads the file with the bounded
+// reader and calls it; the scene assets decode their embedded maps with it).
+ExrImage DecodeExr(const void* data, std::size_t size, const std::string& what);
 // Reads one float channel; throws InputError if it is missing.
 std::vector<float> ReadExrFloatChannel(const std::filesystem::path& file, const std::string& name, int* width,
                                        int* height);

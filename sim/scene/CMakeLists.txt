@@ -39,7 +39,6 @@ cpsim_add_library(cpsim_scene
     yaml-cpp
     assimp::assimp
     opencv_imgcodecs
-    OpenEXR::OpenEXR
 )
 
 # Asset generator: <build>/make_assets [--out DIR] rewrites assets/ (deterministic).

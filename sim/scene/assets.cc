@@ -9,11 +9,6 @@
 #include <mutex>
 #include <sstream>
 
-#include <OpenEXR/ImfChannelList.h>
-#include <OpenEXR/ImfFrameBuffer.h>
-#include <OpenEXR/ImfHeader.h>
-#include <OpenEXR/ImfIO.h>
-#include <OpenEXR/ImfInputFile.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <assimp/Importer.hpp>
@@ -21,6 +16,7 @@
 
 #include "pipeline/core/camera.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/exr_io.h"
 #include "pipeline/core/fs_util.h"
 
 namespace cpsim::sim {
@@ -38,29 +34,6 @@ std::string Lower(std::string s) {
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return s;
 }
-
-// Imf::IStream over a byte buffer.
-class MemoryIStream : public Imf::IStream {
- public:
-  MemoryIStream(const char* data, std::size_t size, const std::string& name)
-      : Imf::IStream(name.c_str()), data_(data), size_(size) {}
-  bool read(char c[], int n) override {
-    if (n < 0 || pos_ + static_cast<std::size_t>(n) > size_) {
-      throw IEX_NAMESPACE::InputExc("unexpected end of the EXR data");
-    }
-    std::memcpy(c, data_ + pos_, static_cast<std::size_t>(n));
-    pos_ += static_cast<std::size_t>(n);
-    return pos_ < size_;
-  }
-  uint64_t tellg() override { return pos_; }
-  void seekg(uint64_t pos) override { pos_ = std::min<std::size_t>(static_cast<std::size_t>(pos), size_); }
-  void clear() override {}
-
- private:
-  const char* data_;
-  std::size_t size_;
-  std::size_t pos_ = 0;
-};
 
 std::string ReadBytes(const ResolvedAsset& asset, const std::string& source, const std::string& location) {
   if (asset.embedded != nullptr) return std::string(asset.embedded->Text());
@@ -233,46 +206,29 @@ std::shared_ptr<const ImageRgb> DecodeImage(const void* data, std::size_t size, 
 }
 
 std::shared_ptr<const ImageRgb> DecodeExrRgb(const void* data, std::size_t size, const std::string& what) {
-  try {
-    MemoryIStream stream(static_cast<const char*>(data), size, what);
-    Imf::InputFile file(stream);
-    const Imath::Box2i dw = file.header().dataWindow();
-    const long long w = static_cast<long long>(dw.max.x) - dw.min.x + 1;
-    const long long h = static_cast<long long>(dw.max.y) - dw.min.y + 1;
-    if (w < 1 || h < 1 || w * h > kMaxImagePixels) {
-      throw InputError(what, "",
-                       "expected an EXR image of 1 to " + std::to_string(kMaxImagePixels) + " pixels");
+  const ExrImage image = DecodeExr(data, size, what);  // InputError naming `what`
+  const ExrChannel* channels[3] = {image.Find("R"), image.Find("G"), image.Find("B")};
+  for (int k = 0; k < 3; ++k) {
+    if (channels[k] == nullptr || channels[k]->type != ExrChannel::Type::kFloat) {
+      throw InputError(
+          what, "",
+          std::string("expected an EXR image with float channels R, G, B (missing ") + "RGB"[k] + ")");
     }
-    for (const char* c : {"R", "G", "B"}) {
-      if (file.header().channels().findChannel(c) == nullptr) {
-        throw InputError(what, "",
-                         std::string("expected an EXR image with channels R, G, B (missing ") + c + ")");
-      }
-    }
-    auto out = std::make_shared<ImageRgb>();
-    out->width = static_cast<int>(w);
-    out->height = static_cast<int>(h);
-    out->rgb.assign(static_cast<std::size_t>(w * h * 3), 0.0f);
-    Imf::FrameBuffer fb;
-    char* base = reinterpret_cast<char*>(out->rgb.data()) -
-                 (static_cast<std::ptrdiff_t>(dw.min.x) + static_cast<std::ptrdiff_t>(dw.min.y) * w) * 3 *
-                     static_cast<std::ptrdiff_t>(sizeof(float));
-    const std::size_t xs = 3 * sizeof(float), ys = static_cast<std::size_t>(w) * xs;
-    fb.insert("R", Imf::Slice(Imf::FLOAT, base, xs, ys));
-    fb.insert("G", Imf::Slice(Imf::FLOAT, base + sizeof(float), xs, ys));
-    fb.insert("B", Imf::Slice(Imf::FLOAT, base + 2 * sizeof(float), xs, ys));
-    file.setFrameBuffer(fb);
-    file.readPixels(dw.min.y, dw.max.y);
-    for (float& v : out->rgb) {
+  }
+  auto out = std::make_shared<ImageRgb>();
+  out->width = image.width;
+  out->height = image.height;
+  const std::size_t n = static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height);
+  out->rgb.assign(n * 3, 0.0f);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const float v = channels[k]->f[i];
       if (!std::isfinite(v) || v < 0.0f)
         throw InputError(what, "", "expected finite, non-negative EXR radiance values");
+      out->rgb[i * 3 + static_cast<std::size_t>(k)] = v;
     }
-    return out;
-  } catch (const InputError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw InputError(what, "", std::string("expected a readable OpenEXR file (") + e.what() + ")");
   }
+  return out;
 }
 
 std::shared_ptr<const MeshAsset> DecodeMesh(const void* data, std::size_t size, const std::string& extension,
