@@ -345,7 +345,7 @@ PoseResult SolvePnp(const std::vector<Vec2>& points_px, const std::vector<int>& 
                    &result);
   if (result.ok() && options.reference_post_checks) {
     const PostCheckResult check = ReferencePostCheck(result, intrinsics, category);
-    if (!check.passed) return PoseFailure(PoseStatus::kPostCheck, check.message, method, n);
+    if (!check.ok()) return PoseFailure(PoseStatus::kPostCheck, check.message, method, n);
   }
   return result;
 }
@@ -355,6 +355,20 @@ int ReferencePostCheckThreshold(const std::string& category) {
   if (category == "camera" || category == "bottle" || category == "cup") return 3;
   return 0;
 }
+
+std::string PostCheckStatusName(PostCheckStatus s) {
+  switch (s) {
+    case PostCheckStatus::kOk:
+      return "ok";
+    case PostCheckStatus::kTooManyOutside:
+      return "too_many_outside";
+    case PostCheckStatus::kCentreOutside:
+      return "centre_outside";
+  }
+  return "?";
+}
+
+std::string PostCheckResult::ToString() const { return PostCheckStatusName(status) + ": " + message; }
 
 PostCheckResult ReferencePostCheck(const Vec2& reference_center_px,
                                    const std::array<Vec2, kNumVertices>& corners_px, int width, int height,
@@ -374,11 +388,11 @@ PostCheckResult ReferencePostCheck(const Vec2& reference_center_px,
   if (r.outside_threshold > 0 && r.num_outside >= r.outside_threshold) {
     os << "post-check: " << r.num_outside << " of 9 reprojected points outside the image (reject at "
        << r.outside_threshold << " for " << category << ")";
-    r.passed = false;
+    r.status = PostCheckStatus::kTooManyOutside;
   } else if (!r.center_inside) {
     os.precision(6);
     os << "post-check: reprojected centre (" << c.x() << ", " << c.y() << ") outside (0, 1)^2";
-    r.passed = false;
+    r.status = PostCheckStatus::kCentreOutside;
   } else {
     os << "ok";
   }

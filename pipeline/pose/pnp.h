@@ -108,8 +108,17 @@ std::vector<int> InterleavedVertexIndices(const std::array<bool, kNumVertices>& 
 
 // ---- CenterPose's reference post-checks (docs/reference.md#post-checks) ----
 
+enum class PostCheckStatus {
+  kOk,              // passed
+  kTooManyOutside,  // num_outside >= outside_threshold (the category's count check)
+  kCentreOutside,   // the reference centre is not strictly inside (0, 1)^2
+};
+// "ok", "too_many_outside", "centre_outside".
+std::string PostCheckStatusName(PostCheckStatus s);
+
+// The PoseResult shape: status, message, ok(), ToString(); and the counts.
 struct PostCheckResult {
-  bool passed = true;
+  PostCheckStatus status = PostCheckStatus::kOk;
   // Of the 9 normalised points (reference centre + 8 reprojected corners, (x/W, y/H)),
   // how many lie outside [0, 1]^2 (a point on the border counts as inside).
   int num_outside = 0;
@@ -119,6 +128,10 @@ struct PostCheckResult {
   bool center_inside = true;
   // "ok" or why it was rejected.
   std::string message = "ok";
+
+  bool ok() const { return status == PostCheckStatus::kOk; }
+  // "<status>: <message>".
+  std::string ToString() const;
 };
 
 // The count threshold of a category: 6 for book, chair, cereal_box; 3 for camera,

@@ -39,7 +39,7 @@ PoseResult EstimatePose(const PoseInput& input, const Intrinsics& intrinsics,
     PoseResult pose = LiftKeypoints(input.points_px, input.vertex_indices, intrinsics, options.lifting).pose;
     if (pose.ok() && options.pnp.reference_post_checks) {
       const PostCheckResult check = ReferencePostCheck(pose, intrinsics, input.category);
-      if (!check.passed)
+      if (!check.ok())
         return PoseFailure(PoseStatus::kPostCheck, check.message, pose.method, pose.num_points);
     }
     return pose;

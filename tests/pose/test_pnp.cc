@@ -652,17 +652,19 @@ TEST(PostCheck, CountThresholdsPerCategory) {
   EXPECT_EQ(ReferencePostCheckThreshold("cup"), 3);
   for (const char* c : {"bike", "laptop", "shoe"}) EXPECT_EQ(ReferencePostCheckThreshold(c), 0) << c;
   // book: 5 outside passes, 6 rejects.
-  EXPECT_TRUE(ReferencePostCheck(centre, CornersWithOutside(5, w, h), w, h, "book").passed);
+  EXPECT_TRUE(ReferencePostCheck(centre, CornersWithOutside(5, w, h), w, h, "book").ok());
   const PostCheckResult b6 = ReferencePostCheck(centre, CornersWithOutside(6, w, h), w, h, "book");
-  EXPECT_FALSE(b6.passed);
+  EXPECT_FALSE(b6.ok());
+  EXPECT_EQ(b6.status, PostCheckStatus::kTooManyOutside);
   EXPECT_EQ(b6.num_outside, 6);
+  EXPECT_EQ(b6.ToString().rfind("too_many_outside: post-check: 6 of 9", 0), 0u) << b6.ToString();
   // cup: 2 passes, 3 rejects.
-  EXPECT_TRUE(ReferencePostCheck(centre, CornersWithOutside(2, w, h), w, h, "cup").passed);
-  EXPECT_FALSE(ReferencePostCheck(centre, CornersWithOutside(3, w, h), w, h, "cup").passed);
-  EXPECT_FALSE(ReferencePostCheck(centre, CornersWithOutside(3, w, h), w, h, "camera").passed);
+  EXPECT_TRUE(ReferencePostCheck(centre, CornersWithOutside(2, w, h), w, h, "cup").ok());
+  EXPECT_FALSE(ReferencePostCheck(centre, CornersWithOutside(3, w, h), w, h, "cup").ok());
+  EXPECT_FALSE(ReferencePostCheck(centre, CornersWithOutside(3, w, h), w, h, "camera").ok());
   // bike / laptop / shoe: all 8 corners outside still pass while the centre is inside.
   for (const char* c : {"bike", "laptop", "shoe"}) {
-    EXPECT_TRUE(ReferencePostCheck(centre, CornersWithOutside(8, w, h), w, h, c).passed) << c;
+    EXPECT_TRUE(ReferencePostCheck(centre, CornersWithOutside(8, w, h), w, h, c).ok()) << c;
   }
 }
 
@@ -671,22 +673,24 @@ TEST(PostCheck, CentreCountsAsOneOfNineAndMustBeStrictlyInside) {
   const int h = 800;
   // The centre outside counts towards the 9: 5 corners + centre = 6 for a chair.
   const PostCheckResult r = ReferencePostCheck(Vec2(-1, 400), CornersWithOutside(5, w, h), w, h, "chair");
-  EXPECT_FALSE(r.passed);
+  EXPECT_FALSE(r.ok());
   EXPECT_EQ(r.num_outside, 6);
   EXPECT_NE(r.message.find("6 of 9"), std::string::npos) << r.message;
   // Centre outside rejects every category, even with all corners inside.
   for (const char* c : {"bike", "book", "bottle", "camera", "cereal_box", "chair", "cup", "laptop", "shoe"}) {
-    EXPECT_FALSE(ReferencePostCheck(Vec2(300, 801), CornersWithOutside(0, w, h), w, h, c).passed) << c;
+    EXPECT_FALSE(ReferencePostCheck(Vec2(300, 801), CornersWithOutside(0, w, h), w, h, c).ok()) << c;
   }
   // Borders: a corner exactly on x = 0 or x = W counts as inside [0, 1]; the
   // centre exactly on the border is not strictly inside (0, 1).
   std::array<Vec2, kNumVertices> border = CornersWithOutside(0, w, h);
   for (int j = 0; j < 4; ++j) border[j] = Vec2(j % 2 == 0 ? 0.0 : w, j < 2 ? 0.0 : h);
   const PostCheckResult rb = ReferencePostCheck(Vec2(300, 400), border, w, h, "cup");
-  EXPECT_TRUE(rb.passed);
+  EXPECT_TRUE(rb.ok());
+  EXPECT_EQ(rb.ToString(), "ok: ok");
   EXPECT_EQ(rb.num_outside, 0);
   const PostCheckResult rc = ReferencePostCheck(Vec2(0.0, 400), border, w, h, "bike");
-  EXPECT_FALSE(rc.passed);
+  EXPECT_FALSE(rc.ok());
+  EXPECT_EQ(rc.status, PostCheckStatus::kCentreOutside);
   EXPECT_FALSE(rc.center_inside);
   EXPECT_EQ(rc.num_outside, 0);
 }
