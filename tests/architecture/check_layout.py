@@ -53,8 +53,8 @@ def long_functions(lines, limit=MAX_FUNCTION_LINES):
         j, start = i, -1
         while j < n and j - i < 12:
             t = lines[j].split("//")[0].rstrip()
-            if t.endswith(";"):
-                break
+            if t.endswith(";") or (t.endswith("}") and "{" in t):
+                break  # a declaration, or a function defined on one line
             if t.endswith("{"):
                 start = j
                 break
@@ -98,6 +98,9 @@ def self_test():
         ("pipeline/eval/x.cc", ['#include "sim/render/renderer.h"'], "includes a sim/ header"),
         ("python/m.cc", ['  #include "sim/scene/sampler.h"'], "includes a sim/ header"),
         ("sim/scene/y.cc", ["int Long(int x,", "         int y) {"] + body + ["}"], "function Long is"),
+        # A one-line function just before a long one: the long one is named.
+        ("sim/scene/z.cc", ["int Short() { return 1; }", "int Longer(int x) {"] + body + ["}"],
+         "z.cc:2: function Longer is"),
     ]
     for rel, lines, expect in cases:
         errors = "\n".join(check_file(rel, lines))
