@@ -22,8 +22,8 @@ namespace cpsim {
 
 namespace {
 
-// This machine's name as temporaries carry it.
-std::string TemporaryHostTag() {
+// This machine's name as temporaries carry it (computed once).
+std::string HostTagOnce() {
   char buf[256] = {0};
   std::string host = ::gethostname(buf, sizeof(buf) - 1) == 0 ? std::string(buf) : std::string();
   for (char& c : host) {
@@ -33,10 +33,15 @@ std::string TemporaryHostTag() {
   return host.empty() ? std::string("localhost") : host.substr(0, 64);
 }
 
+const std::string& ThisHostTag() {
+  static const std::string host = HostTagOnce();
+  return host;
+}
+
 }  // namespace
 
 fs::path TempPathFor(const fs::path& file) {
-  static const std::string host = TemporaryHostTag();
+  const std::string& host = ThisHostTag();
   return file.parent_path() / (file.filename().string() + ".tmp-" + host + "-" + std::to_string(::getpid()));
 }
 
@@ -54,7 +59,7 @@ bool IsStaleTemporary(const fs::path& file, std::chrono::seconds other_host_age)
   const auto [end, err] = std::from_chars(pid_text.data(), pid_text.data() + pid_text.size(), pid);
   const bool pid_ok = err == std::errc() && end == pid_text.data() + pid_text.size() && pid > 0 &&
                       pid <= std::numeric_limits<pid_t>::max();
-  if (pid_ok && host == TemporaryHostTag()) {
+  if (pid_ok && host == ThisHostTag()) {
     // Its writer, if still running, is writing it now (another shard in a shared folder).
     const bool alive = ::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM;
     return !alive;

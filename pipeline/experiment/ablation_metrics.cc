@@ -109,9 +109,10 @@ AblationConfigResult EvaluateConfig(const std::vector<FrameAnnotation>& gts,
   if (records_out != nullptr) *records_out = ev.records();
   std::vector<std::optional<double>> recalls;
   for (const CategoryReport& c : r.report.categories) {
-    recalls.push_back(c.Recall());
+    const std::optional<double> recall = c.Recall();
+    recalls.push_back(recall);
     r.categories.push_back(c.category);
-    r.per_category.push_back(MetricsOf(c, c.Recall()));
+    r.per_category.push_back(MetricsOf(c, recall));
   }
   r.mean = MetricsOf(r.report.mean, MeanOfDefined(recalls));
   return r;
