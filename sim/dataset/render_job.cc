@@ -82,6 +82,9 @@ RenderedDatasetFrame RenderOneFrame(const SceneSpec& spec, std::uint64_t seed, l
   RenderOptions render_options;
   render_options.threads = threads;
   render_options.geometry_only = !images;
+  // Without images only the annotation is written: its visible counts and
+  // modal boxes need the pixel-centre rays where objects can be, no others.
+  render_options.object_pixels_only = !images;
   const RenderScene scene(instance, render_options);
   RenderedDatasetFrame out;
   out.frame = scene.Render();

@@ -450,9 +450,13 @@ struct RenderScene::Impl {
                          RenderStats& stats) const;
   void ShadeBlock(const PixelBlock& b, const PatternTable& patterns, std::uint64_t frame_seed, float* pattern,
                   LaneRngs& rngs, float* linear, const RenderedFrame& frame, RenderStats& stats) const;
-  // counts: NumObjects() visible-pixel counters of this tile.
-  void RenderTile(long long tile, const PatternTable& patterns, float* linear, RenderedFrame& frame,
-                  long long* counts, RenderStats& stats) const;
+  // RenderOptions::object_pixels_only: for each object, the image region its
+  // geometry can project into (empty regions left out).
+  std::vector<PixelRegion> ObjectPixelRegions() const;
+  // counts: NumObjects() visible-pixel counters of this tile. regions: when
+  // not null, only the blocks touching one of them are traced.
+  void RenderTile(long long tile, const PatternTable& patterns, const std::vector<PixelRegion>* regions,
+                  float* linear, RenderedFrame& frame, long long* counts, RenderStats& stats) const;
   // linear: 3 floats per pixel.
   void Finish(const float* linear, RenderedFrame& frame) const;
   HitResult Hit1(RTCScene s, const Vec3& origin, const Vec3& direction, double t_max) const;
@@ -473,6 +477,10 @@ void RenderOptions::Check() const {
   if (build_quality < 0 || build_quality > 2) {
     throw InputError("RenderOptions", "build_quality",
                      "0 (low), 1 (medium) or 2 (high), got " + std::to_string(build_quality));
+  }
+  if (object_pixels_only && !geometry_only) {
+    throw InputError("RenderOptions", "object_pixels_only",
+                     "only with geometry_only (a shaded frame needs every pixel)");
   }
   if (!std::isfinite(shadow_bias) || shadow_bias < 0.0 || shadow_bias > 0.1) {
     throw InputError("RenderOptions", "shadow_bias",
@@ -526,7 +534,8 @@ void RenderScene::Impl::Build() {
   RTCDevice device = EmbreeDevice();
   InitCamera();
   for (const Material& m : scene.materials) materials.emplace_back(m);
-  environment = std::make_unique<EnvironmentSampler>(scene.environment);
+  // (Shading alone reads the environment: a geometry-only pass does not build it.)
+  if (!options.geometry_only) environment = std::make_unique<EnvironmentSampler>(scene.environment);
   for (const Light& l : scene.lights) lights.push_back(MakeLightData(l));
 
   top = NewScene(device);
@@ -1100,8 +1109,63 @@ void RenderScene::Impl::ShadeBlock(const PixelBlock& b, const PatternTable& patt
   }
 }
 
-void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns, float* linear,
-                                   RenderedFrame& frame, long long* counts, RenderStats& tile_stats) const {
+std::vector<PixelRegion> RenderScene::Impl::ObjectPixelRegions() const {
+  const Intrinsics& k = scene.intrinsics;
+  const PixelRegion image{0, 0, width, height};
+  std::vector<PixelRegion> out;
+  for (size_t i = 0; i + 1 < instances.size(); ++i) {
+    RTCBounds b;
+    rtcGetSceneBounds(instances[i].solo, &b);
+    const double lo[3] = {b.lower_x, b.lower_y, b.lower_z}, hi[3] = {b.upper_x, b.upper_y, b.upper_z};
+    bool finite = true, empty = false;
+    for (int a = 0; a < 3; ++a) {
+      finite = finite && std::isfinite(lo[a]) && std::isfinite(hi[a]);
+      empty = empty || lo[a] > hi[a];
+    }
+    if (finite && empty) continue;  // no geometry: no pixel can show it
+    // A pixel's centre ray that hits the object passes through a point of its
+    // bounds; with every corner in front of the camera that point projects
+    // inside the bounds of the projected corners (the convex hull's projection).
+    PixelRegion r = image;
+    double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
+    bool in_front = finite;
+    for (int c = 0; c < 8 && in_front; ++c) {
+      const Vec3 p_world(c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
+      const Vec3 p = scene.cam_from_world * p_world;
+      in_front = p.z() > 0.0;
+      if (!in_front) break;
+      const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
+      u0 = std::min(u0, u);
+      u1 = std::max(u1, u);
+      v0 = std::min(v0, v);
+      v1 = std::max(v1, v);
+    }
+    if (in_front) {
+      // Pixel centres are at integer coordinates; 2 pixels of slack.
+      auto clampi = [](double x, int hi_bound) { return static_cast<int>(std::clamp(x, 0.0, double(hi_bound))); };
+      r = PixelRegion{clampi(std::floor(u0) - 2.0, width), clampi(std::floor(v0) - 2.0, height),
+                      clampi(std::ceil(u1) + 3.0, width), clampi(std::ceil(v1) + 3.0, height)};
+    }
+    if (r.Pixels() > 0) out.push_back(r);
+  }
+  return out;
+}
+
+namespace {
+
+// Whether the 4 x 4 block at (bx, by) overlaps one of the regions.
+bool BlockTouches(const std::vector<PixelRegion>& regions, int bx, int by) {
+  for (const PixelRegion& r : regions) {
+    if (bx < r.x1 && bx + 4 > r.x0 && by < r.y1 && by + 4 > r.y0) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
+                                   const std::vector<PixelRegion>* regions, float* linear, RenderedFrame& frame,
+                                   long long* counts, RenderStats& tile_stats) const {
   const int ts = options.tile_size;
   const int tiles_x = (width + ts - 1) / ts;
   const int tx0 = static_cast<int>(tile % tiles_x) * ts;
@@ -1124,6 +1188,7 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
 
   for (int by = ty0; by < ty1; by += 4) {
     for (int bx = tx0; bx < tx1; bx += 4) {
+      if (regions != nullptr && !BlockTouches(*regions, bx, by)) continue;
       PixelBlock b;
       for (int l = 0; l < kLanes; ++l) {
         b.px[l] = bx + (l & 3);
@@ -1239,8 +1304,11 @@ RenderedFrame RenderScene::Render() const {
   std::vector<long long> tile_counts(static_cast<size_t>(tiles) * num_objects, 0);
   std::vector<RenderStats> tile_stats(tiles);
   const Impl::PatternTable patterns = s.options.geometry_only ? Impl::PatternTable() : s.MakePatterns();
+  const std::vector<PixelRegion> regions =
+      s.options.object_pixels_only ? s.ObjectPixelRegions() : std::vector<PixelRegion>();
+  const std::vector<PixelRegion>* only = s.options.object_pixels_only ? &regions : nullptr;
   ParallelFor(tiles, s.options.threads, [&](long long t) {
-    s.RenderTile(t, patterns, linear.get(), frame, tile_counts.data() + t * num_objects, tile_stats[t]);
+    s.RenderTile(t, patterns, only, linear.get(), frame, tile_counts.data() + t * num_objects, tile_stats[t]);
   });
   frame.visible_pixels.assign(num_objects, 0);
   for (long long t = 0; t < tiles; ++t) {

@@ -53,6 +53,16 @@ struct RenderOptions {
   // Trace only the pixel-centre rays (depth, ids, normals, visible counts);
   // rgb is left empty. What a ground-truth-only pass needs.
   bool geometry_only = false;
+  // With geometry_only: trace the pixel-centre rays only in the 4 x 4 pixel
+  // blocks that some object's geometry can project into (the projection of
+  // the object's world bounds, with 2 pixels of slack; the whole image for an
+  // object whose bounds reach behind the camera). Every other pixel reads as
+  // nothing hit (depth +inf, id 0, normal 0). The traced blocks are the same
+  // packets as the full pass, so visible_pixels and every pixel that shows an
+  // object are those of the full pass, bit for bit; depth and the ids of
+  // background pixels are not. What the annotation of a frame without images
+  // needs (its visible counts and modal boxes).
+  bool object_pixels_only = false;
   // Also return the linear radiance per pixel (RenderedFrame::linear_rgb),
   // before blur, exposure and noise.
   bool write_linear = false;

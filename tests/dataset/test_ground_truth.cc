@@ -7,7 +7,12 @@
 
 #include <cmath>
 
+#include "pipeline/core/annotation.h"
+#include "pipeline/core/json_io.h"
 #include "sim/dataset/ground_truth.h"
+#include "sim/scene/categories.h"
+#include "sim/scene/sampler.h"
+#include "sim/scene/scene_spec.h"
 #include "tests/render/render_test_util.h"
 
 namespace cpsim::sim {
@@ -75,6 +80,33 @@ TEST(GroundTruth, ObjectReachingBehindTheCameraIsFlaggedApproximate) {
   EXPECT_FALSE(f.objects[0].visibility_exact);
   EXPECT_TRUE(f.objects[1].visibility_exact);
   EXPECT_DOUBLE_EQ(f.objects[1].visible_fraction, 1.0);
+}
+
+// A frame without images traces its pixel-centre rays only where objects can
+// be (RenderOptions::object_pixels_only): on frames of every category the
+// annotation is the one of the full pass, byte for byte, for far fewer rays.
+TEST(GroundTruth, ObjectPixelsOnlyGivesTheFullPassAnnotation) {
+  long long rays_full = 0, rays_only = 0;
+  for (const std::string& category : CategoryNames()) {
+    const SceneSpec spec = BuiltinScene(category);
+    for (long long frame = 0; frame < 3; ++frame) {
+      const SceneInstance instance = SampleFrame(spec, 11, frame);
+      RenderOptions full;
+      full.geometry_only = true;
+      RenderOptions only = full;
+      only.object_pixels_only = true;
+      const RenderScene a(instance, full), b(instance, only);
+      const RenderedFrame fa = a.Render(), fb = b.Render();
+      EXPECT_EQ(fa.visible_pixels, fb.visible_pixels) << category << " " << frame;
+      EXPECT_EQ(DumpJson(ToJson(ComputeGroundTruth(instance, a, fa))),
+                DumpJson(ToJson(ComputeGroundTruth(instance, b, fb))))
+          << category << " " << frame;
+      rays_full += fa.stats.pixel_centre_rays;
+      rays_only += fb.stats.pixel_centre_rays;
+    }
+  }
+  // The objects of these scenes cover well under half of their images.
+  EXPECT_LT(rays_only, rays_full / 2) << rays_only << " of " << rays_full;
 }
 
 }  // namespace

@@ -193,5 +193,84 @@ TEST(Visibility, TruncatedSquareCountsOutsideTheImage) {
   EXPECT_THROW(rs.RenderAlone(0, PixelRegion{10, 0, 5, 5}), InputError);
 }
 
+// RenderOptions::object_pixels_only against the full geometry-only pass: the
+// same counts and the same id at every pixel that shows an object, with fewer
+// pixel-centre rays; an object that reaches behind the camera (its bounds'
+// projection is unbounded) makes the whole image traced.
+void ExpectObjectPixelsAsFullPass(const SceneInstance& s, long long* rays_full, long long* rays_only) {
+  RenderOptions full;
+  full.geometry_only = true;
+  RenderOptions only = full;
+  only.object_pixels_only = true;
+  const RenderedFrame a = RenderScene(s, full).Render();
+  const RenderedFrame b = RenderScene(s, only).Render();
+  ASSERT_EQ(a.visible_pixels, b.visible_pixels);
+  ASSERT_EQ(a.instance_id.size(), b.instance_id.size());
+  long long object_pixels = 0;
+  for (size_t i = 0; i < a.instance_id.size(); ++i) {
+    if (a.instance_id[i] != 0 || b.instance_id[i] != 0) {
+      ++object_pixels;
+      ASSERT_EQ(a.instance_id[i], b.instance_id[i]) << "pixel " << i;
+      ASSERT_EQ(a.depth[i], b.depth[i]) << "pixel " << i;
+    }
+  }
+  EXPECT_GT(object_pixels, 0);
+  *rays_full = a.stats.pixel_centre_rays;
+  *rays_only = b.stats.pixel_centre_rays;
+}
+
+TEST(Visibility, ObjectPixelsOnlyCountsAsTheFullPass) {
+  // Two squares (one partly occluding the other) in front of a background wall
+  // that fills the image: the wall's pixels need no ray.
+  const Square back{0.0123, -0.0211, 2.0, 0.2513};
+  const Square front{0.0410, 0.0330, 1.5, 0.0617};
+  SceneInstance s = TwoSquares(back, front);
+  s.background.push_back(testing::Quad(Vec3(0, 0, 4.0), -Vec3::UnitZ(), Vec3::UnitX(), 5.0, 5.0));
+  long long full = 0, only = 0;
+  ExpectObjectPixelsAsFullPass(s, &full, &only);
+  EXPECT_EQ(full, static_cast<long long>(s.intrinsics.width) * s.intrinsics.height);
+  // The back square's 101 px side plus slack, in 4 x 4 blocks: at most 112^2.
+  EXPECT_LE(only, 112 * 112);
+  EXPECT_GT(only, 100 * 100);
+  // An object behind the camera only: nothing to trace in front, so a region
+  // of the whole image (its bounds are behind, the rule is conservative) and
+  // no pixel shows it.
+  SceneInstance behind = testing::EmptyScene(64, 48, kF);
+  behind.objects.push_back(testing::Object(
+      1, Rigid3(Eigen::Quaterniond::Identity(), Vec3(0, 0, -1.0)),
+      testing::Quad(Vec3::Zero(), -Vec3::UnitZ(), Vec3::UnitX(), 0.2, 0.2)));
+  RenderOptions o;
+  o.geometry_only = o.object_pixels_only = true;
+  const RenderedFrame f = RenderScene(behind, o).Render();
+  EXPECT_EQ(f.stats.pixel_centre_rays, 64LL * 48);
+  EXPECT_EQ(f.visible_pixels[0], 0);
+}
+
+TEST(Visibility, ObjectPixelsOnlyWithAnObjectAcrossTheCameraPlane) {
+  // A long bar from behind the camera to far in front, seen at the image's
+  // left: its bounds straddle z = 0, so the whole image is traced, and the
+  // counts equal the full pass.
+  SceneInstance s = testing::EmptyScene(96, 80, kF);
+  s.objects.push_back(testing::Object(1, Rigid3(Eigen::Quaterniond::Identity(), Vec3(-0.15, 0.0, 1.0)),
+                                      testing::Box(Vec3(0.02, 0.02, 2.0))));
+  s.objects.push_back(testing::Object(2, Rigid3(Eigen::Quaterniond::Identity(), Vec3(0.05, 0.02, 1.2)),
+                                      testing::Box(Vec3(0.03, 0.03, 0.03))));
+  long long full = 0, only = 0;
+  ExpectObjectPixelsAsFullPass(s, &full, &only);
+  EXPECT_EQ(only, full);
+  // Without the bar only the small box's blocks are traced.
+  s.objects.erase(s.objects.begin());
+  ExpectObjectPixelsAsFullPass(s, &full, &only);
+  EXPECT_LT(only, full / 4);
+}
+
+TEST(Visibility, ObjectPixelsOnlyNeedsGeometryOnly) {
+  RenderOptions o;
+  o.object_pixels_only = true;
+  EXPECT_THROW(o.Check(), InputError);
+  o.geometry_only = true;
+  EXPECT_NO_THROW(o.Check());
+}
+
 }  // namespace
 }  // namespace cpsim::sim
