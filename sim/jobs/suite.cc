@@ -5,6 +5,7 @@
 
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/parallel.h"
 #include "pipeline/report/report_html.h"
 #include "sim/scene/categories.h"
 
@@ -48,20 +49,27 @@ void RenderShownPictures(const fs::path& data, const std::vector<std::string>& f
   CPSIM_CHECK(folders.size() == scenes.size(), "RenderShownPictures: a folder per scene");
   std::map<std::string, std::vector<long long>> shown;
   for (const OverlayPick& p : PickBestWorst(records)) shown[p.dataset].push_back(p.frame_index);
+  std::vector<size_t> todo;  // the scenes with shown frames
   for (size_t i = 0; i < scenes.size(); ++i) {
-    const sim::SceneSpec& spec = scenes[i];
-    const auto it = shown.find(spec.name);
-    if (it == shown.end()) continue;
+    if (shown.count(scenes[i].name) > 0) todo.push_back(i);
+  }
+  // A few frames per dataset (two in `cpsim run`): datasets side by side, each
+  // on its share of the threads, keep every core busy (one dataset at a time
+  // waits for its slower frame); the bytes do not depend on it.
+  const int total = ResolveThreads(threads);
+  const int side_by_side = std::max(1, std::min<int>(total, static_cast<int>(todo.size())));
+  ParallelFor(static_cast<long long>(todo.size()), side_by_side, [&](long long t) {
+    const size_t i = todo[static_cast<size_t>(t)];
     sim::RenderJobOptions r;
     r.out = data / folders[i];
     r.frames = frames;
     r.seed = seed;
-    r.threads = threads;
+    r.threads = std::max(1, total / side_by_side);
     r.resume = true;
-    r.only_frames = it->second;
+    r.only_frames = shown.at(scenes[i].name);
     r.progress = sim::ProgressMode::kNone;
-    sim::RenderDataset(spec, r);
-  }
+    sim::RenderDataset(scenes[i], r);
+  });
 }
 
 }  // namespace cpsim

@@ -6,6 +6,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -280,16 +281,50 @@ TEST(AblationReport, PageIsSelfContainedAndRendersInHeadlessChromium) {
   EXPECT_GT(non_white, static_cast<long long>(im.total() / 20)) << "screenshot nearly blank";
 }
 
+// The files under `root`, relative to it, sorted.
+std::vector<std::string> FilesUnder(const fs::path& root) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    if (e.is_regular_file()) out.push_back(fs::relative(e.path(), root).string());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 TEST(RunJob, SameBytesForAnyThreadCount) {
   const fs::path dir = testing::TestTempDir();
   std::ostringstream log;
   RunMainJob(SmallRun(dir / "a", 1), log);
   RunMainJob(SmallRun(dir / "b", 2), log);
-  // (pred/meta.json records the data folder, which differs between the two runs here.)
+  RunMainJob(SmallRun(dir / "c", 3), log);  // the shown frames of 3 datasets side by side
+  // (pred/meta.json records the data folder, which differs between the runs here.)
   for (const char* f : {"run.json", "pred/predictions.jsonl", "report/report.md", "report/report.json",
                         "report/report.csv", "report/records.jsonl", "report/index.html"}) {
     EXPECT_EQ(ReadFileBytes(dir / "a" / f), ReadFileBytes(dir / "b" / f)) << f;
+    EXPECT_EQ(ReadFileBytes(dir / "a" / f), ReadFileBytes(dir / "c" / f)) << f;
   }
+  // The datasets, with the images of the frames the report shows, file by file.
+  const std::vector<std::string> files = FilesUnder(dir / "a" / "data");
+  EXPECT_EQ(files, FilesUnder(dir / "b" / "data"));
+  EXPECT_EQ(files, FilesUnder(dir / "c" / "data"));
+  int pngs = 0;
+  for (const std::string& f : files) {
+    pngs += f.size() > 4 && f.substr(f.size() - 4) == ".png";
+    EXPECT_EQ(ReadFileBytes(dir / "a" / "data" / f), ReadFileBytes(dir / "b" / "data" / f)) << f;
+    EXPECT_EQ(ReadFileBytes(dir / "a" / "data" / f), ReadFileBytes(dir / "c" / "data" / f)) << f;
+  }
+  // Best and worst frame of each of the 3 categories (one frame may be both).
+  EXPECT_GE(pngs, 3);
+  EXPECT_LE(pngs, 6);
+  // Those images are the bytes of a run that renders every image.
+  RunOptions all = SmallRun(dir / "d", 2);
+  all.all_images = true;
+  RunMainJob(all, log);
+  for (const std::string& f : files) {
+    if (f.find("/frames/") == std::string::npos || f.substr(f.size() - 5) == ".json") continue;
+    EXPECT_EQ(ReadFileBytes(dir / "a" / "data" / f), ReadFileBytes(dir / "d" / "data" / f)) << f;
+  }
+  EXPECT_EQ(ReadFileBytes(dir / "a" / "report/report.json"), ReadFileBytes(dir / "d" / "report/report.json"));
 }
 
 }  // namespace
