@@ -265,8 +265,11 @@ void RenderFrames(const SceneSpec& spec, std::uint64_t seed, const RenderJobOpti
                   const std::vector<long long>& frames_to_render, Progress& progress,
                   RenderJobResult* result) {
   // Frames in flight: `workers` frames side by side, each traced, encoded and
-  // written (its image files, through temporary names) by one worker on
-  // `per_frame` threads. The annotations, which mark frames complete, are
+  // written (its image files, through temporary names) by one worker on its
+  // share of the threads: threads / workers, and for the last frames, which
+  // have fewer frames beside them, threads / (frames left), so that the
+  // cores a finished worker leaves go to the frames still running (the tail
+  // of a job is not one frame on one thread). The annotations, which mark frames complete, are
   // written in frame order by whichever worker completes the next frame in
   // order, so the files and their order of appearance are those of a serial
   // loop. A worker waits before starting a frame more than `window` frames
@@ -276,9 +279,6 @@ void RenderFrames(const SceneSpec& spec, std::uint64_t seed, const RenderJobOpti
   const long long n = static_cast<long long>(frames_to_render.size());
   const int threads = ResolveThreads(options.threads);
   const int workers = static_cast<int>(std::max<long long>(1, std::min<long long>(threads, n)));
-  const int per_frame = std::max(1, threads / workers);
-  WriteOptions write = options.write;
-  write.threads = per_frame;
   const long long window = 4LL * workers;
   std::mutex mutex;
   std::condition_variable turn;
@@ -293,6 +293,13 @@ void RenderFrames(const SceneSpec& spec, std::uint64_t seed, const RenderJobOpti
         if (aborted) return;
       }
       const long long i = frames_to_render[static_cast<size_t>(k)];
+      // Frames are claimed in order, so n - k frames are left from k on: the
+      // last frames get more threads (the cores of the workers that find no
+      // frame left; until the frames before them end, the threads outnumber
+      // the cores, which costs a few context switches, not throughput).
+      const int per_frame = std::max(1, threads / static_cast<int>(std::min<long long>(workers, n - k)));
+      WriteOptions write = options.write;
+      write.threads = per_frame;
       RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, per_frame, options.ground_truth, options.images);
       FrameAnnotation named = WriteFrameFiles(options.out, std::move(f.annotation), f.frame, write);
       std::lock_guard<std::mutex> lock(mutex);
