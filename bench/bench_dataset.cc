@@ -21,10 +21,19 @@
 //   it); BM_EncodeMugFrame/file:F           PNG fast / level 1, depth EXR ZIP / none of a 600x800
 //                                      built-in mug frame (what `cpsim run` writes);
 //   BM_WriteAnnotation                 the annotation JSON.
+//   BM_PeerFrame/part:P                one core's work for a frame of the scene matched to
+//                                      Blender Cycles (bench/peer_matched.yaml, tools/bench-peer;
+//                                      512x512, 4 spp, one sun), frames 0..7 in turn: P = 0 the
+//                                      whole frame as `cpsim render` makes it (RenderOneFrame +
+//                                      WriteFrame), 1 sampling + RenderScene construction,
+//                                      2 Render(), 3 ComputeGroundTruth, 4 WriteFrame (files),
+//                                      5 the frame's Embree rays alone (bench/raw_rays.h: the
+//                                      floor of part 2).
 // After the runs the program prints a summary of the medians.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -33,6 +42,7 @@
 #include <benchmark/benchmark.h>
 
 #include "bench/median_reporter.h"
+#include "bench/raw_rays.h"
 #include "pipeline/core/annotation.h"
 #include "pipeline/core/exr_io.h"
 #include "sim/dataset/ground_truth.h"
@@ -40,6 +50,7 @@
 #include "sim/dataset/writer.h"
 #include "sim/render/demo_scene.h"
 #include "sim/render/renderer.h"
+#include "sim/scene/sampler.h"
 #include "sim/scene/scene_spec.h"
 
 namespace {
@@ -220,6 +231,86 @@ void BM_WriteAnnotation(benchmark::State& state) {
 }
 BENCHMARK(BM_WriteAnnotation)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
+
+// ---------------------------------------------------------------------------
+// The scene matched to Blender Cycles (tools/bench-peer), one thread per part:
+// `cpsim render` keeps as many frames in flight as it has threads, so a
+// frame's cost on T cores is about its one-thread cost / T.
+
+const cpsim::sim::SceneSpec& PeerSpec() {
+  static const cpsim::sim::SceneSpec spec =
+      cpsim::sim::ReadSceneFile(fs::path(CPSIM_SOURCE_DIR) / "bench" / "peer_matched.yaml");
+  return spec;
+}
+
+constexpr int kPeerFrames = 8;
+
+struct PeerRendered {
+  SceneInstance instance;
+  std::unique_ptr<RenderScene> scene;
+  RenderedFrame frame;
+  cpsim::FrameAnnotation annotation;
+};
+
+const std::vector<PeerRendered>& PeerRenders() {
+  static const std::vector<PeerRendered> all = [] {
+    std::vector<PeerRendered> out(kPeerFrames);
+    RenderOptions o;
+    o.threads = 1;
+    for (int i = 0; i < kPeerFrames; ++i) {
+      PeerRendered& r = out[static_cast<size_t>(i)];
+      r.instance = cpsim::sim::SampleFrame(PeerSpec(), PeerSpec().seed, i);
+      r.scene = std::make_unique<RenderScene>(r.instance, o);
+      r.frame = r.scene->Render();
+      r.annotation = cpsim::sim::ComputeGroundTruth(r.instance, *r.scene, r.frame);
+    }
+    return out;
+  }();
+  return all;
+}
+
+void BM_PeerFrame(benchmark::State& state) {
+  const int part = static_cast<int>(state.range(0));
+  const cpsim::sim::SceneSpec& spec = PeerSpec();
+  const std::vector<PeerRendered>& renders = PeerRenders();
+  cpsim::sim::WriteOptions write;  // the defaults of `cpsim render`
+  write.threads = 1;
+  RenderOptions one;
+  one.threads = 1;
+  long long i = 0;
+  for (auto _ : state) {
+    const int f = static_cast<int>(i++ % kPeerFrames);
+    const PeerRendered& r = renders[static_cast<size_t>(f)];
+    switch (part) {
+      case 0: {
+        cpsim::sim::RenderedDatasetFrame d = cpsim::sim::RenderOneFrame(spec, spec.seed, f, 1);
+        cpsim::sim::WriteFrame(Scratch(), std::move(d.annotation), d.frame, write);
+        break;
+      }
+      case 1: {
+        const RenderScene rs(cpsim::sim::SampleFrame(spec, spec.seed, f), one);
+        benchmark::DoNotOptimize(rs.EmbreeTopLevelScene());
+        break;
+      }
+      case 2:
+        benchmark::DoNotOptimize(r.scene->Render().rgb.data());
+        break;
+      case 3:
+        benchmark::DoNotOptimize(cpsim::sim::ComputeGroundTruth(r.instance, *r.scene, r.frame).objects.size());
+        break;
+      case 4:
+        cpsim::sim::WriteFrame(Scratch(), r.annotation, r.frame, write);
+        break;
+      default: {
+        long long rays = 0;
+        benchmark::DoNotOptimize(cpsim::bench::RawFramePass(*r.scene, 1, &rays));
+        break;
+      }
+    }
+  }
+}
+BENCHMARK(BM_PeerFrame)->ArgName("part")->DenseRange(0, 5)->UseRealTime()->Unit(benchmark::kMillisecond);
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -249,6 +340,15 @@ int main(int argc, char** argv) {
               reporter.Ms("BM_WriteExrDepth/zip:1/real_time"),
               reporter.Ms("BM_WriteExrDepth/zip:0/real_time"), reporter.Ms("BM_WriteExrId/real_time"),
               reporter.Ms("BM_WriteAnnotation/real_time"));
+  const double peer = reporter.Ms("BM_PeerFrame/part:0/real_time");
+  std::printf("\nFrame of the scene matched to Blender (bench/peer_matched.yaml, 512x512, 4 spp; one core, ms):\n");
+  std::printf("  whole frame as cpsim render makes it:    %8.2f  (on 2 cores, frames in flight: about %.1f)\n", peer,
+              peer / 2.0);
+  std::printf("  sampling + scene build / Render() / ground truth / files: %8.2f %8.2f %8.2f %8.2f\n",
+              reporter.Ms("BM_PeerFrame/part:1/real_time"), reporter.Ms("BM_PeerFrame/part:2/real_time"),
+              reporter.Ms("BM_PeerFrame/part:3/real_time"), reporter.Ms("BM_PeerFrame/part:4/real_time"));
+  std::printf("  the frame's Embree rays alone (floor of Render()):         %8.2f\n",
+              reporter.Ms("BM_PeerFrame/part:5/real_time"));
   std::error_code ec;
   fs::remove_all(Scratch(), ec);
   return 0;

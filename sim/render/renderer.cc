@@ -54,6 +54,11 @@ struct InstanceData {
   std::uint32_t instance_id = 0;
   int object_index = -1;  // -1 for the background
   std::vector<GeomData> geoms;
+  // The corners of the bounding box of the instance's geometry (its own
+  // frame, from Embree), in the camera frame: what culls pixel blocks that no
+  // pixel-centre ray of which can hit it (RenderScene::Impl::MayShow).
+  enum class Bounds { kEmpty, kBox, kUnknown } bounds = Bounds::kUnknown;
+  std::array<Vec3, 8> cam_corners;
 };
 
 struct LightData {
@@ -388,6 +393,7 @@ struct RenderScene::Impl {
   void InitCamera();
   void BuildInstance(RTCDevice device, int i);
   void AddGeometry(RTCDevice device, const Primitive& prim, size_t j, InstanceData& inst);
+  void SetCameraCorners(InstanceData& inst, const Rigid3& world_from_instance) const;
   RTCScene NewScene(RTCDevice device) const;
 
   // Initialises every field of a packet of camera rays through image
@@ -450,13 +456,16 @@ struct RenderScene::Impl {
                          RenderStats& stats) const;
   void ShadeBlock(const PixelBlock& b, const PatternTable& patterns, std::uint64_t frame_seed, float* pattern,
                   LaneRngs& rngs, float* linear, const RenderedFrame& frame, RenderStats& stats) const;
-  // RenderOptions::object_pixels_only: for each object, the image region its
-  // geometry can project into (empty regions left out).
-  std::vector<PixelRegion> ObjectPixelRegions() const;
-  // counts: NumObjects() visible-pixel counters of this tile. regions: when
-  // not null, only the blocks touching one of them are traced.
-  void RenderTile(long long tile, const PatternTable& patterns, const std::vector<PixelRegion>* regions,
-                  float* linear, RenderedFrame& frame, long long* counts, RenderStats& stats) const;
+  // False only when no pixel-centre ray through a pixel of [x0, x1] x [y0, y1]
+  // (inclusive pixel indices, pixel centres at integer coordinates) can hit
+  // the instance: its bounding box lies outside the cone of those rays (one
+  // pixel of slack). Conservative, so culling with it changes no result.
+  bool MayShow(const InstanceData& inst, int x0, int x1, int y0, int y1) const;
+  // counts: NumObjects() visible-pixel counters of this tile. shown: when not
+  // null (RenderOptions::object_pixels_only), only the 4 x 4 blocks that one
+  // of these objects MayShow are traced.
+  void RenderTile(long long tile, const PatternTable& patterns, const std::vector<int>* shown, float* linear,
+                  RenderedFrame& frame, long long* counts, RenderStats& stats) const;
   // linear: 3 floats per pixel.
   void Finish(const float* linear, RenderedFrame& frame) const;
   HitResult Hit1(RTCScene s, const Vec3& origin, const Vec3& direction, double t_max) const;
@@ -563,6 +572,7 @@ void RenderScene::Impl::BuildInstance(RTCDevice device, int i) {
   inst.geoms.resize(parts.size());
   for (size_t j = 0; j < parts.size(); ++j) AddGeometry(device, parts[j], j, inst);
   rtcCommitScene(inst.scene);
+  SetCameraCorners(inst, world_from_instance);
 
   float xfm[12];
   const Eigen::Matrix3d r = world_from_instance.RotationMatrix();
@@ -585,6 +595,24 @@ void RenderScene::Impl::BuildInstance(RTCDevice device, int i) {
     inst.solo = NewScene(device);
     attach(inst.solo);
     rtcCommitScene(inst.solo);
+  }
+}
+
+// InstanceData::cam_corners from the bounds Embree computed for inst.scene.
+void RenderScene::Impl::SetCameraCorners(InstanceData& inst, const Rigid3& world_from_instance) const {
+  RTCBounds b;
+  rtcGetSceneBounds(inst.scene, &b);
+  const double lo[3] = {b.lower_x, b.lower_y, b.lower_z}, hi[3] = {b.upper_x, b.upper_y, b.upper_z};
+  bool finite = true, empty = false;
+  for (int a = 0; a < 3; ++a) {
+    finite = finite && std::isfinite(lo[a]) && std::isfinite(hi[a]);
+    empty = empty || lo[a] > hi[a];
+  }
+  inst.bounds = !finite ? InstanceData::Bounds::kUnknown
+                        : (empty ? InstanceData::Bounds::kEmpty : InstanceData::Bounds::kBox);
+  const Rigid3 cam_from_instance = scene.cam_from_world * world_from_instance;
+  for (int c = 0; c < 8; ++c) {
+    inst.cam_corners[c] = cam_from_instance * Vec3(c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
   }
 }
 
@@ -1109,63 +1137,32 @@ void RenderScene::Impl::ShadeBlock(const PixelBlock& b, const PatternTable& patt
   }
 }
 
-std::vector<PixelRegion> RenderScene::Impl::ObjectPixelRegions() const {
+bool RenderScene::Impl::MayShow(const InstanceData& inst, int x0, int x1, int y0, int y1) const {
+  if (inst.bounds == InstanceData::Bounds::kEmpty) return false;
+  if (inst.bounds == InstanceData::Bounds::kUnknown) return true;
+  // The rays through pixel coordinates (u, v) have camera-frame directions
+  // (a, b, 1) with a = (u - cx) / fx, b = (v - cy) / fy and t >= 0: the cone
+  // a0 z <= x <= a1 z, b0 z <= y <= b1 z, z >= 0. A box (convex) entirely on
+  // the outer side of one of those planes misses every such ray. Slack: one
+  // pixel, plus a relative margin for the float directions of far pixels.
   const Intrinsics& k = scene.intrinsics;
-  const PixelRegion image{0, 0, width, height};
-  std::vector<PixelRegion> out;
-  for (size_t i = 0; i + 1 < instances.size(); ++i) {
-    RTCBounds b;
-    rtcGetSceneBounds(instances[i].solo, &b);
-    const double lo[3] = {b.lower_x, b.lower_y, b.lower_z}, hi[3] = {b.upper_x, b.upper_y, b.upper_z};
-    bool finite = true, empty = false;
-    for (int a = 0; a < 3; ++a) {
-      finite = finite && std::isfinite(lo[a]) && std::isfinite(hi[a]);
-      empty = empty || lo[a] > hi[a];
-    }
-    if (finite && empty) continue;  // no geometry: no pixel can show it
-    // A pixel's centre ray that hits the object passes through a point of its
-    // bounds; with every corner in front of the camera that point projects
-    // inside the bounds of the projected corners (the convex hull's projection).
-    PixelRegion r = image;
-    double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
-    bool in_front = finite;
-    for (int c = 0; c < 8 && in_front; ++c) {
-      const Vec3 p_world(c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
-      const Vec3 p = scene.cam_from_world * p_world;
-      in_front = p.z() > 0.0;
-      if (!in_front) break;
-      const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
-      u0 = std::min(u0, u);
-      u1 = std::max(u1, u);
-      v0 = std::min(v0, v);
-      v1 = std::max(v1, v);
-    }
-    if (in_front) {
-      // Pixel centres are at integer coordinates; 2 pixels of slack.
-      auto clampi = [](double x, int hi_bound) { return static_cast<int>(std::clamp(x, 0.0, double(hi_bound))); };
-      r = PixelRegion{clampi(std::floor(u0) - 2.0, width), clampi(std::floor(v0) - 2.0, height),
-                      clampi(std::ceil(u1) + 3.0, width), clampi(std::ceil(v1) + 3.0, height)};
-    }
-    if (r.Pixels() > 0) out.push_back(r);
+  auto slack = [](double d) { return 1.0 + 1e-5 * std::abs(d); };
+  const double a0 = (x0 - k.cx - slack(x0 - k.cx)) / k.fx, a1 = (x1 - k.cx + slack(x1 - k.cx)) / k.fx;
+  const double b0 = (y0 - k.cy - slack(y0 - k.cy)) / k.fy, b1 = (y1 - k.cy + slack(y1 - k.cy)) / k.fy;
+  bool left = true, right = true, top_out = true, bottom = true, behind = true;
+  for (const Vec3& p : inst.cam_corners) {
+    left = left && p.x() < a0 * p.z();
+    right = right && p.x() > a1 * p.z();
+    top_out = top_out && p.y() < b0 * p.z();
+    bottom = bottom && p.y() > b1 * p.z();
+    behind = behind && p.z() < 0.0;
   }
-  return out;
+  return !(left || right || top_out || bottom || behind);
 }
 
-namespace {
-
-// Whether the 4 x 4 block at (bx, by) overlaps one of the regions.
-bool BlockTouches(const std::vector<PixelRegion>& regions, int bx, int by) {
-  for (const PixelRegion& r : regions) {
-    if (bx < r.x1 && bx + 4 > r.x0 && by < r.y1 && by + 4 > r.y0) return true;
-  }
-  return false;
-}
-
-}  // namespace
-
-void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
-                                   const std::vector<PixelRegion>* regions, float* linear, RenderedFrame& frame,
-                                   long long* counts, RenderStats& tile_stats) const {
+void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns, const std::vector<int>* shown,
+                                   float* linear, RenderedFrame& frame, long long* counts,
+                                   RenderStats& tile_stats) const {
   const int ts = options.tile_size;
   const int tiles_x = (width + ts - 1) / ts;
   const int tx0 = static_cast<int>(tile % tiles_x) * ts;
@@ -1188,7 +1185,10 @@ void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
 
   for (int by = ty0; by < ty1; by += 4) {
     for (int bx = tx0; bx < tx1; bx += 4) {
-      if (regions != nullptr && !BlockTouches(*regions, bx, by)) continue;
+      if (shown != nullptr && std::none_of(shown->begin(), shown->end(), [&](int i) {
+            return MayShow(instances[i], bx, bx + 3, by, by + 3);
+          }))
+        continue;
       PixelBlock b;
       for (int l = 0; l < kLanes; ++l) {
         b.px[l] = bx + (l & 3);
@@ -1304,9 +1304,12 @@ RenderedFrame RenderScene::Render() const {
   std::vector<long long> tile_counts(static_cast<size_t>(tiles) * num_objects, 0);
   std::vector<RenderStats> tile_stats(tiles);
   const Impl::PatternTable patterns = s.options.geometry_only ? Impl::PatternTable() : s.MakePatterns();
-  const std::vector<PixelRegion> regions =
-      s.options.object_pixels_only ? s.ObjectPixelRegions() : std::vector<PixelRegion>();
-  const std::vector<PixelRegion>* only = s.options.object_pixels_only ? &regions : nullptr;
+  // object_pixels_only: the objects that may show anywhere in the image.
+  std::vector<int> shown;
+  for (size_t i = 0; s.options.object_pixels_only && i < num_objects; ++i) {
+    if (s.MayShow(s.instances[i], 0, s.width - 1, 0, s.height - 1)) shown.push_back(static_cast<int>(i));
+  }
+  const std::vector<int>* only = s.options.object_pixels_only ? &shown : nullptr;
   ParallelFor(tiles, s.options.threads, [&](long long t) {
     s.RenderTile(t, patterns, only, linear.get(), frame, tile_counts.data() + t * num_objects, tile_stats[t]);
   });
@@ -1396,10 +1399,19 @@ AloneResult RenderScene::RenderAlone(int object_index, const PixelRegion& region
   // A small region (a typical object's box) costs less than starting threads:
   // trace it on the calling thread (the result does not depend on it).
   const int threads = region.Pixels() < kAloneParallelPixels ? 1 : s.options.threads;
+  const InstanceData& inst = s.instances[object_index];
   ParallelFor(block_rows, threads, [&](long long row) {
     AloneResult& r = rows[row];
     const int by = region.y0 + 4 * static_cast<int>(row);
+    const int y_last = std::min(by + 3, region.y1 - 1);
     for (int bx = region.x0; bx < region.x1; bx += 4) {
+      // Blocks whose rays all miss the object's bounds add nothing: skip 16
+      // blocks at a time where the object cannot show, then single blocks.
+      if ((bx - region.x0) % 64 == 0 && !s.MayShow(inst, bx, std::min(bx + 63, region.x1 - 1), by, y_last)) {
+        bx += 60;
+        continue;
+      }
+      if (!s.MayShow(inst, bx, std::min(bx + 3, region.x1 - 1), by, y_last)) continue;
       alignas(64) int valid[kLanes];
       alignas(64) RTCRayHit16 rh;
       alignas(64) float sx[kLanes], sy[kLanes];

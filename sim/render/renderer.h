@@ -54,10 +54,9 @@ struct RenderOptions {
   // rgb is left empty. What a ground-truth-only pass needs.
   bool geometry_only = false;
   // With geometry_only: trace the pixel-centre rays only in the 4 x 4 pixel
-  // blocks that some object's geometry can project into (the projection of
-  // the object's world bounds, with 2 pixels of slack; the whole image for an
-  // object whose bounds reach behind the camera). Every other pixel reads as
-  // nothing hit (depth +inf, id 0, normal 0). The traced blocks are the same
+  // blocks whose rays' cone (one pixel of slack) meets the bounding box of
+  // some object's geometry. Every other pixel reads as nothing hit (depth
+  // +inf, id 0, normal 0). The traced blocks are the same
   // packets as the full pass, so visible_pixels and every pixel that shows an
   // object are those of the full pass, bit for bit; depth and the ids of
   // background pixels are not. What the annotation of a frame without images

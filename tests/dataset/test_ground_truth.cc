@@ -109,5 +109,33 @@ TEST(GroundTruth, ObjectPixelsOnlyGivesTheFullPassAnnotation) {
   EXPECT_LT(rays_only, rays_full / 2) << rays_only << " of " << rays_full;
 }
 
+// RenderAlone skips the pixel blocks that cannot show the object; its count
+// inside the image is checked against an independent path: the full
+// pixel-centre pass (no culling) of a scene holding that object alone, with
+// the same camera (the same rays).
+TEST(GroundTruth, AloneCountsMatchAFullPassOfTheObjectAlone) {
+  long long checked = 0;
+  for (const std::string& category : {std::string("mug"), std::string("chair"), std::string("bike")}) {
+    const SceneSpec spec = BuiltinScene(category);
+    for (long long frame = 0; frame < 4; ++frame) {
+      const SceneInstance instance = SampleFrame(spec, 5, frame);
+      const RenderScene scene(instance);
+      const int w = instance.intrinsics.width, h = instance.intrinsics.height;
+      for (size_t i = 0; i < instance.objects.size(); ++i) {
+        SceneInstance alone = instance;
+        alone.objects = {instance.objects[i]};
+        alone.background.clear();
+        RenderOptions full;
+        full.geometry_only = true;
+        const long long expected = RenderScene(alone, full).Render().visible_pixels[0];
+        const AloneResult a = scene.RenderAlone(static_cast<int>(i), PixelRegion{-w, -h, 2 * w, 2 * h});
+        EXPECT_EQ(a.hit_pixels_in_image, expected) << category << " frame " << frame << " object " << i;
+        checked += expected > 0;
+      }
+    }
+  }
+  EXPECT_GT(checked, 12);
+}
+
 }  // namespace
 }  // namespace cpsim::sim

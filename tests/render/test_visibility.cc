@@ -194,9 +194,10 @@ TEST(Visibility, TruncatedSquareCountsOutsideTheImage) {
 }
 
 // RenderOptions::object_pixels_only against the full geometry-only pass: the
-// same counts and the same id at every pixel that shows an object, with fewer
-// pixel-centre rays; an object that reaches behind the camera (its bounds'
-// projection is unbounded) makes the whole image traced.
+// same counts and the same id and depth at every pixel that shows an object,
+// with fewer pixel-centre rays: only the 4 x 4 blocks whose rays' cone meets
+// an object's bounding box are traced (an object behind the camera needs none,
+// one that crosses the camera plane only the blocks it can show in).
 void ExpectObjectPixelsAsFullPass(const SceneInstance& s, long long* rays_full, long long* rays_only) {
   RenderOptions full;
   full.geometry_only = true;
@@ -232,9 +233,7 @@ TEST(Visibility, ObjectPixelsOnlyCountsAsTheFullPass) {
   // The back square's 101 px side plus slack, in 4 x 4 blocks: at most 112^2.
   EXPECT_LE(only, 112 * 112);
   EXPECT_GT(only, 100 * 100);
-  // An object behind the camera only: nothing to trace in front, so a region
-  // of the whole image (its bounds are behind, the rule is conservative) and
-  // no pixel shows it.
+  // An object behind the camera only: no ray can hit it, none is traced.
   SceneInstance behind = testing::EmptyScene(64, 48, kF);
   behind.objects.push_back(testing::Object(
       1, Rigid3(Eigen::Quaterniond::Identity(), Vec3(0, 0, -1.0)),
@@ -242,14 +241,15 @@ TEST(Visibility, ObjectPixelsOnlyCountsAsTheFullPass) {
   RenderOptions o;
   o.geometry_only = o.object_pixels_only = true;
   const RenderedFrame f = RenderScene(behind, o).Render();
-  EXPECT_EQ(f.stats.pixel_centre_rays, 64LL * 48);
+  EXPECT_EQ(f.stats.pixel_centre_rays, 0);
   EXPECT_EQ(f.visible_pixels[0], 0);
 }
 
 TEST(Visibility, ObjectPixelsOnlyWithAnObjectAcrossTheCameraPlane) {
   // A long bar from behind the camera to far in front, seen at the image's
-  // left: its bounds straddle z = 0, so the whole image is traced, and the
-  // counts equal the full pass.
+  // left: its bounds straddle z = 0 (their projection is unbounded), yet only
+  // the blocks in the cone of which it lies are traced, and the counts equal
+  // the full pass.
   SceneInstance s = testing::EmptyScene(96, 80, kF);
   s.objects.push_back(testing::Object(1, Rigid3(Eigen::Quaterniond::Identity(), Vec3(-0.15, 0.0, 1.0)),
                                       testing::Box(Vec3(0.02, 0.02, 2.0))));
@@ -257,7 +257,8 @@ TEST(Visibility, ObjectPixelsOnlyWithAnObjectAcrossTheCameraPlane) {
                                       testing::Box(Vec3(0.03, 0.03, 0.03))));
   long long full = 0, only = 0;
   ExpectObjectPixelsAsFullPass(s, &full, &only);
-  EXPECT_EQ(only, full);
+  EXPECT_LT(only, full / 2);
+  EXPECT_GT(only, full / 8);
   // Without the bar only the small box's blocks are traced.
   s.objects.erase(s.objects.begin());
   ExpectObjectPixelsAsFullPass(s, &full, &only);
