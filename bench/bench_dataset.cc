@@ -231,7 +231,6 @@ void BM_WriteAnnotation(benchmark::State& state) {
 }
 BENCHMARK(BM_WriteAnnotation)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
-
 // ---------------------------------------------------------------------------
 // The scene matched to Blender Cycles (tools/bench-peer), one thread per part:
 // `cpsim render` keeps as many frames in flight as it has threads, so a
@@ -296,7 +295,8 @@ void BM_PeerFrame(benchmark::State& state) {
         benchmark::DoNotOptimize(r.scene->Render().rgb.data());
         break;
       case 3:
-        benchmark::DoNotOptimize(cpsim::sim::ComputeGroundTruth(r.instance, *r.scene, r.frame).objects.size());
+        benchmark::DoNotOptimize(
+            cpsim::sim::ComputeGroundTruth(r.instance, *r.scene, r.frame).objects.size());
         break;
       case 4:
         cpsim::sim::WriteFrame(Scratch(), r.annotation, r.frame, write);
@@ -341,9 +341,11 @@ int main(int argc, char** argv) {
               reporter.Ms("BM_WriteExrDepth/zip:0/real_time"), reporter.Ms("BM_WriteExrId/real_time"),
               reporter.Ms("BM_WriteAnnotation/real_time"));
   const double peer = reporter.Ms("BM_PeerFrame/part:0/real_time");
-  std::printf("\nFrame of the scene matched to Blender (bench/peer_matched.yaml, 512x512, 4 spp; one core, ms):\n");
-  std::printf("  whole frame as cpsim render makes it:    %8.2f  (on 2 cores, frames in flight: about %.1f)\n", peer,
-              peer / 2.0);
+  std::printf(
+      "\nFrame of the scene matched to Blender (bench/peer_matched.yaml, 512x512, 4 spp; one core, ms):\n");
+  std::printf(
+      "  whole frame as cpsim render makes it:    %8.2f  (on 2 cores, frames in flight: about %.1f)\n", peer,
+      peer / 2.0);
   std::printf("  sampling + scene build / Render() / ground truth / files: %8.2f %8.2f %8.2f %8.2f\n",
               reporter.Ms("BM_PeerFrame/part:1/real_time"), reporter.Ms("BM_PeerFrame/part:2/real_time"),
               reporter.Ms("BM_PeerFrame/part:3/real_time"), reporter.Ms("BM_PeerFrame/part:4/real_time"));

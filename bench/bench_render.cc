@@ -49,12 +49,12 @@
 
 namespace {
 
+using cpsim::bench::PinholeRays;
+using cpsim::bench::RawFramePass;
 using cpsim::sim::DemoScene;
 using cpsim::sim::RenderOptions;
 using cpsim::sim::RenderScene;
 using cpsim::sim::SceneInstance;
-using cpsim::bench::PinholeRays;
-using cpsim::bench::RawFramePass;
 
 SceneInstance KeyLightScene() {
   SceneInstance s = DemoScene(640, 480);

@@ -8,8 +8,8 @@
 #include <cmath>
 #include <vector>
 
-#include <Eigen/Core>
 #include <embree3/rtcore.h>
+#include <Eigen/Core>
 
 #include "pipeline/core/parallel.h"
 #include "sim/render/renderer.h"
@@ -146,6 +146,5 @@ inline double RawFramePass(const RenderScene& rs, int threads, long long* rays_o
   if (rays_out) *rays_out = total_rays;
   return total;
 }
-
 
 }  // namespace cpsim::bench

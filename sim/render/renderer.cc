@@ -612,7 +612,8 @@ void RenderScene::Impl::SetCameraCorners(InstanceData& inst, const Rigid3& world
                         : (empty ? InstanceData::Bounds::kEmpty : InstanceData::Bounds::kBox);
   const Rigid3 cam_from_instance = scene.cam_from_world * world_from_instance;
   for (int c = 0; c < 8; ++c) {
-    inst.cam_corners[c] = cam_from_instance * Vec3(c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
+    inst.cam_corners[c] =
+        cam_from_instance * Vec3(c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]);
   }
 }
 
@@ -1160,9 +1161,9 @@ bool RenderScene::Impl::MayShow(const InstanceData& inst, int x0, int x1, int y0
   return !(left || right || top_out || bottom || behind);
 }
 
-void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns, const std::vector<int>* shown,
-                                   float* linear, RenderedFrame& frame, long long* counts,
-                                   RenderStats& tile_stats) const {
+void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
+                                   const std::vector<int>* shown, float* linear, RenderedFrame& frame,
+                                   long long* counts, RenderStats& tile_stats) const {
   const int ts = options.tile_size;
   const int tiles_x = (width + ts - 1) / ts;
   const int tx0 = static_cast<int>(tile % tiles_x) * ts;

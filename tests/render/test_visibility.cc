@@ -235,9 +235,9 @@ TEST(Visibility, ObjectPixelsOnlyCountsAsTheFullPass) {
   EXPECT_GT(only, 100 * 100);
   // An object behind the camera only: no ray can hit it, none is traced.
   SceneInstance behind = testing::EmptyScene(64, 48, kF);
-  behind.objects.push_back(testing::Object(
-      1, Rigid3(Eigen::Quaterniond::Identity(), Vec3(0, 0, -1.0)),
-      testing::Quad(Vec3::Zero(), -Vec3::UnitZ(), Vec3::UnitX(), 0.2, 0.2)));
+  behind.objects.push_back(
+      testing::Object(1, Rigid3(Eigen::Quaterniond::Identity(), Vec3(0, 0, -1.0)),
+                      testing::Quad(Vec3::Zero(), -Vec3::UnitZ(), Vec3::UnitX(), 0.2, 0.2)));
   RenderOptions o;
   o.geometry_only = o.object_pixels_only = true;
   const RenderedFrame f = RenderScene(behind, o).Render();
