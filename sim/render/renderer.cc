@@ -469,6 +469,8 @@ struct RenderScene::Impl {
   // linear: 3 floats per pixel.
   void Finish(const float* linear, RenderedFrame& frame) const;
   HitResult Hit1(RTCScene s, const Vec3& origin, const Vec3& direction, double t_max) const;
+  // RenderAlone's rows of blocks.
+  void TraceAloneRow(const InstanceData& inst, const PixelRegion& region, int by, AloneResult& r) const;
 };
 
 // ---------------------------------------------------------------------------
@@ -1374,6 +1376,66 @@ HitResult RenderScene::FirstHitAlone(int object_index, const Vec3& origin_world,
   return impl_->Hit1(impl_->instances[object_index].solo, origin_world, direction_world, t_max);
 }
 
+namespace {
+
+// Adds the hits of `r` (one row of blocks) to `total`.
+void MergeAlone(const AloneResult& r, AloneResult& total) {
+  if (r.hit_pixels == 0) return;
+  if (total.hit_pixels == 0) {
+    total.x_min = r.x_min;
+    total.x_max = r.x_max;
+    total.y_min = r.y_min;
+    total.y_max = r.y_max;
+  } else {
+    total.x_min = std::min(total.x_min, r.x_min);
+    total.x_max = std::max(total.x_max, r.x_max);
+    total.y_min = std::min(total.y_min, r.y_min);
+    total.y_max = std::max(total.y_max, r.y_max);
+  }
+  total.hit_pixels += r.hit_pixels;
+  total.hit_pixels_in_image += r.hit_pixels_in_image;
+}
+
+}  // namespace
+
+// One row of 4 x 4 blocks (pixel rows by .. by + 3) of RenderAlone's region.
+void RenderScene::Impl::TraceAloneRow(const InstanceData& inst, const PixelRegion& region, int by,
+                                      AloneResult& r) const {
+  const int y_last = std::min(by + 3, region.y1 - 1);
+  for (int bx = region.x0; bx < region.x1; bx += 4) {
+    // Blocks whose rays all miss the object's bounds add nothing: skip 16
+    // blocks at a time where the object cannot show, then single blocks.
+    if ((bx - region.x0) % 64 == 0 && !MayShow(inst, bx, std::min(bx + 63, region.x1 - 1), by, y_last)) {
+      bx += 60;
+      continue;
+    }
+    if (!MayShow(inst, bx, std::min(bx + 3, region.x1 - 1), by, y_last)) continue;
+    alignas(64) int valid[kLanes];
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) float sx[kLanes], sy[kLanes];
+    int px[kLanes], py[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      px[l] = bx + (l & 3);
+      py[l] = by + (l >> 2);
+      valid[l] = (px[l] < region.x1 && py[l] < region.y1) ? -1 : 0;
+      sx[l] = static_cast<float>(px[l]);
+      sy[l] = static_cast<float>(py[l]);
+    }
+    // The same rays as Render's pixel-centre pass, bit for bit.
+    FillCameraRays(sx, sy, rh);
+    Intersect(inst.solo, valid, rh, true);
+    for (int l = 0; l < kLanes; ++l) {
+      if (!valid[l] || rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
+      AloneResult one;
+      one.x_min = one.x_max = px[l];
+      one.y_min = one.y_max = py[l];
+      one.hit_pixels = 1;
+      one.hit_pixels_in_image = (px[l] >= 0 && px[l] < width && py[l] >= 0 && py[l] < height) ? 1 : 0;
+      MergeAlone(one, r);
+    }
+  }
+}
+
 AloneResult RenderScene::RenderAlone(int object_index, const PixelRegion& region) const {
   const Impl& s = *impl_;
   if (object_index < 0 || static_cast<size_t>(object_index) >= s.scene.objects.size()) {
@@ -1394,7 +1456,6 @@ AloneResult RenderScene::RenderAlone(int object_index, const PixelRegion& region
   }
   AloneResult total;
   if (region.Pixels() == 0) return total;
-  RTCScene solo = s.instances[object_index].solo;
   const int block_rows = (region.y1 - region.y0 + 3) / 4;
   std::vector<AloneResult> rows(block_rows);
   // A small region (a typical object's box) costs less than starting threads:
@@ -1402,63 +1463,9 @@ AloneResult RenderScene::RenderAlone(int object_index, const PixelRegion& region
   const int threads = region.Pixels() < kAloneParallelPixels ? 1 : s.options.threads;
   const InstanceData& inst = s.instances[object_index];
   ParallelFor(block_rows, threads, [&](long long row) {
-    AloneResult& r = rows[row];
-    const int by = region.y0 + 4 * static_cast<int>(row);
-    const int y_last = std::min(by + 3, region.y1 - 1);
-    for (int bx = region.x0; bx < region.x1; bx += 4) {
-      // Blocks whose rays all miss the object's bounds add nothing: skip 16
-      // blocks at a time where the object cannot show, then single blocks.
-      if ((bx - region.x0) % 64 == 0 && !s.MayShow(inst, bx, std::min(bx + 63, region.x1 - 1), by, y_last)) {
-        bx += 60;
-        continue;
-      }
-      if (!s.MayShow(inst, bx, std::min(bx + 3, region.x1 - 1), by, y_last)) continue;
-      alignas(64) int valid[kLanes];
-      alignas(64) RTCRayHit16 rh;
-      alignas(64) float sx[kLanes], sy[kLanes];
-      int px[kLanes], py[kLanes];
-      for (int l = 0; l < kLanes; ++l) {
-        px[l] = bx + (l & 3);
-        py[l] = by + (l >> 2);
-        valid[l] = (px[l] < region.x1 && py[l] < region.y1) ? -1 : 0;
-        sx[l] = static_cast<float>(px[l]);
-        sy[l] = static_cast<float>(py[l]);
-      }
-      // The same rays as Render's pixel-centre pass, bit for bit.
-      s.FillCameraRays(sx, sy, rh);
-      s.Intersect(solo, valid, rh, true);
-      for (int l = 0; l < kLanes; ++l) {
-        if (!valid[l] || rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
-        if (r.hit_pixels == 0) {
-          r.x_min = r.x_max = px[l];
-          r.y_min = r.y_max = py[l];
-        } else {
-          r.x_min = std::min(r.x_min, px[l]);
-          r.x_max = std::max(r.x_max, px[l]);
-          r.y_min = std::min(r.y_min, py[l]);
-          r.y_max = std::max(r.y_max, py[l]);
-        }
-        ++r.hit_pixels;
-        if (px[l] >= 0 && px[l] < s.width && py[l] >= 0 && py[l] < s.height) ++r.hit_pixels_in_image;
-      }
-    }
+    s.TraceAloneRow(inst, region, region.y0 + 4 * static_cast<int>(row), rows[row]);
   });
-  for (const AloneResult& r : rows) {
-    if (r.hit_pixels == 0) continue;
-    if (total.hit_pixels == 0) {
-      total.x_min = r.x_min;
-      total.x_max = r.x_max;
-      total.y_min = r.y_min;
-      total.y_max = r.y_max;
-    } else {
-      total.x_min = std::min(total.x_min, r.x_min);
-      total.x_max = std::max(total.x_max, r.x_max);
-      total.y_min = std::min(total.y_min, r.y_min);
-      total.y_max = std::max(total.y_max, r.y_max);
-    }
-    total.hit_pixels += r.hit_pixels;
-    total.hit_pixels_in_image += r.hit_pixels_in_image;
-  }
+  for (const AloneResult& r : rows) MergeAlone(r, total);
   return total;
 }
 
