@@ -1152,15 +1152,18 @@ bool RenderScene::Impl::MayShow(const InstanceData& inst, int x0, int x1, int y0
   auto slack = [](double d) { return 1.0 + 1e-5 * std::abs(d); };
   const double a0 = (x0 - k.cx - slack(x0 - k.cx)) / k.fx, a1 = (x1 - k.cx + slack(x1 - k.cx)) / k.fx;
   const double b0 = (y0 - k.cy - slack(y0 - k.cy)) / k.fy, b1 = (y1 - k.cy + slack(y1 - k.cy)) / k.fy;
-  bool left = true, right = true, top_out = true, bottom = true, behind = true;
-  for (const Vec3& p : inst.cam_corners) {
-    left = left && p.x() < a0 * p.z();
-    right = right && p.x() > a1 * p.z();
-    top_out = top_out && p.y() < b0 * p.z();
-    bottom = bottom && p.y() > b1 * p.z();
-    behind = behind && p.z() < 0.0;
-  }
-  return !(left || right || top_out || bottom || behind);
+  // Each plane in turn, leaving at the first corner on its inner side.
+  auto outside = [&](auto&& beyond) {
+    for (const Vec3& p : inst.cam_corners) {
+      if (!beyond(p)) return false;
+    }
+    return true;
+  };
+  return !(outside([&](const Vec3& p) { return p.x() < a0 * p.z(); }) ||
+           outside([&](const Vec3& p) { return p.x() > a1 * p.z(); }) ||
+           outside([&](const Vec3& p) { return p.y() < b0 * p.z(); }) ||
+           outside([&](const Vec3& p) { return p.y() > b1 * p.z(); }) ||
+           outside([&](const Vec3& p) { return p.z() < 0.0; }));
 }
 
 void RenderScene::Impl::RenderTile(long long tile, const PatternTable& patterns,
@@ -1426,12 +1429,17 @@ void RenderScene::Impl::TraceAloneRow(const InstanceData& inst, const PixelRegio
     Intersect(inst.solo, valid, rh, true);
     for (int l = 0; l < kLanes; ++l) {
       if (!valid[l] || rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
-      AloneResult one;
-      one.x_min = one.x_max = px[l];
-      one.y_min = one.y_max = py[l];
-      one.hit_pixels = 1;
-      one.hit_pixels_in_image = (px[l] >= 0 && px[l] < width && py[l] >= 0 && py[l] < height) ? 1 : 0;
-      MergeAlone(one, r);
+      if (r.hit_pixels == 0) {
+        r.x_min = r.x_max = px[l];
+        r.y_min = r.y_max = py[l];
+      } else {
+        r.x_min = std::min(r.x_min, px[l]);
+        r.x_max = std::max(r.x_max, px[l]);
+        r.y_min = std::min(r.y_min, py[l]);
+        r.y_max = std::max(r.y_max, py[l]);
+      }
+      ++r.hit_pixels;
+      if (px[l] >= 0 && px[l] < width && py[l] >= 0 && py[l] < height) ++r.hit_pixels_in_image;
     }
   }
 }
