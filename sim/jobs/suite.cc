@@ -49,17 +49,17 @@ void RenderShownPictures(const fs::path& data, const std::vector<std::string>& f
   CPSIM_CHECK(folders.size() == scenes.size(), "RenderShownPictures: a folder per scene");
   std::map<std::string, std::vector<long long>> shown;
   for (const OverlayPick& p : PickBestWorst(records)) shown[p.dataset].push_back(p.frame_index);
-  std::vector<size_t> todo;  // the scenes with shown frames
+  std::vector<size_t> with_shown;  // indices of the scenes that have shown frames
   for (size_t i = 0; i < scenes.size(); ++i) {
-    if (shown.count(scenes[i].name) > 0) todo.push_back(i);
+    if (shown.count(scenes[i].name) > 0) with_shown.push_back(i);
   }
   // A few frames per dataset (two in `cpsim run`): datasets side by side, each
   // on its share of the threads, keep every core busy (one dataset at a time
   // waits for its slower frame); the bytes do not depend on it.
   const int total = ResolveThreads(threads);
-  const int side_by_side = std::max(1, std::min<int>(total, static_cast<int>(todo.size())));
-  ParallelFor(static_cast<long long>(todo.size()), side_by_side, [&](long long t) {
-    const size_t i = todo[static_cast<size_t>(t)];
+  const int side_by_side = std::max(1, std::min<int>(total, static_cast<int>(with_shown.size())));
+  ParallelFor(static_cast<long long>(with_shown.size()), side_by_side, [&](long long t) {
+    const size_t i = with_shown[static_cast<size_t>(t)];
     sim::RenderJobOptions r;
     r.out = data / folders[i];
     r.frames = frames;
