@@ -4,11 +4,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <condition_variable>
 #include <cstdio>
 #include <iostream>
 #include <map>
-#include <mutex>
 #include <set>
 #include <sstream>
 
@@ -18,6 +16,7 @@
 #include "pipeline/core/fs_util.h"
 #include "pipeline/core/image_io.h"
 #include "pipeline/core/parallel.h"
+#include "sim/dataset/in_order.h"
 #include "sim/render/renderer.h"
 #include "sim/scene/sampler.h"
 
@@ -272,26 +271,22 @@ void RenderFrames(const SceneSpec& spec, std::uint64_t seed, const RenderJobOpti
   // of a job is not one frame on one thread). The annotations, which mark frames complete, are
   // written in frame order by whichever worker completes the next frame in
   // order, so the files and their order of appearance are those of a serial
-  // loop. A worker waits before starting a frame more than `window` frames
+  // loop. A worker waits before starting a frame more than 4 * workers frames
   // ahead of the last complete one (bounded memory). An error stops the job
-  // at the lowest failing frame; the frames completed before it stay complete
-  // (--resume continues from them).
+  // at the lowest failing frame: the frames after it stop, every frame before
+  // it (also one still being traced when the error came) runs to its end and
+  // is complete (--resume continues from them), whatever the schedule.
   const long long n = static_cast<long long>(frames_to_render.size());
   const int threads = ResolveThreads(options.threads);
   const int workers = static_cast<int>(std::max<long long>(1, std::min<long long>(threads, n)));
-  const long long window = 4LL * workers;
-  std::mutex mutex;
-  std::condition_variable turn;
-  long long next_complete = 0;  // position in frames_to_render
-  bool aborted = false;
-  std::map<long long, FrameAnnotation> ready;
+  InOrderCommit<FrameAnnotation> order(4LL * workers, [&](long long, FrameAnnotation&& a) {
+    WriteFrameAnnotation(options.out / "frames" / (FrameStem(a.frame_index) + ".json"), a);
+    ++result->rendered;
+    progress.Update(result->rendered);
+  });
   ParallelFor(n, workers, [&](long long k) {
+    if (!order.WaitToStart(k)) return;
     try {
-      {
-        std::unique_lock<std::mutex> lock(mutex);
-        turn.wait(lock, [&] { return aborted || k < next_complete + window; });
-        if (aborted) return;
-      }
       const long long i = frames_to_render[static_cast<size_t>(k)];
       // Frames are claimed in order, so n - k frames are left from k on: the
       // last frames get more threads (the cores of the workers that find no
@@ -302,24 +297,9 @@ void RenderFrames(const SceneSpec& spec, std::uint64_t seed, const RenderJobOpti
       write.threads = per_frame;
       RenderedDatasetFrame f = RenderOneFrame(spec, seed, i, per_frame, options.ground_truth, options.images);
       FrameAnnotation named = WriteFrameFiles(options.out, std::move(f.annotation), f.frame, write);
-      std::lock_guard<std::mutex> lock(mutex);
-      if (aborted) return;
-      ready.emplace(k, std::move(named));
-      while (!ready.empty() && ready.begin()->first == next_complete) {
-        const FrameAnnotation& a = ready.begin()->second;
-        WriteFrameAnnotation(options.out / "frames" / (FrameStem(a.frame_index) + ".json"), a);
-        ready.erase(ready.begin());
-        ++next_complete;
-        ++result->rendered;
-        progress.Update(result->rendered);
-      }
-      turn.notify_all();
+      order.Finish(k, std::move(named));
     } catch (...) {
-      {
-        std::lock_guard<std::mutex> lock(mutex);
-        aborted = true;
-      }
-      turn.notify_all();
+      order.Fail(k);
       throw;
     }
   });
