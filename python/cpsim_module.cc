@@ -356,6 +356,7 @@ py::dict IouResultToPy(const Iou3dResult& r) {
   d["volume_a"] = r.volume_a;
   d["volume_b"] = r.volume_b;
   d["status"] = Iou3dStatusName(r.status);
+  d["message"] = r.message;
   return d;
 }
 
@@ -548,7 +549,7 @@ void BindIou(py::module_& m) {
       py::arg("box_a"), py::arg("box_b"), py::kw_only(), py::arg("method") = "closed_form",
       py::arg("plane_thickness") = 1e-6,
       "3D IoU of two oriented boxes ((9, 3) keypoints or {'R', 't', 'dims'}): dict iou, intersection, "
-      "volumes, status.");
+      "volumes, status, message.");
   m.def(
       "symmetric_iou3d",
       [](const py::object& pred, const py::object& gt, int rotations, const std::string& method,

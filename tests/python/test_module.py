@@ -363,6 +363,12 @@ class IouTest(unittest.TestCase):
         box = {"R": ry, "t": np.zeros(3), "dims": np.ones(3)}
         self.assertAlmostEqual(cpsim.iou3d(self.CUBE, box, method="qhull")["iou"], inter / (2 - inter), places=9)
         self.assertEqual(cpsim.iou3d(self.CUBE, self.CUBE + [2, 0, 0])["iou"], 0.0)
+        # Disjoint is a valid pair (ok, IoU 0); a flat box is not, and says why.
+        self.assertEqual(cpsim.iou3d(self.CUBE, self.CUBE + [2, 0, 0])["message"], "ok")
+        flat = {"R": np.eye(3), "t": np.zeros(3), "dims": np.array([1.0, 0.0, 1.0])}
+        r = cpsim.iou3d(self.CUBE, flat)
+        self.assertEqual((r["status"], r["iou"], r["volume_b"]), ("degenerate_box", 0.0, 0.0))
+        self.assertIn("flat", r["message"])
         # About the up (y) axis a cube is 4-fold symmetric: a 90-degree sweep finds IoU 1.
         r = cpsim.symmetric_iou3d(self.CUBE @ ry.T, self.CUBE, rotations=8)
         self.assertAlmostEqual(r["iou"], 1.0, places=12)
