@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "pipeline/core/parallel.h"
+
 #include <atomic>
 #include <chrono>
 #include <stdexcept>
@@ -114,6 +116,43 @@ TEST(InOrderCommit, TheWindowHoldsPositionsBackUntilCommitsOrAFailure) {
   order.Fail(3);
   beyond.join();
   EXPECT_EQ(far.load(), 0);
+}
+
+// Many schedules through ParallelFor, as RenderFrames uses it: workers that
+// take uneven times, one position failing; the committed positions are
+// exactly those before it, in order, every time, and the failure reaches the
+// caller.
+TEST(InOrderCommit, UnderParallelForTheCommittedPositionsAreThoseBeforeTheFailure) {
+  for (int trial = 0; trial < 40; ++trial) {
+    const long long n = 24, fail_at = trial % 2 ? -1 : 3 + trial % 17;
+    std::vector<long long> committed;
+    InOrderCommit<long long> order(4 * 3, [&](long long k, long long&& v) {
+      EXPECT_EQ(k, v);
+      committed.push_back(k);
+    });
+    auto run = [&] {
+      ParallelFor(n, 3, [&](long long k) {
+        if (!order.WaitToStart(k)) return;
+        try {
+          // Uneven work: later positions often end before earlier ones.
+          std::this_thread::sleep_for(std::chrono::microseconds(((k * 7919 + trial * 104729) % 13) * 150));
+          if (k == fail_at) throw std::runtime_error("frame failed");
+          order.Finish(k, static_cast<long long>(k));
+        } catch (...) {
+          order.Fail(k);
+          throw;
+        }
+      });
+    };
+    if (fail_at < 0) {
+      run();
+    } else {
+      EXPECT_THROW(run(), std::runtime_error);
+    }
+    const long long expected = fail_at < 0 ? n : fail_at;
+    ASSERT_EQ(static_cast<long long>(committed.size()), expected) << "trial " << trial;
+    for (long long k = 0; k < expected; ++k) EXPECT_EQ(committed[static_cast<size_t>(k)], k);
+  }
 }
 
 }  // namespace
