@@ -55,9 +55,9 @@ find_package(Qhull REQUIRED)
 find_package(Protobuf REQUIRED)  # libprotobuf-dev: what the ONNX protobuf library links
 find_package(ONNX REQUIRED)      # libonnx-dev: onnx_proto, an ONNX model's declared inputs and outputs
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # CRC-32 of the image files (pipeline/core/checksum.h); tests read PNG streams back
 if(CPSIM_BUILD_TESTS)
   find_package(GTest REQUIRED)
-  find_package(ZLIB REQUIRED)  # tests/dataset reads PNG streams back independently of libpng
 endif()
 if(CPSIM_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

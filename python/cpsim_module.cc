@@ -73,7 +73,12 @@ py::array DepthImage(const DatasetIndex& ds, long long frame_index) {
   {
     py::gil_scoped_release release;
     const FrameAnnotation a = ds.ReadFrame(frame_index);
-    z = ReadExrFloatChannel(FramesFile(ds, a.depth_file, a, "depth"), "Z", &w, &h);
+    const fs::path file = FramesFile(ds, a.depth_file, a, "depth");
+    // The checked frame reader (recorded CRC-32, the annotation's size), as `cpsim infer` reads depth.
+    ExrImage image = ReadFrameExr(ds.root, a, "depth");
+    w = image.width;
+    h = image.height;
+    z = TakeFloatChannel(image, "Z", file.string());
   }
   py::array_t<float> out({static_cast<py::ssize_t>(h), static_cast<py::ssize_t>(w)});
   std::copy(z.begin(), z.end(), out.mutable_data());
@@ -86,7 +91,7 @@ ExrImage FrameExr(const DatasetIndex& ds, long long frame_index, bool normals, f
   const FrameAnnotation a = ds.ReadFrame(frame_index);
   *file =
       normals ? FramesFile(ds, a.normals_file, a, "normals") : FramesFile(ds, a.instance_file, a, "instance");
-  return ReadExr(*file);
+  return ReadFrameExr(ds.root, a, normals ? "normals" : "instance");
 }
 
 py::array InstanceImage(const DatasetIndex& ds, long long frame_index) {

@@ -2,6 +2,7 @@ cpsim_add_library(cpsim_core
   SOURCES
     annotation.cc
     camera.cc
+    checksum.cc
     cuboid.cc
     dataset_index.cc
     error.cc
@@ -25,6 +26,7 @@ cpsim_add_library(cpsim_core
   PRIVATE_DEPS
     OpenEXR::OpenEXR
     opencv_imgcodecs
+    ZLIB::ZLIB
 )
 # The version string has one source, project(cpsim VERSION ...); only version.cc sees it.
 set_source_files_properties(version.cc PROPERTIES COMPILE_DEFINITIONS "CPSIM_VERSION=\"${PROJECT_VERSION}\"")

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "pipeline/core/checksum.h"
 #include "pipeline/core/cuboid.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/fs_util.h"
@@ -249,6 +250,33 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
   return o;
 }
 
+// The image keys whose files may carry a CRC-32, in the order they are written.
+const char* const kImageFileKeys[] = {"rgb", "depth", "instance", "normals"};
+
+const std::string& ImageFileName(const FrameAnnotation& f, const std::string& key) {
+  if (key == "rgb") return f.rgb_file;
+  if (key == "depth") return f.depth_file;
+  if (key == "instance") return f.instance_file;
+  return f.normals_file;
+}
+
+// "image.crc32" (optional): {key: eight hex digits} for files the annotation names.
+void ReadFileCrcs(const Json& im, const JsonPath& ip, FrameAnnotation* f) {
+  if (!im.contains("crc32")) return;
+  const Json& c = im.at("crc32");
+  const JsonPath cp = ip / "crc32";
+  if (!c.is_object()) cp.Fail("an object {rgb, depth, instance, normals: CRC-32 as 8 hex digits}");
+  CheckKeys(c, {"rgb", "depth", "instance", "normals"}, cp);
+  for (const char* key : kImageFileKeys) {
+    if (!c.contains(key)) continue;
+    const std::optional<std::uint32_t> crc = ParseCrc32Hex(GetString(c.at(key), cp / key));
+    if (!crc) (cp / key).Fail("a CRC-32 as 8 hexadecimal digits");
+    if (ImageFileName(*f, key).empty())
+      (cp / key).Fail(std::string("no CRC-32 (image.") + key + " names no file)");
+    f->file_crc32[key] = *crc;
+  }
+}
+
 }  // namespace
 
 OrderedJson ToJson(const FrameAnnotation& f) {
@@ -262,6 +290,14 @@ OrderedJson ToJson(const FrameAnnotation& f) {
   j["sequence_index"] = f.sequence_index;
   j["image"] = {{"width", f.intrinsics.width}, {"height", f.intrinsics.height}, {"rgb", f.rgb_file},
                 {"depth", f.depth_file},       {"instance", f.instance_file},   {"normals", f.normals_file}};
+  if (!f.file_crc32.empty()) {
+    OrderedJson crcs = OrderedJson::object();
+    for (const char* key : kImageFileKeys) {
+      const auto it = f.file_crc32.find(key);
+      if (it != f.file_crc32.end()) crcs[key] = Crc32Hex(it->second);
+    }
+    j["image"]["crc32"] = crcs;
+  }
   j["intrinsics"] = {
       {"fx", f.intrinsics.fx}, {"fy", f.intrinsics.fy}, {"cx", f.intrinsics.cx}, {"cy", f.intrinsics.cy}};
   j["cam_from_world"] = ToJson(f.cam_from_world);
@@ -299,7 +335,7 @@ FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at) {
   {
     const Json& im = Member(j, "image", at);
     const JsonPath ip = at / "image";
-    CheckKeys(im, {"width", "height", "rgb", "depth", "instance", "normals"}, ip);
+    CheckKeys(im, {"width", "height", "rgb", "depth", "instance", "normals", "crc32"}, ip);
     f.intrinsics.width = static_cast<int>(GetInt(Member(im, "width", ip), ip / "width", 1, kMaxImageSide));
     f.intrinsics.height = static_cast<int>(GetInt(Member(im, "height", ip), ip / "height", 1, kMaxImageSide));
     // Image files are names inside the frames folder: a path that climbs out of
@@ -318,6 +354,7 @@ FrameAnnotation FrameAnnotationFromJson(const Json& j, const JsonPath& at) {
     f.depth_file = file_name("depth", false);
     f.instance_file = file_name("instance", false);
     f.normals_file = file_name("normals", false);
+    ReadFileCrcs(im, ip, &f);
   }
   {
     const Json& k = Member(j, "intrinsics", at);

@@ -5,7 +5,9 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -84,6 +86,11 @@ struct FrameAnnotation {
   std::string depth_file;
   std::string instance_file;
   std::string normals_file;
+  // CRC-32 (pipeline/core/checksum.h) of each image file's bytes as written,
+  // by its key in "image" ("rgb", "depth", "instance", "normals"). Optional in
+  // files ("image.crc32"): a file without one (an annotation of another tool)
+  // is read unchecked; one with one must have exactly those bytes.
+  std::map<std::string, std::uint32_t> file_crc32;
   std::vector<ObjectAnnotation> objects;
 
   // Objects of the target category, in order.

@@ -76,7 +76,7 @@ class MemoryIStream : public Imf::IStream {
 
 }  // namespace
 
-void WriteExr(const std::filesystem::path& file, const ExrImage& image) {
+std::string EncodeExr(const ExrImage& image, const std::string& what) {
   CPSIM_CHECK(image.width > 0 && image.height > 0, "WriteExr: empty image");
   const size_t n = static_cast<size_t>(image.width) * image.height;
   MemoryOStream stream;
@@ -100,9 +100,13 @@ void WriteExr(const std::filesystem::path& file, const ExrImage& image) {
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {
-    throw InputError(file.string(), "", std::string("an encodable EXR image (") + e.what() + ")");
+    throw InputError(what, "", std::string("an encodable EXR image (") + e.what() + ")");
   }
-  WriteFileAtomic(file, stream.bytes());
+  return stream.bytes();
+}
+
+void WriteExr(const std::filesystem::path& file, const ExrImage& image) {
+  WriteFileAtomic(file, EncodeExr(image, file.string()));
 }
 
 ExrImage ReadExr(const std::filesystem::path& file) {
@@ -160,14 +164,16 @@ ExrImage DecodeExr(const void* data, std::size_t size, const std::string& what) 
 std::vector<float> ReadExrFloatChannel(const std::filesystem::path& file, const std::string& name, int* width,
                                        int* height) {
   ExrImage image = ReadExr(file);
+  if (width) *width = image.width;
+  if (height) *height = image.height;
+  return TakeFloatChannel(image, name, file.string());
+}
+
+std::vector<float> TakeFloatChannel(ExrImage& image, const std::string& name, const std::string& what) {
   for (auto& c : image.channels) {
-    if (c.name == name && c.type == ExrChannel::Type::kFloat) {
-      if (width) *width = image.width;
-      if (height) *height = image.height;
-      return std::move(c.f);
-    }
+    if (c.name == name && c.type == ExrChannel::Type::kFloat) return std::move(c.f);
   }
-  throw InputError(file.string(), "channel '" + name + "'", "a float channel named " + name);
+  throw InputError(what, "channel '" + name + "'", "a float channel named " + name);
 }
 
 }  // namespace cpsim

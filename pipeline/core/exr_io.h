@@ -31,7 +31,10 @@ struct ExrImage {
   const ExrChannel* Find(const std::string& name) const;
 };
 
-// Atomic write (temporary name, then rename). Throws InputError on I/O failure.
+// The bytes of the OpenEXR file of `image` (`what` names it in messages).
+std::string EncodeExr(const ExrImage& image, const std::string& what);
+// EncodeExr, then an atomic write (temporary name, then rename). Throws
+// InputError on I/O failure.
 void WriteExr(const std::filesystem::path& file, const ExrImage& image);
 // Reads every channel (FLOAT and HALF are returned as kFloat, UINT as kUint).
 // Throws InputError naming the file for a missing/corrupt file or a size above
@@ -41,6 +44,9 @@ ExrImage ReadExr(const std::filesystem::path& file);
 // messages): the one EXR decoder (ReadExr reads the file with the bounded
 // reader and calls it; the scene assets decode their embedded maps with it).
 ExrImage DecodeExr(const void* data, std::size_t size, const std::string& what);
+// Moves the float channel `name` out of `image`; throws InputError(what,
+// "channel 'NAME'", ...) if it has none.
+std::vector<float> TakeFloatChannel(ExrImage& image, const std::string& name, const std::string& what);
 // Reads one float channel; throws InputError if it is missing.
 std::vector<float> ReadExrFloatChannel(const std::filesystem::path& file, const std::string& name, int* width,
                                        int* height);

@@ -77,9 +77,10 @@ FramePrediction InferDatasetFrame(const FrameJob& job, const HeadSource& source,
       throw InputError(ds.AnnotationPath(job.frame_index).string(), "key 'image.depth'",
                        "a depth image for --scale depth (the dataset has none)");
     }
-    int w = 0, h = 0;
-    depth = ReadExrFloatChannel(ds.root / "frames" / gt.depth_file, "Z", &w, &h);
-    return DepthImageView{w, h, depth.data()};
+    // The checked frame reader: recorded CRC-32, decode, the annotation's size.
+    ExrImage image = ReadFrameExr(ds.root, gt, "depth");
+    depth = TakeFloatChannel(image, "Z", (ds.root / "frames" / gt.depth_file).string());
+    return DepthImageView{image.width, image.height, depth.data()};
   };
   InferSummary frame_summary;
   FramePrediction out = InferFrame(heads, gt, options, input, &frame_summary);

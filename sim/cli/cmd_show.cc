@@ -78,8 +78,7 @@ class Overlayer {
       ReadFrameRgb(annotation_file.parent_path().parent_path(), gt);  // refuses: no pixels
     const fs::path image_file = annotation_file.parent_path() / gt.rgb_file;
     CheckOutputApart({"--out", out_}, {{"the image of FRAME", image_file}});
-    const cv::Mat image =
-        ReadImageFileBgr(image_file, gt.intrinsics.width, gt.intrinsics.height, "the frame's rgb image");
+    const cv::Mat image = ReadFrameRgbFile(image_file, gt);
     const std::string name = dataset.empty() ? gt.scene : dataset;
     const auto it = predictions_.find({name, gt.frame_index});
     if (!a_.pred.empty() && it == predictions_.end()) {

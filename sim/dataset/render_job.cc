@@ -352,18 +352,12 @@ FrameAnnotation VerifyDatasetFrame(const fs::path& dir, long long frame_index) {
                      "expected " + std::to_string(frame_index) + " (the frame of this file name), got " +
                          std::to_string(a.frame_index));
   }
+  // Each image file: its recorded CRC-32 (when the annotation has one), its
+  // decode and its size (ReadFrameRgb, ReadFrameExr).
   if (!a.rgb_file.empty()) ReadFrameRgb(dir, a);
-  for (const std::string* name : {&a.depth_file, &a.instance_file, &a.normals_file}) {
-    if (name->empty()) continue;
-    const fs::path file = dir / "frames" / *name;
-    const ExrImage image = ReadExr(file);
-    if (image.width != a.intrinsics.width || image.height != a.intrinsics.height) {
-      throw InputError(file.string(), "",
-                       "an EXR image of " + std::to_string(a.intrinsics.width) + "x" +
-                           std::to_string(a.intrinsics.height) + " pixels, as the annotation says (it is " +
-                           std::to_string(image.width) + "x" + std::to_string(image.height) + ")");
-    }
-  }
+  if (!a.depth_file.empty()) ReadFrameExr(dir, a, "depth");
+  if (!a.instance_file.empty()) ReadFrameExr(dir, a, "instance");
+  if (!a.normals_file.empty()) ReadFrameExr(dir, a, "normals");
   return a;
 }
 

@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/core/checksum.h"
 #include "pipeline/core/dataset_index.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_io.h"
@@ -84,6 +85,24 @@ void WriteFrame(const fs::path& dir, FrameAnnotation annotation, const RenderedF
   WriteFrameAnnotation(dir / "frames" / (FrameStem(named.frame_index) + ".json"), named);
 }
 
+namespace {
+
+// The normals EXR of a frame: channels N.X, N.Y, N.Z (camera frame).
+ExrImage NormalsExr(const RenderedFrame& frame) {
+  ExrImage normals;
+  normals.width = frame.width;
+  normals.height = frame.height;
+  const size_t n = static_cast<size_t>(frame.width) * frame.height;
+  for (int c = 0; c < 3; ++c) {
+    ExrChannel ch{std::string("N.") + "XYZ" [c], ExrChannel::Type::kFloat, std::vector<float>(n), {}};
+    for (size_t i = 0; i < n; ++i) ch.f[i] = frame.normals[3 * i + c];
+    normals.channels.push_back(std::move(ch));
+  }
+  return normals;
+}
+
+}  // namespace
+
 FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation, const RenderedFrame& frame,
                                 const WriteOptions& options) {
   const std::string stem = FrameStem(annotation.frame_index);
@@ -100,6 +119,12 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
   // comes after all of them, so a frame is never marked complete early.
   std::string png_bytes;
   enum Task { kDepth, kPng, kIds, kNormals, kTasks };
+  // Each task's file CRC-32 (annotation "image.crc32"), filled in by the task.
+  std::uint32_t crc[kTasks] = {};
+  auto write = [&](Task task, const std::string& name, const std::string& bytes) {
+    crc[task] = Crc32(bytes);
+    WriteFileAtomic(frames / name, bytes);
+  };
   ParallelFor(kTasks, options.threads, [&](long long task) {
     switch (task) {
       case kDepth:
@@ -109,14 +134,14 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
           depth.height = frame.height;
           depth.compress = options.depth_compression == WriteOptions::DepthCompression::kZip;
           depth.channels.push_back(ExrChannel{"Z", ExrChannel::Type::kFloat, frame.depth, {}});
-          WriteExr(frames / annotation.depth_file, depth);
+          write(kDepth, annotation.depth_file, EncodeExr(depth, (frames / annotation.depth_file).string()));
         }
         break;
       case kPng: {
         if (!has_rgb) break;
         const std::vector<std::uint8_t> png = EncodePng(frame, options.png_compression);
         png_bytes.assign(png.begin(), png.end());
-        WriteFileAtomic(frames / annotation.rgb_file, png_bytes);
+        write(kPng, annotation.rgb_file, png_bytes);
         break;
       }
       case kIds:
@@ -125,25 +150,22 @@ FrameAnnotation WriteFrameFiles(const fs::path& dir, FrameAnnotation annotation,
           ids.width = frame.width;
           ids.height = frame.height;
           ids.channels.push_back(ExrChannel{"id", ExrChannel::Type::kUint, {}, frame.instance_id});
-          WriteExr(frames / annotation.instance_file, ids);
+          write(kIds, annotation.instance_file, EncodeExr(ids, (frames / annotation.instance_file).string()));
         }
         break;
       default:
         if (!annotation.normals_file.empty()) {
-          ExrImage normals;
-          normals.width = frame.width;
-          normals.height = frame.height;
-          const size_t n = static_cast<size_t>(frame.width) * frame.height;
-          for (int c = 0; c < 3; ++c) {
-            ExrChannel ch{std::string("N.") + "XYZ" [c], ExrChannel::Type::kFloat, std::vector<float>(n), {}};
-            for (size_t i = 0; i < n; ++i) ch.f[i] = frame.normals[3 * i + c];
-            normals.channels.push_back(std::move(ch));
-          }
-          WriteExr(frames / annotation.normals_file, normals);
+          write(kNormals, annotation.normals_file,
+                EncodeExr(NormalsExr(frame), (frames / annotation.normals_file).string()));
         }
         break;
     }
   });
+  annotation.file_crc32.clear();
+  if (has_rgb) annotation.file_crc32["rgb"] = crc[kPng];
+  if (!annotation.depth_file.empty()) annotation.file_crc32["depth"] = crc[kDepth];
+  if (!annotation.instance_file.empty()) annotation.file_crc32["instance"] = crc[kIds];
+  if (!annotation.normals_file.empty()) annotation.file_crc32["normals"] = crc[kNormals];
   if (options.format != ExportFormat::kCpsim && has_rgb) {
     const bool cp = options.format == ExportFormat::kCenterPose;
     const fs::path export_dir = dir / (cp ? "centerpose" : "dope");

@@ -1,6 +1,7 @@
 cpsim_add_test(test_core
   SOURCES
     test_camera.cc
+    test_checksum.cc
     test_cuboid.cc
     test_frames.cc
     test_json_io.cc

@@ -25,6 +25,7 @@ FrameAnnotation MakeFrame() {
   f.cam_from_world = Rigid3(AxisAngle(Vec3(1, 0, 0), 0.4), Vec3(0, 0.1, 1.2));
   f.ground_plane = Plane{Vec3(0, 0.3, 1.0), Vec3(0, -1, 0)};
   f.rgb_file = "000003.png";
+  f.file_crc32["rgb"] = 0xcbf43926u;
   ObjectAnnotation o;
   o.category = "mug";
   o.instance_id = 1;
@@ -65,6 +66,8 @@ TEST(Annotation, RoundTripIsExact) {
   EXPECT_FALSE(o.keypoint_flags[4].occluded);
   EXPECT_TRUE(o.keypoint_flags[5].supported);
   EXPECT_EQ(o.attributes["mug"], true);
+  EXPECT_EQ(g.file_crc32, f.file_crc32);
+  EXPECT_EQ(ToJson(g)["image"]["crc32"]["rgb"], "cbf43926");
   // Writing what was read gives the same bytes.
   WriteFrameAnnotation(dir / "b.json", g);
   EXPECT_EQ(ReadFileBytes(dir / "a.json"), ReadFileBytes(dir / "b.json"));
@@ -86,6 +89,13 @@ TEST(Annotation, MalformedFieldsAreNamed) {
       {[](OrderedJson& x) { x["unexpected"] = 1; }, "unexpected"},
       {[](OrderedJson& x) { x["objects"][0]["symmetry"]["type"] = "spherical"; }, "symmetry.type"},
       {[](OrderedJson& x) { x["image"]["width"] = 100000; }, "image.width"},
+      {[](OrderedJson& x) { x["image"]["crc32"]["rgb"] = "cbf4392"; }, "image.crc32.rgb"},
+      {[](OrderedJson& x) { x["image"]["crc32"]["rgb"] = "cbf4392g"; }, "image.crc32.rgb"},
+      {[](OrderedJson& x) { x["image"]["crc32"]["rgb"] = 12345; }, "image.crc32.rgb"},
+      // A CRC-32 for a file the annotation does not name.
+      {[](OrderedJson& x) { x["image"]["crc32"]["depth"] = "00000000"; }, "image.crc32.depth"},
+      {[](OrderedJson& x) { x["image"]["crc32"]["png"] = "00000000"; }, "image.crc32"},
+      {[](OrderedJson& x) { x["image"]["crc32"] = "cbf43926"; }, "image.crc32"},
   };
   for (size_t i = 0; i < cases.size(); ++i) {
     OrderedJson bad = j;
@@ -102,6 +112,18 @@ TEST(Annotation, MalformedFieldsAreNamed) {
       EXPECT_EQ(what.find('\n'), std::string::npos);
     }
   }
+}
+
+// An annotation without CRC-32s (another tool's, or one written before cpsim
+// recorded them) reads, and writes back without them.
+TEST(Annotation, CrcsAreOptional) {
+  const auto dir = testing::TestTempDir();
+  OrderedJson j = ToJson(MakeFrame());
+  j["image"].erase("crc32");
+  WriteFileAtomic(dir / "a.json", j.dump(1) + "\n");
+  const FrameAnnotation g = ReadFrameAnnotation(dir / "a.json");
+  EXPECT_TRUE(g.file_crc32.empty());
+  EXPECT_FALSE(ToJson(g)["image"].contains("crc32"));
 }
 
 TEST(DatasetIndex, OpensCompleteAndRejectsIncomplete) {

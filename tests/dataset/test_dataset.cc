@@ -3,8 +3,11 @@
 // shards merge into the single-machine dataset, and --resume completes exactly.
 #include <gtest/gtest.h>
 
+#include <zlib.h>
+
 #include <cmath>
 #include <filesystem>
+#include <utility>
 
 #include "pipeline/core/cuboid.h"
 #include "pipeline/core/dataset_index.h"
@@ -259,6 +262,9 @@ TEST(RenderJob, FramesWithoutPicturesFillToTheEagerBytes) {
     a.rgb_file = e.rgb_file;
     a.depth_file = e.depth_file;
     a.instance_file = e.instance_file;
+    EXPECT_TRUE(a.file_crc32.empty()) << i;   // no file, no CRC-32
+    EXPECT_EQ(e.file_crc32.size(), 3u) << i;  // rgb, depth, instance
+    a.file_crc32 = e.file_crc32;
     EXPECT_EQ(DumpJson(ToJson(a)), DumpJson(ToJson(e))) << i;
   }
   // Every reader of pixels refuses such a frame with one line naming it.
@@ -295,6 +301,54 @@ TEST(RenderJob, FramesWithoutPicturesFillToTheEagerBytes) {
   lazy.resume = true;
   EXPECT_EQ(RenderDataset(spec, lazy).rendered, 0);
   EXPECT_EQ(Checksum(dir / "lazy"), eager);
+}
+
+// Each annotation records the CRC-32 of each image file it names (computed
+// here with zlib on the bytes read back), and the frame readers refuse a file
+// of the same size and format that is not the one written (another frame's).
+TEST(RenderJob, AnnotationsRecordTheCrcOfEachImageFileAndReadersCheckIt) {
+  const auto dir = testing::TestTempDir();
+  const fs::path out = dir / "d";
+  RenderDataset(BusyScene(), JobOptions(out, 2, 2));
+  const DatasetIndex index = OpenDataset(out);
+  for (int i = 0; i < 2; ++i) {
+    const FrameAnnotation a = index.ReadFrame(i);
+    ASSERT_EQ(a.file_crc32.size(), 3u);
+    for (const auto& [key, name] : {std::pair<std::string, std::string>{"rgb", a.rgb_file},
+                                    {"depth", a.depth_file},
+                                    {"instance", a.instance_file}}) {
+      const std::string bytes = ReadFileBytes(out / "frames" / name, kMaxImageBytes);
+      const uLong crc = crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(bytes.data()),
+                              static_cast<uInt>(bytes.size()));
+      EXPECT_EQ(a.file_crc32.at(key), static_cast<std::uint32_t>(crc)) << i << " " << key;
+    }
+  }
+  const FrameAnnotation a1 = index.ReadFrame(1);
+  EXPECT_NO_THROW(VerifyDatasetFrame(out, 1));
+  // Frame 0's files in frame 1's place: same size, same format, other bytes.
+  for (const auto& [key, ext] : {std::pair<std::string, std::string>{"rgb", ".png"},
+                                 {"depth", ".depth.exr"},
+                                 {"instance", ".id.exr"}}) {
+    const fs::path mine = out / "frames" / ("000001" + ext);
+    const std::string kept = ReadFileBytes(mine, kMaxImageBytes);
+    WriteFileAtomic(mine, ReadFileBytes(out / "frames" / ("000000" + ext), kMaxImageBytes));
+    try {
+      if (key == "rgb") {
+        ReadFrameRgb(out, a1);
+      } else {
+        ReadFrameExr(out, a1, key);
+      }
+      ADD_FAILURE() << key << ": another frame's file was accepted";
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("000001" + ext), std::string::npos) << what;
+      EXPECT_NE(what.find("image.crc32." + key), std::string::npos) << what;
+      EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+    }
+    EXPECT_THROW(VerifyDatasetFrame(out, 1), InputError) << key;
+    WriteFileAtomic(mine, kept);
+    EXPECT_NO_THROW(VerifyDatasetFrame(out, 1)) << key;
+  }
 }
 
 TEST(RenderJob, ShardsMergeIntoTheSingleMachineDataset) {

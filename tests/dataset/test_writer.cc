@@ -164,11 +164,17 @@ TEST(Writer, UncompressedDepthRoundTripsAndIsRaw) {
   EXPECT_LT(fs::file_size(zf), raw_bytes);  // this frame's ground plane and background compress
   EXPECT_EQ(ReadExr(nf).Find("Z")->f, f.frame.depth);
   EXPECT_EQ(ReadExr(zf).Find("Z")->f, f.frame.depth);
-  // Only the depth file differs.
-  for (const char* name : {"000000.png", "000000.id.exr", "000000.json"}) {
+  // Only the depth file differs, and the annotation's record of its CRC-32.
+  for (const char* name : {"000000.png", "000000.id.exr"}) {
     EXPECT_EQ(ReadFileBytes(dir / "zip" / "frames" / name), ReadFileBytes(dir / "none" / "frames" / name))
         << name;
   }
+  FrameAnnotation az = ReadFrameAnnotation(dir / "zip" / "frames" / "000000.json");
+  FrameAnnotation an = ReadFrameAnnotation(dir / "none" / "frames" / "000000.json");
+  EXPECT_NE(az.file_crc32.at("depth"), an.file_crc32.at("depth"));
+  az.file_crc32.erase("depth");
+  an.file_crc32.erase("depth");
+  EXPECT_EQ(DumpJson(ToJson(az)), DumpJson(ToJson(an)));
 }
 
 TEST(Writer, ConcurrentWriterGivesTheSerialBytes) {

@@ -13,6 +13,7 @@ import json
 import math
 import os
 import re
+import shutil
 import struct
 import sys
 import tempfile
@@ -159,6 +160,22 @@ class DatasetTest(unittest.TestCase):
             self.assertEqual(rgb.dtype, np.uint8)
             self.assertEqual(rgb.shape, (800, 600, 3))
             np.testing.assert_array_equal(rgb, png_rgb(fixture_path("data", "frames", "%06d.png" % i)))
+
+    def test_another_frames_files_are_refused(self):
+        # Frame 1's PNG and depth replaced by frame 0's (same size and format):
+        # the CRC-32s the annotation records refuse them, naming file and key.
+        with tempfile.TemporaryDirectory() as tmp:
+            root = os.path.join(tmp, "data")
+            shutil.copytree(fixture_path("data"), root)
+            ds = cpsim.Dataset(root)
+            for ext, read, key in ((".png", ds.rgb, "rgb"), (".depth.exr", ds.depth, "depth")):
+                mine = os.path.join(root, "frames", "000001" + ext)
+                shutil.copyfile(os.path.join(root, "frames", "000000" + ext), mine)
+                with self.assertRaises(cpsim.InputError) as e:
+                    read(1)
+                self.assertIn("000001" + ext, str(e.exception))
+                self.assertIn("image.crc32." + key, str(e.exception))
+            read(0)  # frame 0 is untouched
 
     def test_instance_ids_count_the_visible_pixels(self):
         for i in self.ds.frames:

@@ -43,6 +43,11 @@ Prepare Copy(const std::string& from, const std::string& to) {
   return [from, to](const fs::path& d) { CopyTree(d / from, d / to); };
 }
 
+// Puts a copy of one file in place of another (another frame's image of the same size).
+Prepare CopyFile(const std::string& from, const std::string& to) {
+  return [from, to](const fs::path& d) { WriteText(d / to, ReadText(d / from)); };
+}
+
 Prepare Remove(const std::string& what) {
   return [what](const fs::path& d) { fs::remove_all(d / what); };
 }
@@ -91,6 +96,7 @@ Prepare CorruptPng(const std::string& file) {
 // What a frame rendered without images names: no image file at all.
 void NoImages(OJson& j) {
   for (const char* key : {"rgb", "depth", "instance", "normals"}) j["image"][key] = "";
+  j["image"].erase("crc32");  // no file, no CRC-32
 }
 
 const std::string kProbe = "../../data/onnx/letterbox_probe.onnx";  // relative to tests/reliability/data
@@ -518,6 +524,19 @@ TEST(DataSafety, ResumeAndMergeVerifyWhatTheyKeep) {
        OutRule::kUnchanged,
        "ds"},
       {"resume_missing_png", Remove(kPng), Resume(), {kPng, "no such file"}, OutRule::kUnchanged, "ds"},
+      // Another frame's files, same size and format: only the CRC-32 the annotation records tells.
+      {"resume_png_of_another_frame",
+       CopyFile("ds/frames/000000.png", kPng),
+       Resume(),
+       {kPng, "image.crc32.rgb"},
+       OutRule::kUnchanged,
+       "ds"},
+      {"resume_depth_of_another_frame",
+       CopyFile("ds/frames/000000.depth.exr", kDepth),
+       Resume(),
+       {kDepth, "image.crc32.depth"},
+       OutRule::kUnchanged,
+       "ds"},
       {"resume_truncated_depth", Truncate(kDepth, 0.5), Resume(), {kDepth}, OutRule::kUnchanged, "ds"},
       {"resume_missing_depth", Remove(kDepth), Resume(), {kDepth}, OutRule::kUnchanged, "ds"},
       {"resume_other_png_compression",
@@ -544,6 +563,10 @@ TEST(DataSafety, ResumeAndMergeVerifyWhatTheyKeep) {
        {"merge", "ds", "ds2", "--out", "out"},
        {"ds2/frames/000001.png", "overlapping shards"}},
       {"merge_missing_png", Remove(kPng), {"merge", "ds", "--out", "out"}, {kPng}},
+      {"merge_png_of_another_frame",
+       CopyFile("ds/frames/000002.png", kPng),
+       {"merge", "ds", "--out", "out"},
+       {kPng, "image.crc32.rgb"}},
       {"merge_truncated_png", Truncate(kPng, 0.3), {"merge", "ds", "--out", "out"}, {kPng}},
       {"merge_png_of_another_size",
        ImageOfSize(kPng, 128, 96),
@@ -582,6 +605,22 @@ TEST(DataSafety, ValuesAndImagesAreWhatTheySay) {
        InferOnnx(BadModel(kProbe)),
        {kPng, "JPEG"}},
       {"infer_corrupt_png", CorruptPng(kPng), InferOnnx(BadModel(kProbe)), {kPng, "CRC"}},
+      {"infer_png_of_another_frame",
+       CopyFile("ds/frames/000000.png", kPng),
+       InferOnnx(BadModel(kProbe)),
+       {kPng, "image.crc32.rgb"}},
+      {"infer_depth_of_another_frame",
+       CopyFile("ds/frames/000002.depth.exr", kDepth),
+       With(InferOracle(), {"--scale", "depth"}),
+       {kDepth, "image.crc32.depth"},
+       OutRule::kMustNotExist,
+       "out"},
+      {"show_png_of_another_frame",
+       CopyFile("ds/frames/000000.png", kPng),
+       {"show", kFrame, "--out", "o.png"},
+       {kPng, "image.crc32.rgb"},
+       OutRule::kMustNotExist,
+       "o.png"},
       {"infer_png_not_an_image",
        [](const fs::path& d) { WriteText(d / kPng, std::string("\x01\x02garbage", 9)); },
        InferOnnx(BadModel(kProbe)),

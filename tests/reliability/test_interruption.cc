@@ -77,12 +77,13 @@ bool RunAndKill(const fs::path& dir, const std::vector<std::string>& args, doubl
 }
 
 // A dataset file in its form before the frame's images were rendered: the
-// annotation naming no image file, the manifest without "images" (cpsim run
+// annotation naming no image file (and so no CRC-32), the manifest without "images" (cpsim run
 // renders every frame without images first, then the frames its report shows
 // with them: docs/formats.md, "Frames without images").
 OJson WithoutImageNames(OJson j) {
   if (j.is_object() && j.contains("image") && j["image"].is_object()) {
     for (const char* key : {"rgb", "depth", "instance", "normals"}) j["image"][key] = "";
+    j["image"].erase("crc32");  // no file, no CRC-32
   }
   if (j.is_object() && j.contains("extra") && j["extra"].is_object()) j["extra"].erase("images");
   return j;
