@@ -39,18 +39,6 @@ namespace fs = std::filesystem;
 
 // ---- Datasets and images ----
 
-fs::path FramesFile(const DatasetIndex& ds, const std::string& name, const FrameAnnotation& a,
-                    const char* what) {
-  if (name.empty()) {
-    throw InputError(ds.AnnotationPath(a.frame_index).string(), std::string("key 'image.") + what + "'",
-                     std::string("a ") + what + " image (the dataset has none)");
-  }
-  return ds.root / "frames" / name;
-}
-
-// The readers below read and decode without the GIL (threads of a data loader
-// run in parallel), then copy into a new numpy array.
-
 py::array RgbImage(const DatasetIndex& ds, long long frame_index) {
   cv::Mat rgb;
   {
@@ -73,12 +61,12 @@ py::array DepthImage(const DatasetIndex& ds, long long frame_index) {
   {
     py::gil_scoped_release release;
     const FrameAnnotation a = ds.ReadFrame(frame_index);
-    const fs::path file = FramesFile(ds, a.depth_file, a, "depth");
-    // The checked frame reader (recorded CRC-32, the annotation's size), as `cpsim infer` reads depth.
+    // The checked frame reader (named by the annotation, recorded CRC-32, the
+    // annotation's size), as `cpsim infer` reads depth.
     ExrImage image = ReadFrameExr(ds.root, a, "depth");
     w = image.width;
     h = image.height;
-    z = TakeFloatChannel(image, "Z", file.string());
+    z = TakeFloatChannel(image, "Z", (ds.root / "frames" / a.depth_file).string());
   }
   py::array_t<float> out({static_cast<py::ssize_t>(h), static_cast<py::ssize_t>(w)});
   std::copy(z.begin(), z.end(), out.mutable_data());
@@ -89,9 +77,10 @@ py::array DepthImage(const DatasetIndex& ds, long long frame_index) {
 ExrImage FrameExr(const DatasetIndex& ds, long long frame_index, bool normals, fs::path* file) {
   py::gil_scoped_release release;
   const FrameAnnotation a = ds.ReadFrame(frame_index);
-  *file =
-      normals ? FramesFile(ds, a.normals_file, a, "normals") : FramesFile(ds, a.instance_file, a, "instance");
-  return ReadFrameExr(ds.root, a, normals ? "normals" : "instance");
+  const std::string key = normals ? "normals" : "instance";
+  ExrImage image = ReadFrameExr(ds.root, a, key);  // refuses a frame that names no such file
+  *file = ds.root / "frames" / ImageFileName(a, key);
+  return image;
 }
 
 py::array InstanceImage(const DatasetIndex& ds, long long frame_index) {

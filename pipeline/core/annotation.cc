@@ -253,13 +253,6 @@ ObjectAnnotation ObjectFromJson(const Json& v, const JsonPath& at, const Intrins
 // The image keys whose files may carry a CRC-32, in the order they are written.
 const char* const kImageFileKeys[] = {"rgb", "depth", "instance", "normals"};
 
-const std::string& ImageFileName(const FrameAnnotation& f, const std::string& key) {
-  if (key == "rgb") return f.rgb_file;
-  if (key == "depth") return f.depth_file;
-  if (key == "instance") return f.instance_file;
-  return f.normals_file;
-}
-
 // "image.crc32" (optional): {key: eight hex digits} for files the annotation names.
 void ReadFileCrcs(const Json& im, const JsonPath& ip, FrameAnnotation* f) {
   if (!im.contains("crc32")) return;
@@ -278,6 +271,14 @@ void ReadFileCrcs(const Json& im, const JsonPath& ip, FrameAnnotation* f) {
 }
 
 }  // namespace
+
+const std::string& ImageFileName(const FrameAnnotation& f, const std::string& key) {
+  if (key == "rgb") return f.rgb_file;
+  if (key == "depth") return f.depth_file;
+  if (key == "instance") return f.instance_file;
+  CPSIM_CHECK(key == "normals", "ImageFileName: unknown image key " + key);
+  return f.normals_file;
+}
 
 OrderedJson ToJson(const FrameAnnotation& f) {
   OrderedJson j;

@@ -97,6 +97,10 @@ struct FrameAnnotation {
   std::vector<const ObjectAnnotation*> Targets() const;
 };
 
+// The file name of image key `key` ("rgb", "depth", "instance", "normals";
+// "" if not written). Any other key is a bug (CPSIM_CHECK).
+const std::string& ImageFileName(const FrameAnnotation& frame, const std::string& key);
+
 OrderedJson ToJson(const FrameAnnotation& frame);
 // Validates every field; throws InputError naming `at.file()` and the key.
 // Besides types and ranges (docs/formats.md, "Bounds and consistency"):

@@ -104,10 +104,8 @@ cv::Mat ReadFrameRgbFile(const std::filesystem::path& file, const FrameAnnotatio
 
 ExrImage ReadFrameExr(const std::filesystem::path& dataset_root, const FrameAnnotation& frame,
                       const std::string& key) {
-  const std::string& name = key == "depth"      ? frame.depth_file
-                            : key == "instance" ? frame.instance_file
-                                                : frame.normals_file;
-  CPSIM_CHECK(key == "depth" || key == "instance" || key == "normals", "ReadFrameExr: unknown key " + key);
+  CPSIM_CHECK(key != "rgb", "ReadFrameExr: the rgb image is a PNG (ReadFrameRgb)");
+  const std::string& name = ImageFileName(frame, key);
   if (name.empty()) {
     throw InputError(DisplayPath(dataset_root / "frames" / (FrameStem(frame.frame_index) + ".json")),
                      "key 'image." + key + "'", "a " + key + " image (the frame has none)");

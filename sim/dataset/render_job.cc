@@ -355,9 +355,9 @@ FrameAnnotation VerifyDatasetFrame(const fs::path& dir, long long frame_index) {
   // Each image file: its recorded CRC-32 (when the annotation has one), its
   // decode and its size (ReadFrameRgb, ReadFrameExr).
   if (!a.rgb_file.empty()) ReadFrameRgb(dir, a);
-  if (!a.depth_file.empty()) ReadFrameExr(dir, a, "depth");
-  if (!a.instance_file.empty()) ReadFrameExr(dir, a, "instance");
-  if (!a.normals_file.empty()) ReadFrameExr(dir, a, "normals");
+  for (const char* key : {"depth", "instance", "normals"}) {
+    if (!ImageFileName(a, key).empty()) ReadFrameExr(dir, a, key);
+  }
   return a;
 }
 
